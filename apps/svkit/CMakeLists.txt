@@ -1,0 +1,8 @@
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json 3 CONFIG REQUIRED)
+file(GLOB SVKIT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(svkit_cli ${SVKIT_CLI_SOURCES})
+set_target_properties(svkit_cli PROPERTIES OUTPUT_NAME svkit RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+target_compile_options(svkit_cli PRIVATE ${SVKIT_WARNINGS})
+target_link_libraries(svkit_cli PRIVATE svkit::svkit CLI11::CLI11 nlohmann_json::nlohmann_json)
+install(TARGETS svkit_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,233 @@
+#include "cli_common.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <ostream>
+#include <string_view>
+#include <system_error>
+#include <vector>
+
+#include <unistd.h>
+
+#include "svkit/error.h"
+
+namespace svkit::cli {
+namespace {
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+std::vector<std::string_view> split_commas(std::string_view text) {
+  std::vector<std::string_view> parts;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', start);
+    parts.push_back(trim(text.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  return parts;
+}
+
+// Whole `s` as a finite number, else nothing.
+bool parse_double(std::string_view s, double& value) {
+  if (s.empty()) return false;
+  if (s.front() == '+') s.remove_prefix(1);
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  return ec == std::errc() && end == s.data() + s.size() && std::isfinite(value);
+}
+
+bool parse_integer(std::string_view s, long long& value) {
+  if (s.empty()) return false;
+  if (s.front() == '+') s.remove_prefix(1);
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  return ec == std::errc() && end == s.data() + s.size();
+}
+
+[[noreturn]] void bad_value(const std::string& option, const std::string& text, const char* expected) {
+  throw InvalidArgument(option + ": expected " + expected + ", got '" + text + "'");
+}
+
+std::string format_seconds(double s) {
+  char buf[32];
+  if (s < 60.0) {
+    std::snprintf(buf, sizeof buf, "%.1f s", s);
+  } else {
+    const long total = std::lround(s);
+    std::snprintf(buf, sizeof buf, "%ld:%02ld min", total / 60, total % 60);
+  }
+  return buf;
+}
+
+}  // namespace
+
+Eigen::Vector3d parse_vector3(const std::string& text, const std::string& option) {
+  const auto parts = split_commas(text);
+  Eigen::Vector3d v;
+  if (parts.size() != 3) bad_value(option, text, "X,Y,Z (three numbers separated by commas)");
+  for (int i = 0; i < 3; ++i) {
+    if (!parse_double(parts[static_cast<std::size_t>(i)], v[i]))
+      bad_value(option, text, "X,Y,Z (three finite numbers separated by commas)");
+  }
+  return v;
+}
+
+std::pair<long long, double> parse_int_number(const std::string& text, const std::string& option) {
+  const auto parts = split_commas(text);
+  std::pair<long long, double> r{};
+  if (parts.size() != 2 || !parse_integer(parts[0], r.first) || !parse_double(parts[1], r.second))
+    bad_value(option, text, "INTEGER,NUMBER (e.g. 6,1.0)");
+  return r;
+}
+
+std::pair<double, long long> parse_number_int(const std::string& text, const std::string& option) {
+  const auto parts = split_commas(text);
+  std::pair<double, long long> r{};
+  if (parts.size() != 2 || !parse_double(parts[0], r.first) || !parse_integer(parts[1], r.second))
+    bad_value(option, text, "NUMBER,INTEGER (e.g. 0.05,4)");
+  return r;
+}
+
+void add_quiet_flag(CLI::App& cmd, CommonOptions& o) {
+  cmd.add_flag("-q,--quiet", o.quiet, "No progress bar and no summary on the terminal");
+}
+
+void add_threads_option(CLI::App& cmd, CommonOptions& o) {
+  cmd.add_option("--threads", o.threads,
+                 "Worker threads [count], >= 0; 0 = all hardware threads. Results do not depend on it")
+      ->capture_default_str();
+}
+
+void add_input_format_option(CLI::App& cmd, CommonOptions& o) {
+  cmd.add_option("--input-format", o.input_format,
+                 "Input format: auto (from the extension), pcd, ply, xyz, txt, kitti, bin, nuscenes, off, obj")
+      ->type_name("FORMAT")
+      ->capture_default_str();
+}
+
+void add_output_options(CLI::App& cmd, CommonOptions& o) {
+  cmd.add_option("--output-format", o.output_format,
+                 "Output format: auto (from the extension), pcd, ply, xyz, txt, kitti, bin, nuscenes, off, obj")
+      ->type_name("FORMAT")
+      ->capture_default_str();
+  cmd.add_option("--encoding", o.encoding,
+                 "Output encoding: binary (PCD binary, PLY binary_little_endian), ascii, or compressed "
+                 "(PCD binary_compressed; same as binary for other formats)")
+      ->check(CLI::IsMember({"binary", "ascii", "compressed"}))
+      ->capture_default_str();
+}
+
+svkit::ReadOptions read_options(const CommonOptions& o) {
+  svkit::ReadOptions r;
+  r.format = svkit::parse_file_format(o.input_format);
+  return r;
+}
+
+svkit::WriteOptions write_options(const CommonOptions& o) {
+  svkit::WriteOptions w;
+  w.format = svkit::parse_file_format(o.output_format);
+  if (o.encoding == "binary") {
+    w.encoding = svkit::Encoding::Binary;
+  } else if (o.encoding == "ascii") {
+    w.encoding = svkit::Encoding::Ascii;
+  } else if (o.encoding == "compressed") {
+    w.encoding = svkit::Encoding::BinaryCompressed;
+  } else {
+    throw InvalidArgument("--encoding: expected binary, ascii or compressed, got '" + o.encoding + "'");
+  }
+  return w;
+}
+
+svkit::FileFormat resolve_format(const std::string& name, const std::filesystem::path& path) {
+  const svkit::FileFormat f = svkit::parse_file_format(name);
+  return f == svkit::FileFormat::Auto ? svkit::format_from_path(path) : f;
+}
+
+ProgressBar::ProgressBar(std::string label, bool quiet)
+    : label_(std::move(label)),
+      enabled_(!quiet && ::isatty(::fileno(stderr)) == 1),
+      start_(std::chrono::steady_clock::now()),
+      last_draw_(start_) {}
+
+ProgressBar::~ProgressBar() {
+  // A stage that threw leaves the bar unfinished: end its line so the error
+  // message starts on a fresh one.
+  std::lock_guard lock(mutex_);
+  if (enabled_ && drawn_ && !finished_) std::fputc('\n', stderr);
+}
+
+ProgressCallback ProgressBar::callback() {
+  return [this](double fraction) {
+    update(fraction);
+    return true;
+  };
+}
+
+void ProgressBar::update(double fraction) {
+  if (!enabled_) return;
+  std::lock_guard lock(mutex_);
+  if (finished_) return;
+  if (!(fraction >= 0.0)) fraction = 0.0;  // NaN too
+  fraction = std::min(fraction, 1.0);
+  const int permille = static_cast<int>(fraction * 1000.0);
+  const auto now = std::chrono::steady_clock::now();
+  // Redraw at most 10 times a second, and only when the figure changed.
+  if (permille == last_permille_) return;
+  if (drawn_ && now - last_draw_ < std::chrono::milliseconds(100) && permille < 1000) return;
+  last_permille_ = permille;
+  last_draw_ = now;
+  draw(fraction);
+}
+
+void ProgressBar::finish() {
+  if (!enabled_) return;
+  std::lock_guard lock(mutex_);
+  if (finished_) return;
+  draw(1.0);
+  std::fputc('\n', stderr);
+  std::fflush(stderr);
+  finished_ = true;
+}
+
+void ProgressBar::draw(double fraction) {
+  constexpr int kWidth = 30;
+  const int filled = static_cast<int>(fraction * kWidth);
+  std::string bar(static_cast<std::size_t>(filled), '#');
+  bar.resize(kWidth, '.');
+  const double elapsed = ms_since(start_) / 1000.0;
+  std::string eta = "ETA --";
+  if (fraction >= 1.0) {
+    eta = "done";
+  } else if (fraction > 0.01) {
+    eta = "ETA " + format_seconds(elapsed * (1.0 - fraction) / fraction);
+  }
+  // \r back to the start of the line, \x1b[K clears what a longer line left.
+  std::fprintf(stderr, "\r%s [%s] %3d%%  %s elapsed, %s\x1b[K", label_.c_str(), bar.c_str(),
+               static_cast<int>(fraction * 100.0), format_seconds(elapsed).c_str(), eta.c_str());
+  std::fflush(stderr);
+  drawn_ = true;
+}
+
+void write_json(const std::filesystem::path& path, const nlohmann::json& report) {
+  const std::string text = report.dump(2) + "\n";
+  svkit::write_atomically(path, [&](std::ostream& os) { os << text; });
+}
+
+void write_json(const std::filesystem::path& path, const nlohmann::ordered_json& report) {
+  const std::string text = report.dump(2) + "\n";
+  svkit::write_atomically(path, [&](std::ostream& os) { os << text; });
+}
+
+double ms_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+nlohmann::ordered_json to_json(const Eigen::Vector3d& v) {
+  return nlohmann::ordered_json::array({v.x(), v.y(), v.z()});
+}
+
+}  // namespace svkit::cli

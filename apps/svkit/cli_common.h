@@ -1,0 +1,100 @@
+#pragma once
+// Helpers shared by the subcommands: exit codes, the options every command
+// spells the same way, option parsing of vectors, the progress bar, and JSON
+// report writing.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <mutex>
+#include <string>
+#include <utility>
+
+#include <CLI/CLI.hpp>
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "svkit/io.h"
+#include "svkit/progress.h"
+
+namespace svkit::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitUsage = 1;
+inline constexpr int kExitIo = 2;
+inline constexpr int kExitAlgorithm = 3;
+
+/// "X,Y,Z" -> vector of three finite numbers; throws svkit::InvalidArgument
+/// naming `option` and the offending text.
+Eigen::Vector3d parse_vector3(const std::string& text, const std::string& option);
+
+/// "A,B" -> (integer, number), e.g. "--sor 6,1.0"; throws svkit::InvalidArgument
+/// naming `option` and the offending text.
+std::pair<long long, double> parse_int_number(const std::string& text, const std::string& option);
+
+/// "A,B" -> (number, integer), e.g. "--radius-outliers 0.05,4".
+std::pair<double, long long> parse_number_int(const std::string& text, const std::string& option);
+
+/// The options every command spells the same way.
+struct CommonOptions {
+  bool quiet = false;                 ///< --quiet: no progress bar, no summary
+  int threads = 0;                    ///< --threads: worker threads, 0 = all
+  std::string input_format = "auto";  ///< --input-format
+  std::string output_format = "auto"; ///< --output-format
+  std::string encoding = "binary";    ///< --encoding
+};
+void add_quiet_flag(CLI::App& cmd, CommonOptions& o);
+void add_threads_option(CLI::App& cmd, CommonOptions& o);
+void add_input_format_option(CLI::App& cmd, CommonOptions& o);
+/// --output-format and --encoding.
+void add_output_options(CLI::App& cmd, CommonOptions& o);
+
+/// ReadOptions / WriteOptions from the parsed strings (InvalidArgument on an
+/// unknown format name).
+[[nodiscard]] svkit::ReadOptions read_options(const CommonOptions& o);
+[[nodiscard]] svkit::WriteOptions write_options(const CommonOptions& o);
+/// The format a file will be read or written as: `name` unless it is "auto",
+/// else from the extension.
+[[nodiscard]] svkit::FileFormat resolve_format(const std::string& name, const std::filesystem::path& path);
+
+/// A progress bar on stderr, drawn only when stderr is a terminal and not
+/// quiet: label, bar, percent, elapsed time and the estimated time left.
+/// update() may be called from any thread.
+class ProgressBar {
+ public:
+  ProgressBar(std::string label, bool quiet);
+  ~ProgressBar();
+  ProgressBar(const ProgressBar&) = delete;
+  ProgressBar& operator=(const ProgressBar&) = delete;
+  /// The callback to hand to a library stage (never cancels). The bar must
+  /// outlive the stage.
+  ProgressCallback callback();
+  void update(double fraction);
+  /// Draws 100 % and ends the line (once).
+  void finish();
+  [[nodiscard]] bool enabled() const { return enabled_; }
+
+ private:
+  void draw(double fraction);  // mutex_ held
+
+  std::string label_;
+  bool enabled_;
+  bool finished_ = false;
+  bool drawn_ = false;
+  int last_permille_ = -1;
+  std::chrono::steady_clock::time_point start_;
+  std::chrono::steady_clock::time_point last_draw_;
+  std::mutex mutex_;
+};
+
+/// Writes `report` (pretty, 2 spaces) through write_atomically. Reports are
+/// best built as ordered_json, so keys stay in the order they were added.
+void write_json(const std::filesystem::path& path, const nlohmann::json& report);
+void write_json(const std::filesystem::path& path, const nlohmann::ordered_json& report);
+
+/// Milliseconds since `start`.
+double ms_since(std::chrono::steady_clock::time_point start);
+
+/// [x, y, z] as a JSON array.
+[[nodiscard]] nlohmann::ordered_json to_json(const Eigen::Vector3d& v);
+
+}  // namespace svkit::cli

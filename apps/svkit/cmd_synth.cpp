@@ -1,0 +1,132 @@
+// svkit synth lidar: a synthetic Velodyne HDL-32E revolution over a seeded
+// random scene (ground, walls, boxes, poles, people) with exact per-point
+// ground truth. The library side is svkit/synth.h.
+#include <array>
+#include <chrono>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "svkit/error.h"
+#include "svkit/io.h"
+#include "svkit/parallel.h"
+#include "svkit/synth.h"
+
+namespace svkit::cli {
+namespace {
+
+struct SynthLidarOptions {
+  CommonOptions common;
+  std::string output;
+  std::string labels;
+  std::string report;
+  std::string scene = "random";
+  std::string sensor;  // "X,Y,Z", empty = origin
+  SynthSceneParams scene_params;
+  SynthLidarParams lidar_params;
+};
+
+void run_synth_lidar(SynthLidarOptions o) {
+  const auto start = std::chrono::steady_clock::now();
+  if (o.scene == "flat") {
+    o.scene_params.flat = true;
+  } else if (o.scene != "random") {
+    throw InvalidArgument("--scene must be 'random' or 'flat', got '" + o.scene + "'");
+  }
+  if (!o.sensor.empty()) o.lidar_params.sensor_position = parse_vector3(o.sensor, "--sensor");
+  o.lidar_params.seed = o.scene_params.seed;
+  // Resolve the output format before the work, so a bad extension fails fast.
+  const FileFormat out_format = resolve_format(o.common.output_format, o.output);
+  ThreadLimit threads(o.common.threads);
+
+  const SynthLidarFrame frame = synth_lidar_frame(o.scene_params, o.lidar_params);
+  write_point_cloud(o.output, frame.cloud, write_options(o.common));
+  if (!o.labels.empty()) write_synth_labels(o.labels, frame);
+
+  std::array<std::size_t, 5> objects{}, points{};
+  for (auto c : frame.object_class) ++objects[static_cast<std::size_t>(c)];
+  for (std::size_t i = 0; i < frame.cloud.size(); ++i) ++points[static_cast<std::size_t>(frame.point_class(i))];
+  constexpr std::array<SynthClass, 5> kClasses = {SynthClass::Ground, SynthClass::Wall, SynthClass::Box,
+                                                  SynthClass::Pole, SynthClass::Person};
+  if (!o.report.empty()) {
+    nlohmann::ordered_json j;
+    j["points"] = frame.cloud.size();
+    j["rays"] = frame.rays;
+    j["rays_without_return"] = frame.rays_without_return;
+    j["seed"] = o.scene_params.seed;
+    j["scene"] = o.scene;
+    j["sensor"] = to_json(frame.sensor_position);
+    j["sensor_height"] = o.scene_params.sensor_height;
+    j["noise_sigma"] = o.lidar_params.noise_sigma;
+    j["max_range"] = o.lidar_params.max_range;
+    nlohmann::ordered_json per_class = nlohmann::ordered_json::object();
+    for (auto c : kClasses) {
+      const auto k = static_cast<std::size_t>(c);
+      per_class[std::string(to_string(c))] = {{"objects", objects[k]}, {"points", points[k]}};
+    }
+    j["classes"] = per_class;
+    j["timing_ms"] = ms_since(start);
+    write_json(o.report, j);
+  }
+  if (!o.common.quiet) {
+    std::cout << "wrote " << frame.cloud.size() << " points (" << frame.rays << " rays) to " << o.output << " ("
+              << to_string(out_format) << ")";
+    if (!o.labels.empty()) std::cout << ", labels to " << o.labels;
+    std::cout << "\n";
+    for (auto c : kClasses) {
+      const auto k = static_cast<std::size_t>(c);
+      std::cout << "  " << to_string(c) << ": " << objects[k] << " objects, " << points[k] << " points\n";
+    }
+  }
+}
+
+}  // namespace
+
+void add_synth_command(CLI::App& app) {
+  CLI::App* synth = app.add_subcommand("synth", "Synthetic data with exact ground truth");
+  synth->require_subcommand(1);
+
+  auto o = std::make_shared<SynthLidarOptions>();
+  CLI::App* cmd = synth->add_subcommand(
+      "lidar",
+      "A Velodyne HDL-32E revolution (32 lasers, -30.67..+10.67 deg, ~2170 firings) ray-cast over a seeded random "
+      "scene of ground, walls, boxes, poles and people. The sensor sits at the origin (or --sensor), the ground at "
+      "z = -sensor-height. The cloud keeps intensity (0-255) and, in PCD/PLY/nuScenes files, the ring (0 = lowest "
+      "laser) and the object id as label. --labels writes one line per point, in cloud order: '<object id> <class>', "
+      "class in ground, wall, box, pole, person");
+  cmd->add_option("-o,--output", o->output, "Output cloud; format by extension (.bin = KITTI float32 x y z intensity)")
+      ->required();
+  cmd->add_option("--labels", o->labels, "Ground-truth label file: '<object id> <class>' per point");
+  cmd->add_option("--report", o->report, "JSON summary: points, rays, objects and points per class");
+  cmd->add_option("--seed", o->scene_params.seed, "Seed of the scene layout and of the range noise")
+      ->capture_default_str();
+  cmd->add_option("--scene", o->scene, "random: ground + walls, boxes, poles, people; flat: ground plane only")
+      ->capture_default_str();
+  cmd->add_option("--sensor-height", o->scene_params.sensor_height, "Sensor height above the ground [m], > 0")
+      ->capture_default_str();
+  cmd->add_option("--noise", o->lidar_params.noise_sigma, "Gaussian range noise, standard deviation [m], >= 0")
+      ->capture_default_str();
+  cmd->add_option("--max-range", o->lidar_params.max_range, "Returns beyond this range are dropped [m]")
+      ->capture_default_str();
+  cmd->add_option("--min-range", o->lidar_params.min_range, "Returns closer than this are dropped [m]")
+      ->capture_default_str();
+  cmd->add_option("--azimuth-steps", o->lidar_params.azimuth_steps, "Firings per revolution, >= 1")
+      ->capture_default_str();
+  cmd->add_option("--dropout", o->lidar_params.dropout, "Probability that a return is lost, [0, 1)")
+      ->capture_default_str();
+  cmd->add_option("--sensor", o->sensor, "Sensor position X,Y,Z [m] (the scene stays around the origin)");
+  cmd->add_option("--extent", o->scene_params.extent, "Objects within this distance of the sensor [m]")
+      ->capture_default_str();
+  cmd->add_option("--walls", o->scene_params.walls, "Number of walls")->capture_default_str();
+  cmd->add_option("--boxes", o->scene_params.boxes, "Number of boxes")->capture_default_str();
+  cmd->add_option("--poles", o->scene_params.poles, "Number of poles")->capture_default_str();
+  cmd->add_option("--people", o->scene_params.people, "Number of people")->capture_default_str();
+  add_output_options(*cmd, o->common);
+  add_threads_option(*cmd, o->common);
+  add_quiet_flag(*cmd, o->common);
+  cmd->callback([o] { run_synth_lidar(*o); });
+}
+
+}  // namespace svkit::cli

@@ -1,0 +1,95 @@
+#pragma once
+/// \file io.h
+/// Reading and writing point clouds and meshes. The format is chosen by the
+/// file extension unless given explicitly. All readers validate sizes before
+/// allocating and throw svkit::FormatError naming the file and the problem;
+/// all writers write to a temporary file in the target folder and rename it,
+/// so a failed write never leaves a truncated file in place of a good one.
+/// See doc/formats.md for what each format keeps.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <iosfwd>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "svkit/mesh.h"
+#include "svkit/point_cloud.h"
+
+namespace svkit {
+
+enum class FileFormat {
+  Auto,         ///< from the extension
+  Ply,          ///< .ply
+  Pcd,          ///< .pcd (PCD 0.7)
+  Xyz,          ///< .xyz, .txt, .asc, .pts: whitespace-separated columns
+  KittiBin,     ///< .bin: float32 x y z intensity
+  NuscenesBin,  ///< .pcd.bin: float32 x y z intensity ring
+  Off,          ///< .off (mesh)
+  Obj,          ///< .obj (mesh)
+};
+
+/// "ply", "pcd", "xyz", "txt", "kitti", "bin", "nuscenes", "off", "obj", "auto".
+/// Throws InvalidArgument for anything else.
+[[nodiscard]] FileFormat parse_file_format(std::string_view name);
+[[nodiscard]] std::string_view to_string(FileFormat format);
+/// Format from the extension (".pcd.bin" is nuScenes); throws InvalidArgument
+/// when the extension is unknown.
+[[nodiscard]] FileFormat format_from_path(const std::filesystem::path& path);
+
+/// How a file was stored, as found by a reader.
+struct FileInfo {
+  FileFormat format = FileFormat::Auto;
+  std::string encoding;             ///< "ascii", "binary", "binary_little_endian", "binary_compressed", ...
+  std::vector<std::string> fields;  ///< per-point fields/properties in file order
+  std::size_t stored_points = 0;    ///< points in the file, invalid ones included
+  std::size_t faces = 0;            ///< faces in the file (PLY/OFF/OBJ)
+  std::uint32_t width = 0, height = 0;  ///< organised size, 0 if unorganised
+};
+
+struct ReadOptions {
+  FileFormat format = FileFormat::Auto;  ///< Auto = from the extension
+};
+
+/// Reads a point cloud (for mesh files, the vertices). Points with a NaN or
+/// infinite coordinate are skipped and the file order kept in
+/// PointCloud::file_index. `info`, when given, receives the file description.
+[[nodiscard]] PointCloud read_point_cloud(const std::filesystem::path& path, const ReadOptions& options = {},
+                                          FileInfo* info = nullptr);
+
+enum class Encoding {
+  Binary,            ///< PLY binary_little_endian, PCD binary (default)
+  Ascii,             ///< PLY/PCD ascii
+  BinaryCompressed,  ///< PCD binary_compressed (LZF); PLY: same as Binary
+};
+
+struct WriteOptions {
+  FileFormat format = FileFormat::Auto;  ///< Auto = from the extension
+  Encoding encoding = Encoding::Binary;
+};
+
+/// Writes a point cloud with all its attributes. An organised cloud written to
+/// PCD gets back its width x height layout, with NaN at the invalid points.
+void write_point_cloud(const std::filesystem::path& path, const PointCloud& cloud, const WriteOptions& options = {});
+
+/// Reads a triangle mesh (PLY, OFF, OBJ). Faces with more than three corners
+/// are fan-triangulated; an index out of range is a FormatError.
+[[nodiscard]] TriangleMesh read_mesh(const std::filesystem::path& path, const ReadOptions& options = {},
+                                     FileInfo* info = nullptr);
+
+/// Writes a triangle mesh to PLY (binary unless Encoding::Ascii), OFF or OBJ,
+/// through OpenMesh; vertex normals, colours and extra properties go to PLY.
+void write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh, const WriteOptions& options = {});
+
+/// One integer per line. read_labels throws FormatError on a non-integer line.
+void write_labels(const std::filesystem::path& path, std::span<const std::int32_t> labels);
+[[nodiscard]] std::vector<std::int32_t> read_labels(const std::filesystem::path& path);
+
+/// Runs `body` on a stream to a temporary file next to `path`, then renames it
+/// to `path`. If `body` throws, the temporary file is removed and `path` is
+/// left as it was. Throws IoError when the file cannot be written.
+void write_atomically(const std::filesystem::path& path, const std::function<void(std::ostream&)>& body);
+
+}  // namespace svkit

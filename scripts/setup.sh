@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs svkit's build and test dependencies from Debian 12 (apt-get,
+# non-interactive) and builds svkit in Release into build/.
+# Usage: scripts/setup.sh [extra cmake arguments]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PACKAGES=(
+  build-essential cmake git pkg-config
+  libcgal-dev libeigen3-dev libboost-dev libgmp-dev libmpfr-dev
+  libopenmesh-dev libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev
+  libnanoflann-dev liblzf-dev libpcap-dev nlohmann-json3-dev libcli11-dev
+  python3 python3-meshio python3-numpy
+)
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -q
+  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+JOBS="${SVKIT_JOBS:-$(nproc)}"
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release "$@"
+cmake --build build -j "$JOBS"

@@ -1,0 +1,22 @@
+# Every src/*.cpp is part of the library. CGAL and OpenMesh stay in here.
+file(GLOB SVKIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+# Shared, so an installed svkit carries its private dependencies (CGAL, OpenMesh,
+# TBB, LZF) itself and consumers only see Eigen.
+add_library(svkit SHARED ${SVKIT_SOURCES})
+add_library(svkit::svkit ALIAS svkit)
+target_compile_features(svkit PUBLIC cxx_std_20)
+target_compile_options(svkit PRIVATE ${SVKIT_WARNINGS})
+target_include_directories(svkit PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(svkit
+  PUBLIC Eigen3::Eigen
+  PRIVATE $<BUILD_INTERFACE:CGAL::CGAL> $<BUILD_INTERFACE:OpenMeshCore>
+          $<BUILD_INTERFACE:TBB::tbb> $<BUILD_INTERFACE:liblzf::liblzf> Threads::Threads)
+# CGAL: exact predicates with GMP/MPFR; no CGAL header in include/svkit.
+target_compile_definitions(svkit PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
+set_target_properties(svkit PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME svkit)
+install(TARGETS svkit EXPORT svkitTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,121 @@
+// Outlier filters over the shared NeighborIndex. Per-point work runs in
+// parallel with each worker writing its own slots; the statistics are summed
+// sequentially in index order, so results are identical for any thread count.
+#include "svkit/outliers.h"
+
+#include <cmath>
+#include <sstream>
+#include <string>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "svkit/error.h"
+#include "svkit/neighbors.h"
+
+namespace svkit {
+namespace {
+
+constexpr std::size_t kGrain = 512;
+
+std::string to_str(double v) {
+  std::ostringstream s;
+  s.precision(17);
+  s << v;
+  return s.str();
+}
+
+FilterResult split(const std::vector<char>& keep) {
+  FilterResult r;
+  for (std::size_t i = 0; i < keep.size(); ++i) (keep[i] ? r.kept : r.removed).push_back(static_cast<std::uint32_t>(i));
+  return r;
+}
+
+}  // namespace
+
+void StatisticalOutlierParams::validate() const {
+  if (k < 1) throw InvalidArgument("statistical outliers: k must be >= 1, got " + std::to_string(k));
+  if (!(std_mul >= 0.0) || !std::isfinite(std_mul))
+    throw InvalidArgument("statistical outliers: std_mul must be finite and >= 0, got " + to_str(std_mul));
+}
+
+void RadiusOutlierParams::validate() const {
+  if (!(radius > 0.0) || !std::isfinite(radius))
+    throw InvalidArgument("radius outliers: radius must be finite and > 0, got " + to_str(radius));
+  if (min_neighbors < 1)
+    throw InvalidArgument("radius outliers: min_neighbors must be >= 1, got " + std::to_string(min_neighbors));
+}
+
+FilterResult remove_statistical_outliers(std::span<const Eigen::Vector3d> points,
+                                         const StatisticalOutlierParams& params) {
+  params.validate();
+  return remove_statistical_outliers(NeighborIndex(points), params);
+}
+
+FilterResult remove_statistical_outliers(const NeighborIndex& index, const StatisticalOutlierParams& params) {
+  params.validate();
+  const std::size_t n = index.size();
+  const auto pts = index.points();
+  // Mean distance of each point to its k nearest other points.
+  std::vector<double> mean_dist(n, 0.0);
+  const auto k = static_cast<std::size_t>(params.k);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
+    std::vector<std::uint32_t> idx;
+    std::vector<double> d2;
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      index.knn(pts[i], k + 1, idx, d2);
+      // Drop the point itself; a duplicate with a lower index may precede it,
+      // and when it is not among the results at all, drop the farthest.
+      std::size_t skip = idx.size() - 1;
+      for (std::size_t j = 0; j < idx.size(); ++j)
+        if (idx[j] == i) {
+          skip = j;
+          break;
+        }
+      double sum = 0.0;
+      std::size_t used = 0;
+      for (std::size_t j = 0; j < idx.size() && used < k; ++j) {
+        if (j == skip) continue;
+        sum += std::sqrt(d2[j]);
+        ++used;
+      }
+      mean_dist[i] = used ? sum / static_cast<double>(used) : 0.0;
+    }
+  });
+  std::vector<char> keep(n, 1);
+  if (n >= 2) {
+    double sum = 0.0;
+    for (const double d : mean_dist) sum += d;
+    const double mean = sum / static_cast<double>(n);
+    double sq = 0.0;
+    for (const double d : mean_dist) sq += (d - mean) * (d - mean);
+    const double stddev = std::sqrt(sq / static_cast<double>(n - 1));  // sample standard deviation
+    const double threshold = mean + params.std_mul * stddev;
+    for (std::size_t i = 0; i < n; ++i) keep[i] = mean_dist[i] <= threshold;
+  }
+  return split(keep);
+}
+
+FilterResult remove_radius_outliers(std::span<const Eigen::Vector3d> points, const RadiusOutlierParams& params) {
+  params.validate();
+  return remove_radius_outliers(NeighborIndex(points), params);
+}
+
+FilterResult remove_radius_outliers(const NeighborIndex& index, const RadiusOutlierParams& params) {
+  params.validate();
+  const std::size_t n = index.size();
+  const auto pts = index.points();
+  std::vector<char> keep(n, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
+    std::vector<std::uint32_t> idx;
+    std::vector<double> d2;
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      index.radius(pts[i], params.radius, idx, d2);
+      // idx contains i itself (distance 0 <= radius).
+      keep[i] = idx.size() >= static_cast<std::size_t>(params.min_neighbors) + 1;
+    }
+  });
+  return split(keep);
+}
+
+}  // namespace svkit

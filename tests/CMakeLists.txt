@@ -1,0 +1,31 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Shared test helpers (temp folders, synthetic clouds).
+add_library(svkit_test_support STATIC test_support.cpp)
+target_link_libraries(svkit_test_support PUBLIC svkit::svkit GTest::gtest)
+target_compile_definitions(svkit_test_support PUBLIC
+  SVKIT_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  SVKIT_CLI="$<TARGET_FILE:svkit_cli>"
+  SVKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# One executable per tests/<stage>_test.cpp.
+file(GLOB SVKIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src ${SVKIT_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_compile_options(${name} PRIVATE ${SVKIT_WARNINGS})
+  target_link_libraries(${name} PRIVATE svkit_test_support GTest::gtest_main)
+  add_dependencies(${name} svkit_cli)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endforeach()
+
+# Files svkit writes, read back by a reader that is not ours (Debian's meshio).
+add_test(NAME meshio_reads_svkit_files
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/meshio_roundtrip.py $<TARGET_FILE:svkit_cli> ${PROJECT_SOURCE_DIR}/data)
+
+# Installed package consumed by a separate project.
+add_test(NAME installed_package_consumer
+  COMMAND ${CMAKE_COMMAND} -DSVKIT_SOURCE=${PROJECT_SOURCE_DIR} -DSVKIT_BUILD=${PROJECT_BINARY_DIR}
+          -DWORK=${PROJECT_BINARY_DIR}/consumer_test -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+set_tests_properties(installed_package_consumer PROPERTIES TIMEOUT 900)

@@ -1,0 +1,37 @@
+#pragma once
+// Helpers for svkit tests: unique temporary folders, data paths, running the CLI.
+#include <filesystem>
+#include <string>
+
+namespace svkit::test {
+
+/// A fresh folder under the system temp dir, removed when the object dies.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
+  [[nodiscard]] std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+/// data/<relative>
+[[nodiscard]] std::filesystem::path data_path(const std::string& relative);
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string out;  ///< stdout
+  std::string err;  ///< stderr
+};
+
+/// Runs the svkit CLI with `args` (a shell-quoted string) and captures output.
+[[nodiscard]] CommandResult run_svkit(const std::string& args);
+
+/// Whole file as a string (binary).
+[[nodiscard]] std::string read_file(const std::filesystem::path& path);
+
+}  // namespace svkit::test
