@@ -14,6 +14,7 @@ PointCloud read_bin(const std::filesystem::path& path, bool nuscenes, FileInfo* 
   const MappedFile file(path);
   const std::string_view s = file.bytes();
   const std::size_t stride = nuscenes ? 20 : 16;
+  if (s.empty()) throw_format(path, "empty file");
   if (s.size() % stride != 0)
     throw_format(path, std::string(nuscenes ? "nuScenes" : "KITTI") + " .bin size " + std::to_string(s.size()) +
                            " bytes is not a multiple of " + std::to_string(stride) + " (" +

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <ostream>
 #include <string>
 
@@ -336,16 +337,17 @@ PointCloud read_pcd(const std::filesystem::path& path, FileInfo* info) {
     if (static_cast<std::uint64_t>(unpacked) > static_cast<std::uint64_t>(packed) * 90 + 64)
       throw_format(path, "binary_compressed: " + std::to_string(packed) + " compressed bytes cannot hold " +
                              std::to_string(unpacked) + " bytes of LZF data");
-    std::vector<char> buf(unpacked);
+    // Not zero-initialised: LZF writes every byte or the read fails.
+    const std::unique_ptr<char[]> buf(new char[std::max<std::size_t>(unpacked, 1)]);
     if (unpacked > 0) {
-      const unsigned got = lzf_decompress(data + 8, packed, buf.data(), unpacked);
+      const unsigned got = lzf_decompress(data + 8, packed, buf.get(), unpacked);
       if (got != unpacked)
         throw_format(path, "binary_compressed: LZF block of " + std::to_string(packed) + " bytes at byte " +
                                std::to_string(h.data_offset + 8) + " does not decompress to the " +
                                std::to_string(unpacked) + " bytes announced (corrupt data; got " +
                                std::to_string(got) + ")");
     }
-    fill_cloud(make_columns(path, h, buf.data(), n, true), n, cloud);
+    fill_cloud(make_columns(path, h, buf.get(), n, true), n, cloud);
   } else if (h.data == "ascii") {
     const std::vector<char> rec = ascii_records(path, h, s, count_lines(s, h.data_offset));
     fill_cloud(make_columns(path, h, rec.data(), n, false), n, cloud);
@@ -362,8 +364,8 @@ PointCloud read_pcd(const std::filesystem::path& path, FileInfo* info) {
     info->fields.clear();
     for (const PcdField& f : h.fields) info->fields.push_back(f.name);
     info->stored_points = n;
-    info->width = static_cast<std::uint32_t>(h.width);
-    info->height = static_cast<std::uint32_t>(h.height);
+    info->width = cloud.width;  // 0 x 0 for unorganised files (HEIGHT 1)
+    info->height = cloud.height;
   }
   return cloud;
 }

@@ -135,6 +135,7 @@ PointCloud read_xyz(const std::filesystem::path& path, FileInfo* info) {
   };
   if (!where(Col::X) || !where(Col::Y) || !where(Col::Z))
     throw_format(path, "the column line names no x, y and z columns");
+  if (cols == 0) cols = map.size();  // a column line and no data: no points
   const std::size_t n = values.size() / cols;
   const char* base = reinterpret_cast<const char*>(values.data());
   const char* base_f = reinterpret_cast<const char*>(values_f.data());

@@ -384,14 +384,24 @@ RenderCamera default_camera(const BoundingBox& box, const RenderParams& params) 
     return cam;
   }
   cam.target = 0.5 * (box.min + box.max);
-  const double radius = std::max(0.5 * (box.max - box.min).norm(), 1e-9);
   constexpr double kElevationDeg = 50.0, kAzimuthDeg = -120.0;  // from the south-west, looking down
   const double el = kElevationDeg * kDegToRad, az = kAzimuthDeg * kDegToRad;
   const Eigen::Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
-  // The bounding sphere fits the vertical field of view (the horizontal one is wider for wide images).
-  const double fov = params.fov_deg * kDegToRad;
-  const double aspect_fit = std::min(1.0, double(params.width) / double(params.height));
-  const double dist = 1.05 * radius / std::sin(0.5 * fov * aspect_fit);
+  // Camera basis as render_mesh builds it (forward = -dir).
+  Eigen::Vector3d up = params.up.norm() > 0 ? params.up.normalized() : Eigen::Vector3d::UnitZ();
+  if (dir.cross(up).norm() < 1e-9) up = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d right = (-dir).cross(up).normalized(), cam_up = right.cross(-dir);
+  // The nearest distance at which all eight corners of the box fit both fields of view.
+  const double tan_v = std::tan(0.5 * params.fov_deg * kDegToRad);
+  const double tan_h = tan_v * double(params.width) / double(params.height);
+  double dist = 1e-9;
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3d corner((k & 1) ? box.max.x() : box.min.x(), (k & 2) ? box.max.y() : box.min.y(),
+                                 (k & 4) ? box.max.z() : box.min.z());
+    const Eigen::Vector3d c = corner - cam.target;
+    dist = std::max({dist, c.dot(dir) + std::abs(c.dot(right)) / tan_h, c.dot(dir) + std::abs(c.dot(cam_up)) / tan_v});
+  }
+  dist *= 1.08;  // margin
   cam.eye = cam.target + dir * dist;
   return cam;
 }

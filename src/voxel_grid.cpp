@@ -1,9 +1,11 @@
 // Voxel grid: integer voxel coordinates relative to the cloud's minimum
-// corner, a dense linear cell number (z slowest, x fastest) that orders like
-// the public 64-bit key, an LSD radix sort of (cell, point index) pairs, and
-// one pass over the sorted runs for counts, centroids and the point map.
-// Deterministic: the sort key includes the point index, so the result never
-// depends on the thread count, and the output order is ascending key.
+// corner and a dense linear cell number (z slowest, x fastest, so it orders
+// like the public 64-bit key); one pass through a hash table of occupied
+// cells that accumulates member sums in input order; then a radix sort of the
+// distinct cells only (far fewer than the points) gives ascending-key order.
+// Sorting (cell, point) pairs of all points instead was measured slower on the
+// 69k HDL-32E frame (doc/benchmarks.md). Deterministic: sums are taken in
+// input order whatever the thread count, and the output order is by key.
 #include "svkit/voxel_grid.h"
 
 #include <algorithm>
@@ -25,7 +27,12 @@ namespace {
 
 constexpr int kAxisBits = 21;
 constexpr std::int64_t kAxisCells = std::int64_t{1} << kAxisBits;  // cells per axis
-constexpr std::size_t kGrain = 8192;                                // points per parallel task
+constexpr std::size_t kGrain = 16384;                               // points per parallel task
+// Below this many points the passes run sequentially: measured on the 69k
+// HDL-32E frame, fusing the key computation into the accumulation pass beats
+// a parallel key pass (fewer passes and allocations). Either way the result
+// is the same, bit for bit.
+constexpr std::size_t kParallelPoints = std::size_t{1} << 18;
 
 struct Box {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -34,20 +41,26 @@ struct Box {
 };
 
 Box bounds(std::span<const Eigen::Vector3d> points) {
-  return tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, points.size(), kGrain), Box{},
-      [&](const tbb::blocked_range<std::size_t>& r, Box b) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const Eigen::Vector3d& p = points[i];
-          if (!p.allFinite()) {
-            b.first_bad = std::min(b.first_bad, i);
-            continue;
-          }
-          b.lo = b.lo.cwiseMin(p);
-          b.hi = b.hi.cwiseMax(p);
+  auto scan = [&](const tbb::blocked_range<std::size_t>& r, Box b) {
+    bool finite = true;  // NaN and Inf survive the sum x + y + z
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const Eigen::Vector3d& p = points[i];
+      finite &= std::isfinite(p.x() + p.y() + p.z());
+      b.lo = b.lo.cwiseMin(p);
+      b.hi = b.hi.cwiseMax(p);
+    }
+    if (!finite) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i)
+        if (!points[i].allFinite()) {
+          b.first_bad = std::min(b.first_bad, i);
+          break;
         }
-        return b;
-      },
+    }
+    return b;
+  };
+  if (points.size() < kParallelPoints) return scan({0, points.size()}, Box{});
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, points.size(), kGrain), Box{}, scan,
       [](Box a, const Box& b) {
         a.lo = a.lo.cwiseMin(b.lo);
         a.hi = a.hi.cwiseMax(b.hi);
@@ -88,6 +101,85 @@ void radix_sort(std::vector<std::uint64_t>& v, int shift, int bits) {
     v.swap(tmp);
   }
 }
+
+// Running sum and count of an occupied cell's members.
+struct Acc {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  std::uint32_t count = 0;
+};
+
+// Hash-table entries, cell number -> slot in the accumulator list. Grids of
+// up to 2^32 cells pack both into one word (half the memory, which matters:
+// the table is probed once per point).
+struct PackedEntry {
+  std::uint64_t bits = ~std::uint64_t{0};  // cell << 32 | slot; all ones = empty (slot < 2^32 - 1)
+  [[nodiscard]] bool empty() const { return bits == ~std::uint64_t{0}; }
+  [[nodiscard]] std::uint64_t cell() const { return bits >> 32; }
+  [[nodiscard]] std::uint32_t slot() const { return static_cast<std::uint32_t>(bits); }
+  static PackedEntry make(std::uint64_t cell, std::uint32_t slot) { return {cell << 32 | slot}; }
+};
+struct WideEntry {
+  std::uint64_t c = 0;
+  std::uint32_t s = std::numeric_limits<std::uint32_t>::max();
+  [[nodiscard]] bool empty() const { return s == std::numeric_limits<std::uint32_t>::max(); }
+  [[nodiscard]] std::uint64_t cell() const { return c; }
+  [[nodiscard]] std::uint32_t slot() const { return s; }
+  static WideEntry make(std::uint64_t cell, std::uint32_t slot) { return {cell, slot}; }
+};
+
+// Open addressing with linear probing, kept at most a quarter full (probe
+// chains of ~1.1 entries; at half load the HDL-32E frame took 1.4 and
+// measurably longer).
+template <class Entry>
+class CellTable {
+ public:
+  explicit CellTable(std::size_t points) {
+    std::size_t cap = 4096;
+    while (cap < points / 2 && cap < (std::size_t{1} << 20)) cap <<= 1;  // room for ~n/8 cells before growing
+    resize(cap);
+  }
+
+  // The slot of `cell`; a new cell gets the next slot and a fresh accumulator.
+  [[gnu::always_inline]] std::uint32_t slot(std::uint64_t cell, std::vector<Acc>& acc) {
+    std::size_t at = home(cell);
+    for (;;) {
+      const Entry e = table_[at];
+      if (e.empty()) break;
+      if (e.cell() == cell) return e.slot();
+      at = (at + 1) & mask_;
+    }
+    const auto s = static_cast<std::uint32_t>(acc.size());
+    table_[at] = Entry::make(cell, s);
+    acc.emplace_back();
+    if (acc.size() * 4 > table_.size()) grow();
+    return s;
+  }
+
+  [[nodiscard]] const std::vector<Entry>& entries() const { return table_; }
+
+ private:
+  [[nodiscard]] std::size_t home(std::uint64_t cell) const {
+    return static_cast<std::size_t>((cell * 0x9E3779B97F4A7C15ull) >> shift_);
+  }
+  void resize(std::size_t cap) {
+    table_.assign(cap, Entry{});
+    mask_ = cap - 1;
+    shift_ = 64 - std::bit_width(mask_);
+  }
+  [[gnu::noinline]] void grow() {
+    std::vector<Entry> old = std::move(table_);
+    resize(old.size() * 2);
+    for (const Entry& e : old) {
+      if (e.empty()) continue;
+      std::size_t at = home(e.cell());
+      while (!table_[at].empty()) at = (at + 1) & mask_;
+      table_[at] = e;
+    }
+  }
+  std::vector<Entry> table_;
+  std::size_t mask_ = 0;
+  int shift_ = 64;
+};
 
 }  // namespace
 
@@ -135,65 +227,91 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
   const int cell_bits = std::bit_width(total - 1);
 
   // Dense cell number per point; z slowest, x fastest, like the public key.
+  // (p - origin) / s >= 0, so truncation is floor (and a single instruction).
   auto cell_of = [&](const Eigen::Vector3d& p) {
     std::array<std::uint64_t, 3> c{};
     for (int a = 0; a < 3; ++a) {
-      const auto v = static_cast<std::int64_t>(std::floor((p[a] - origin[a]) / s));
-      c[a] = static_cast<std::uint64_t>(std::clamp<std::int64_t>(v, 0, cells[a] - 1));
+      const auto v = static_cast<std::int64_t>((p[a] - origin[a]) / s);
+      c[a] = static_cast<std::uint64_t>(std::min<std::int64_t>(v, cells[a] - 1));
     }
     return c[0] + nx * (c[1] + ny * c[2]);
   };
 
-  // Sorted (cell, point) pairs. Fast path: both packed in one 64-bit word.
-  std::vector<std::uint64_t> packed;
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs;
-  const bool pack = cell_bits <= 32;
-  if (pack) {
-    packed.resize(n);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t i = r.begin(); i != r.end(); ++i) packed[i] = (cell_of(points[i]) << 32) | i;
-    });
-    radix_sort(packed, 32, cell_bits);
-  } else {
-    pairs.resize(n);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t i = r.begin(); i != r.end(); ++i)
-        pairs[i] = {cell_of(points[i]), static_cast<std::uint32_t>(i)};
-    });
-    std::sort(pairs.begin(), pairs.end());
-  }
-  auto cell_at = [&](std::size_t j) { return pack ? packed[j] >> 32 : pairs[j].first; };
-  auto point_at = [&](std::size_t j) {
-    return pack ? static_cast<std::uint32_t>(packed[j] & 0xffffffffu) : pairs[j].second;
+  // Occupied cells in order of first appearance, with their member sums
+  // accumulated in input order; afterwards only the distinct cells are sorted
+  // (radix on the cell number), giving each slot its rank = voxel index.
+  std::vector<Acc> acc;
+  acc.reserve(std::min<std::size_t>(n, 1u << 16));
+  std::vector<std::uint32_t>& slot_of = out.point_to_voxel;  // first the slot, later the voxel
+  slot_of.resize(n);
+  std::vector<std::uint64_t> slot_cell;  // cell number per slot
+  auto run = [&](auto table, auto&& cell_at) {
+    std::uint64_t last_cell = ~std::uint64_t{0};
+    std::uint32_t last = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint64_t c = cell_at(i);
+      if (c != last_cell) {  // consecutive points often share a cell
+        last_cell = c;
+        last = table.slot(c, acc);
+      }
+      slot_of[i] = last;
+      acc[last].sum += points[i] - origin;
+      ++acc[last].count;
+    }
+    slot_cell.resize(acc.size());
+    for (const auto& e : table.entries())
+      if (!e.empty()) slot_cell[e.slot()] = e.cell();
   };
+  auto run_with = [&](auto&& cell_at) {
+    if (cell_bits <= 32) {
+      run(CellTable<PackedEntry>(n), cell_at);
+    } else {
+      run(CellTable<WideEntry>(n), cell_at);
+    }
+  };
+  if (n < kParallelPoints) {
+    run_with([&](std::size_t i) { return cell_of(points[i]); });
+  } else {
+    std::vector<std::uint64_t> cell(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) cell[i] = cell_of(points[i]);
+    });
+    run_with([&](std::size_t i) { return cell[i]; });
+  }
 
-  std::size_t voxels = 1;
-  for (std::size_t j = 1; j < n; ++j) voxels += cell_at(j) != cell_at(j - 1);
+  const std::size_t voxels = acc.size();
+  std::vector<std::uint32_t> by_key(voxels);  // voxel index -> slot
+  if (cell_bits <= 32) {
+    std::vector<std::uint64_t> order(voxels);  // cell << 32 | slot
+    for (std::size_t k = 0; k < voxels; ++k) order[k] = slot_cell[k] << 32 | k;
+    radix_sort(order, 32, cell_bits);
+    for (std::size_t v = 0; v < voxels; ++v) by_key[v] = static_cast<std::uint32_t>(order[v]);
+  } else {
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> order(voxels);
+    for (std::size_t k = 0; k < voxels; ++k) order[k] = {slot_cell[k], static_cast<std::uint32_t>(k)};
+    std::sort(order.begin(), order.end());
+    for (std::size_t v = 0; v < voxels; ++v) by_key[v] = order[v].second;
+  }
+
   out.origin = origin;
   out.centroids.resize(voxels);
   out.coords.resize(voxels);
   out.keys.resize(voxels);
   out.counts.resize(voxels);
-  out.point_to_voxel.resize(n);
-
-  std::size_t j = 0;
+  std::vector<std::uint32_t> rank(voxels);  // slot -> voxel index
   for (std::size_t v = 0; v < voxels; ++v) {
-    const std::uint64_t cell = cell_at(j);
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    std::uint32_t count = 0;
-    for (; j < n && cell_at(j) == cell; ++j, ++count) {
-      const std::uint32_t i = point_at(j);
-      sum += points[i] - origin;
-      out.point_to_voxel[i] = static_cast<std::uint32_t>(v);
-    }
-    out.centroids[v] = origin + sum / static_cast<double>(count);
-    out.counts[v] = count;
-    const std::uint64_t x = cell % nx;
-    const std::uint64_t y = (cell / nx) % ny;
-    const std::uint64_t z = cell / nx / ny;
+    const std::uint32_t k = by_key[v];
+    rank[k] = static_cast<std::uint32_t>(v);
+    const std::uint64_t c = slot_cell[k];
+    out.centroids[v] = origin + acc[k].sum / static_cast<double>(acc[k].count);
+    out.counts[v] = acc[k].count;
+    const std::uint64_t x = c % nx;
+    const std::uint64_t y = (c / nx) % ny;
+    const std::uint64_t z = c / nx / ny;
     out.coords[v] = Eigen::Vector3i(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z));
     out.keys[v] = x | (y << kAxisBits) | (z << (2 * kAxisBits));
   }
+  for (auto& v : slot_of) v = rank[v];
   return out;
 }
 

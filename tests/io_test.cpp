@@ -536,6 +536,39 @@ TEST(ReadSpeed, BinaryAndCompressedPcd) {
 #endif
 }
 
+// ---- every writer, any scale -----------------------------------------------------
+
+TEST(AllFormats, RoundTripIsExactAtScales1e8AndMinus8) {
+  // Rescaled (not float-exact) positions: every format that stores doubles
+  // must give them back bit-exact; the float-only KITTI format to float32.
+  TempDir tmp;
+  for (const double scale : {1e8, 1e-8, 1.0}) {
+    PointCloud c = make_cloud(50, 0.0, false);
+    for (auto& p : c.positions) p *= scale * 1.0000001;
+    for (const char* name : {"a.pcd", "a.ply", "a.xyz", "a.off", "a.obj"}) {
+      for (const Encoding e : {Encoding::Binary, Encoding::Ascii, Encoding::BinaryCompressed}) {
+        write_point_cloud(tmp / name, c, {.format = FileFormat::Auto, .encoding = e});
+        const PointCloud r = read_point_cloud(tmp / name);
+        expect_same_points(c, r);
+      }
+    }
+    write_point_cloud(tmp / "a.bin", c);
+    const PointCloud k = read_point_cloud(tmp / "a.bin");
+    ASSERT_EQ(k.size(), c.size());
+    for (std::size_t i = 0; i < c.size(); ++i)
+      EXPECT_EQ(k.positions[i], c.positions[i].cast<float>().cast<double>());
+  }
+}
+
+TEST(ToFileOrder, SpreadsValuesToFilePositions) {
+  const PointCloud c = read_point_cloud(data_path("tabletop/test34.pcd"));
+  const std::vector<std::int32_t> out = to_file_order<std::int32_t>(c, c.labels, 0);
+  ASSERT_EQ(out.size(), 307200u);
+  std::size_t nonzero = 0;
+  for (const std::int32_t l : out) nonzero += l != 0;
+  EXPECT_EQ(nonzero, c.size());  // label 0 marks the NaN points of the file
+}
+
 // ---- atomic writes --------------------------------------------------------------
 
 TEST(WriteAtomically, ExistingFileSurvivesAThrowingBody) {

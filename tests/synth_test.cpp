@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "svkit/error.h"
+#include "svkit/io.h"
 #include "svkit/parallel.h"
 #include "test_support.h"
 
@@ -375,6 +376,49 @@ TEST(SynthLabels, MalformedLineNamesTheLine) {
   } catch (const FormatError& e) {
     EXPECT_NE(std::string(e.what()).find(":2:"), std::string::npos) << e.what();
   }
+}
+
+TEST(SynthCli, WritesTheCloudAndOneLabelPerPoint) {
+  test::TempDir tmp;
+  const auto r = test::run_svkit("synth lidar --seed 4 -o '" + (tmp / "scan.bin").string() + "' --labels '" +
+                                 (tmp / "gt.txt").string() + "' --report '" + (tmp / "r.json").string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const PointCloud bin = read_point_cloud(tmp / "scan.bin");
+  const SynthLabels labels = read_synth_labels(tmp / "gt.txt");
+  SynthSceneParams sp;
+  sp.seed = 4;
+  SynthLidarParams lp;
+  lp.seed = 4;
+  const auto f = synth_lidar_frame(sp, lp);
+  ASSERT_EQ(bin.size(), f.cloud.size());
+  ASSERT_EQ(labels.object, f.cloud.labels);
+  for (std::size_t i = 0; i < bin.size(); i += 101) {
+    // KITTI stores float32 coordinates.
+    EXPECT_NEAR((bin.positions[i] - f.cloud.positions[i]).norm(), 0.0, 1e-5 * f.cloud.positions[i].norm());
+  }
+  EXPECT_NE(test::read_file(tmp / "r.json").find("\"points\": " + std::to_string(f.cloud.size())), std::string::npos);
+
+  // PCD keeps ring and label; the same seed gives the same bytes.
+  ASSERT_EQ(test::run_svkit("synth lidar --seed 4 --quiet -o '" + (tmp / "a.pcd").string() + "'").exit_code, 0);
+  ASSERT_EQ(test::run_svkit("synth lidar --seed 4 --quiet --threads 1 -o '" + (tmp / "b.pcd").string() + "'").exit_code, 0);
+  EXPECT_EQ(test::read_file(tmp / "a.pcd"), test::read_file(tmp / "b.pcd"));
+  const PointCloud pcd = read_point_cloud(tmp / "a.pcd");
+  ASSERT_TRUE(pcd.has_ring());
+  EXPECT_EQ(pcd.ring, f.cloud.ring);
+}
+
+TEST(SynthCli, FlatSceneAndBadOptions) {
+  test::TempDir tmp;
+  const auto r = test::run_svkit("synth lidar --scene flat --noise 0 --quiet -o '" + (tmp / "flat.pcd").string() +
+                                 "' --labels '" + (tmp / "gt.txt").string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto labels = read_synth_labels(tmp / "gt.txt");
+  EXPECT_EQ(labels.object.size(), 23u * 2170u);
+  for (auto c : labels.cls) ASSERT_EQ(c, SynthClass::Ground);
+  EXPECT_EQ(test::run_svkit("synth lidar --scene forest -o '" + (tmp / "x.bin").string() + "'").exit_code, 1);
+  EXPECT_EQ(test::run_svkit("synth lidar --noise -1 -o '" + (tmp / "x.bin").string() + "'").exit_code, 1);
+  EXPECT_EQ(test::run_svkit("synth lidar -o '" + (tmp / "x.unknown").string() + "'").exit_code, 1);
+  EXPECT_FALSE(std::filesystem::exists(tmp / "x.bin"));
 }
 
 }  // namespace

@@ -2,11 +2,13 @@
 #include "svkit/topology.h"
 
 #include <cmath>
+#include <fstream>
 #include <numbers>
 
 #include <gtest/gtest.h>
 
 #include "svkit/error.h"
+#include "test_support.h"
 
 namespace svkit {
 namespace {
@@ -291,6 +293,29 @@ TEST(MeshTopology, OutOfRangeIndexThrows) {
   TriangleMesh m = tetrahedron();
   m.faces.push_back(Face{0, 1, 4});
   EXPECT_THROW((void)mesh_topology(m), InvalidArgument);
+}
+
+TEST(StatsCli, PrintsTheFiguresOfAnOffMesh) {
+  test::TempDir tmp;
+  {
+    // Tetrahedron plus a triangle touching it at vertex 0 only.
+    std::ofstream off(tmp / "m.off");
+    off << "OFF\n6 5 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n-1 -1 0\n-1 0 -1\n"
+        << "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n3 0 4 5\n";
+  }
+  const auto j = test::run_svkit("stats '" + (tmp / "m.off").string() + "' --json");
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  EXPECT_NE(j.out.find("\"euler_characteristic\": 3"), std::string::npos) << j.out;  // sphere (2) + disk (1)
+  EXPECT_NE(j.out.find("\"connected_components\": 2"), std::string::npos) << j.out;
+  EXPECT_NE(j.out.find("\"nonmanifold_vertices\": 1"), std::string::npos) << j.out;
+  EXPECT_NE(j.out.find("\"boundary_loops\": 1"), std::string::npos) << j.out;
+  EXPECT_NE(j.out.find("\"clean_manifold\": false"), std::string::npos) << j.out;
+  const auto h = test::run_svkit("stats '" + (tmp / "m.off").string() + "'");
+  ASSERT_EQ(h.exit_code, 0) << h.err;
+  EXPECT_NE(h.out.find("euler characteristic  3"), std::string::npos) << h.out;
+  EXPECT_NE(h.out.find("faces                 5"), std::string::npos) << h.out;
+  const auto missing = test::run_svkit("stats '" + (tmp / "none.off").string() + "'");
+  EXPECT_EQ(missing.exit_code, 2);
 }
 
 }  // namespace

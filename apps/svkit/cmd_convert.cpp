@@ -38,8 +38,10 @@ void run_convert(const ConvertOptions& o) {
   }
   write_point_cloud(o.output, cloud, wopt);
   if (!o.common.quiet) {
-    std::cout << "wrote " << cloud.size() << " points to " << o.output << " (" << to_string(out_format) << ", "
-              << o.common.encoding << ")\n";
+    // The encoding only means something for PCD and PLY.
+    const bool encoded = out_format == FileFormat::Pcd || out_format == FileFormat::Ply;
+    std::cout << "wrote " << cloud.size() << " points to " << o.output << " (" << to_string(out_format)
+              << (encoded ? ", " + o.common.encoding : std::string()) << ")\n";
   }
 }
 

@@ -1,8 +1,346 @@
-// svkit mesh: not registered yet (the command is being written).
+// svkit mesh INPUT... -o OUT: sparse LiDAR frame(s) -> variable-scale
+// supervoxels -> dual Delaunay surface mesh with sharp supervoxels
+// (reconstruct_lidar_frame, lidar_mesh.h). One input file: OUT is the mesh
+// file. Several inputs or a folder: OUT is a folder with one mesh per input
+// (named after the input's stem), frames processed in parallel.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cli_common.h"
 #include "commands.h"
+#include "svkit/error.h"
+#include "svkit/io.h"
+#include "svkit/lidar_mesh.h"
+#include "svkit/metrics.h"
+#include "svkit/parallel.h"
 
 namespace svkit::cli {
+namespace {
 
-void add_mesh_command(CLI::App& /*app*/) {}
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+struct MeshOptions {
+  CommonOptions common;
+  std::vector<std::string> inputs;
+  std::string output;
+  std::string report;
+  std::string supervoxels;
+  std::string sensor = "0,0,0";
+  std::string projection = "spherical";
+  LidarMeshParams params;
+};
+
+// "x.pcd.bin" -> "x", "x.pcd" -> "x".
+std::string frame_stem(const fs::path& p) {
+  std::string name = p.filename().string();
+  for (const char* ext : {".pcd.bin"})
+    if (name.size() > std::string(ext).size() && name.ends_with(ext)) return name.substr(0, name.size() - std::string(ext).size());
+  return p.stem().string();
+}
+
+bool is_cloud_file(const fs::path& p) {
+  try {
+    const FileFormat f = format_from_path(p);
+    return f != FileFormat::Off && f != FileFormat::Obj;
+  } catch (const InvalidArgument&) {
+    return false;
+  }
+}
+
+// Inputs expanded: folders give their point-cloud files (sorted by name).
+std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs, bool& batch) {
+  std::vector<fs::path> out;
+  batch = inputs.size() > 1;
+  for (const auto& in : inputs) {
+    const fs::path p(in);
+    std::error_code ec;
+    if (fs::is_directory(p, ec)) {
+      batch = true;
+      std::vector<fs::path> found;
+      for (const auto& e : fs::directory_iterator(p))
+        if (e.is_regular_file() && is_cloud_file(e.path())) found.push_back(e.path());
+      std::sort(found.begin(), found.end());
+      if (found.empty()) throw IoError("mesh: folder " + in + " holds no point-cloud file");
+      out.insert(out.end(), found.begin(), found.end());
+    } else {
+      if (!fs::exists(p, ec)) throw IoError("mesh: input " + in + " does not exist");
+      out.push_back(p);
+    }
+  }
+  return out;
+}
+
+Json frame_report(const LidarMeshResult& r, const MeshCoverage* coverage, const CoverageParams& cp) {
+  Json j;
+  j["points"] = r.points;
+  j["invalid_points"] = r.invalid_points;
+  j["voxels"] = r.voxels;
+  j["seeds"] = r.seeds;
+  j["supervoxels"] = r.supervoxels_count;
+  j["sharp_supervoxels"] = r.sharp_supervoxels;
+  j["isolated_supervoxels"] = r.isolated_supervoxels;
+  j["isolated_share"] = r.supervoxels_count ? double(r.isolated_supervoxels) / double(r.supervoxels_count) : 0.0;
+  j["unassigned_voxels"] = r.unassigned_voxels;
+  j["vertices"] = r.vertices;
+  j["referenced_vertices"] = r.referenced_vertices;
+  j["edges"] = r.edges;
+  j["faces"] = r.faces;
+  j["boundary_edges"] = r.boundary_edges;
+  j["nonmanifold_edges"] = r.nonmanifold_edges;
+  j["split_nonmanifold_vertices"] = r.triangulation.nonmanifold_vertices;
+  j["max_edge"] = r.max_edge;
+  j["faces_per_vertex"] = r.faces_per_vertex();
+  j["expansions"] = r.supervoxels.expansions;
+  j["adjacency"] = Json{{"touching_pairs", r.supervoxels.adjacency.touching_pairs},
+                        {"reliable_pairs", r.supervoxels.adjacency.reliable_pairs}};
+  const DualTriangulation& t = r.triangulation;
+  j["triangulation"] = Json{{"delaunay_faces", t.delaunay_faces},
+                            {"rejected_not_adjacent", t.rejected_not_adjacent},
+                            {"rejected_long_edge", t.rejected_long_edge},
+                            {"rejected_degenerate", t.rejected_degenerate},
+                            {"rejected_normal", t.rejected_normal},
+                            {"merged_centres", t.merged_centres},
+                            {"centres_at_sensor", t.centres_at_sensor}};
+  if (coverage) {
+    Json bands = Json::array();
+    for (const auto& b : coverage->bands)
+      bands.push_back(Json{{"range_min", b.range_min},
+                           {"range_max", b.range_max},
+                           {"points", b.points},
+                           {"covered", b.covered},
+                           {"share", b.share()}});
+    j["coverage"] = Json{{"tolerance", cp.threshold}, {"band_width", cp.band_width}, {"bands", bands}};
+  }
+  const LidarMeshTiming& tm = r.timing_ms;
+  j["timing_ms"] = Json{{"voxel", tm.voxel},
+                        {"normals", tm.normals},
+                        {"seeds", tm.seeds},
+                        {"clustering", tm.clustering},
+                        {"adjacency", tm.adjacency},
+                        {"triangulation", tm.triangulation},
+                        {"sharp", tm.sharp},
+                        {"pipeline", tm.pipeline}};
+  return j;
+}
+
+Json params_report(const LidarMeshParams& p) {
+  return Json{{"voxel", p.voxel_size},
+              {"normal_k", p.normal_k},
+              {"sensor", to_json(p.sensor)},
+              {"min_range", p.min_range},
+              {"seed", p.seed_size},
+              {"seed_min_fraction", p.seed_min_fraction},
+              {"seed_min_voxels", p.seed_min_voxels},
+              {"seed_levels", p.seed_levels},
+              {"seed_split_fill", p.seed_split_fill},
+              {"spatial_weight", p.spatial_weight},
+              {"normal_weight", p.normal_weight},
+              {"reach_factor", p.reach_factor},
+              {"k_initial", p.k_initial},
+              {"k_step", p.k_step},
+              {"k_max", p.k_max},
+              {"reliable_factor", p.reliable_factor},
+              {"projection", std::string(to_string(p.projection))},
+              {"max_edge", p.max_edge},
+              {"max_normal_deviation_deg", p.max_normal_deviation_deg},
+              {"sharp_threshold", p.sharp_threshold},
+              {"sharp_min_voxels", p.sharp_min_voxels}};
+}
+
+struct FrameJob {
+  fs::path input, mesh, labels;
+  Json report;
+};
+
+// One frame: read, reconstruct, write the mesh (and labels), fill the report.
+void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
+               bool want_report, const ProgressCallback& progress) {
+  const PointCloud cloud = read_point_cloud(job.input, ropt);
+  const LidarMeshResult r = reconstruct_lidar_frame(cloud, o.params, progress);
+  write_mesh(job.mesh, r.mesh, wopt);
+  if (!job.labels.empty()) {
+    // One line per point of the file: "supervoxel_id sharp" (-1 0 for
+    // invalid points and points in no supervoxel).
+    const std::vector<std::int32_t> ids =
+        to_file_order<std::int32_t>(cloud, std::span<const std::int32_t>(r.point_supervoxel), -1);
+    const std::vector<std::uint8_t> sharp =
+        to_file_order<std::uint8_t>(cloud, std::span<const std::uint8_t>(r.point_sharp), 0);
+    write_atomically(job.labels, [&](std::ostream& os) {
+      std::string buf;
+      buf.reserve(ids.size() * 8);
+      for (std::size_t i = 0; i < ids.size(); ++i) {
+        buf += std::to_string(ids[i]);
+        buf += ids[i] >= 0 && sharp[i] ? " 1\n" : " 0\n";
+      }
+      os << buf;
+    });
+  }
+  if (want_report) {
+    CoverageParams cp;
+    cp.sensor = o.params.sensor;
+    cp.threshold = 0.2;
+    cp.band_width = 5.0;
+    // No-returns (within min_range of the sensor) are not points of a surface.
+    std::vector<Eigen::Vector3d> valid;
+    valid.reserve(cloud.size());
+    const double min_sq = o.params.min_range * o.params.min_range;
+    for (const auto& p : cloud.positions)
+      if (p.allFinite() && (p - o.params.sensor).squaredNorm() >= min_sq) valid.push_back(p);
+    const MeshCoverage cov = mesh_coverage(r.mesh, valid, cp);
+    job.report = frame_report(r, &cov, cp);
+    // The figure: points within 12 m of the sensor within 0.2 m of the mesh.
+    CoverageParams near = cp;
+    near.max_range = 12.0;
+    const MeshCoverage c12 = mesh_coverage(r.mesh, valid, near);
+    job.report["coverage"]["within_12m"] = Json{{"points", c12.points}, {"covered", c12.covered}, {"share", c12.share()}};
+    job.report["input"] = job.input.string();
+    job.report["output"] = job.mesh.string();
+  }
+}
+
+void run_mesh(MeshOptions& o) {
+  o.params.sensor = parse_vector3(o.sensor, "--sensor");
+  o.params.projection = parse_projection(o.projection);
+  o.params.validate();
+  const ThreadLimit threads(o.common.threads);
+  const ReadOptions ropt = read_options(o.common);
+  WriteOptions wopt = write_options(o.common);
+
+  bool batch = false;
+  const std::vector<fs::path> inputs = expand_inputs(o.inputs, batch);
+  std::vector<FrameJob> jobs(inputs.size());
+  if (!batch) {
+    jobs[0].input = inputs[0];
+    jobs[0].mesh = o.output;
+    if (!o.supervoxels.empty()) jobs[0].labels = o.supervoxels;
+  } else {
+    // OUT (and --supervoxels) are folders; one file per input, by stem.
+    fs::create_directories(o.output);
+    if (!o.supervoxels.empty()) fs::create_directories(o.supervoxels);
+    std::string ext = ".ply";
+    if (o.common.output_format != "auto") {
+      const FileFormat f = parse_file_format(o.common.output_format);
+      if (f != FileFormat::Ply && f != FileFormat::Off && f != FileFormat::Obj)
+        throw InvalidArgument("mesh: --output-format must be ply, off or obj, got " + o.common.output_format);
+      ext = "." + std::string(to_string(f));
+    }
+    std::set<std::string> stems;
+    for (std::size_t i = 0; i < inputs.size(); ++i) {
+      const std::string stem = frame_stem(inputs[i]);
+      if (!stems.insert(stem).second)
+        throw InvalidArgument("mesh: two inputs have the stem '" + stem + "' (" + inputs[i].string() +
+                              "); their meshes would overwrite each other");
+      jobs[i].input = inputs[i];
+      jobs[i].mesh = fs::path(o.output) / (stem + ext);
+      if (!o.supervoxels.empty()) jobs[i].labels = fs::path(o.supervoxels) / (stem + ".txt");
+    }
+  }
+  const bool want_report = !o.report.empty();
+  const auto start = std::chrono::steady_clock::now();
+
+  ProgressBar bar(batch ? "mesh " + std::to_string(jobs.size()) + " frames" : "mesh", o.common.quiet);
+  if (!batch) {
+    run_frame(jobs[0], o, ropt, wopt, want_report, bar.callback());
+  } else {
+    // Frames in parallel on plain threads (each frame's stages use the
+    // library's own thread pool, limited by --threads as well). The first
+    // failing frame in input order is the error reported.
+    const std::size_t workers = std::min<std::size_t>(
+        jobs.size(), static_cast<std::size_t>(o.common.threads > 0 ? o.common.threads : hardware_threads()));
+    std::atomic<std::size_t> next{0}, done{0};
+    std::vector<std::exception_ptr> errors(jobs.size());
+    const auto work = [&] {
+      for (std::size_t i = next++; i < jobs.size(); i = next++) {
+        try {
+          run_frame(jobs[i], o, ropt, wopt, want_report, {});
+        } catch (...) {
+          errors[i] = std::current_exception();
+        }
+        bar.update(double(++done) / double(jobs.size()));
+      }
+    };
+    std::vector<std::thread> pool;
+    for (std::size_t w = 1; w < workers; ++w) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    for (const auto& e : errors)
+      if (e) std::rethrow_exception(e);
+  }
+  bar.finish();
+
+  if (want_report) {
+    Json report;
+    if (!batch) {
+      report = jobs[0].report;
+    } else {
+      Json frames = Json::array();
+      for (auto& j : jobs) frames.push_back(std::move(j.report));
+      report["frames"] = std::move(frames);
+    }
+    report["params"] = params_report(o.params);
+    report["threads"] = o.common.threads > 0 ? o.common.threads : hardware_threads();
+    report["wall_ms"] = ms_since(start);
+    write_json(o.report, report);
+  }
+  if (!o.common.quiet) {
+    if (!batch) {
+      std::cout << "wrote " << jobs[0].mesh.string() << "\n";
+    } else {
+      std::cout << "wrote " << jobs.size() << " meshes to " << o.output << "\n";
+    }
+  }
+}
+
+}  // namespace
+
+void add_mesh_command(CLI::App& app) {
+  auto o = std::make_shared<MeshOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "mesh",
+      "Sparse LiDAR frame(s) -> variable-scale supervoxels -> dual Delaunay surface mesh with sharp (obstacle) "
+      "supervoxels (Zhang & Nakamura 2015). One input: OUT is the mesh (.ply binary, .off, .obj by extension). "
+      "Several inputs or a folder: OUT is a folder with one mesh per input, named after its stem");
+  cmd->add_option("INPUT", o->inputs, "Point cloud file(s) or folder(s) of them")->required();
+  cmd->add_option("-o,--output", o->output, "Mesh file (one input) or folder (several)")->required();
+  cmd->add_option("--voxel", o->params.voxel_size, "Voxel edge [m], > 0")->capture_default_str();
+  cmd->add_option("--seed", o->params.seed_size, "Seed cube edge [m], >= voxel")->capture_default_str();
+  cmd->add_option("--max-edge", o->params.max_edge, "Longest mesh edge [m], > 0")->capture_default_str();
+  cmd->add_option("--sharp-threshold", o->params.sharp_threshold,
+                  "Sharp when |sum of member normals| < T x members, in [0, 1]")
+      ->capture_default_str();
+  cmd->add_option("--sensor", o->sensor, "Sensor position X,Y,Z [m] (normals and faces face it)")
+      ->capture_default_str();
+  cmd->add_option("--projection", o->projection,
+                  "Triangulation domain: spherical (directions from the sensor, meshes walls too) or xy (ground "
+                  "plane, S1)")
+      ->capture_default_str();
+  cmd->add_option("--normal-k", o->params.normal_k, "Voxel centres per normal, >= 3")->capture_default_str();
+  cmd->add_option("--reliable-factor", o->params.reliable_factor,
+                  "Discontinuous neighbours within this x mean width, >= 0")
+      ->capture_default_str();
+  cmd->add_option("--min-range", o->params.min_range, "Points closer to the sensor are no-returns [m], >= 0")
+      ->capture_default_str();
+  cmd->add_option("--report", o->report, "JSON report: counts, coverage per 5 m band, timing_ms per stage");
+  cmd->add_option("--supervoxels", o->supervoxels,
+                  "Per point of the input file: 'supervoxel_id sharp' (-1 0 for points in no supervoxel); a "
+                  "folder of <stem>.txt for several inputs");
+  add_input_format_option(*cmd, o->common);
+  add_output_options(*cmd, o->common);
+  add_threads_option(*cmd, o->common);
+  add_quiet_flag(*cmd, o->common);
+  cmd->callback([o] { run_mesh(*o); });
+}
 
 }  // namespace svkit::cli

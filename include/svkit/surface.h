@@ -1,0 +1,90 @@
+#pragma once
+/// \file surface.h
+/// The dual mesh of supervoxels (S1 step 5): the supervoxels are Voronoi cells
+/// of their centres, so the Delaunay triangulation of the centres is their
+/// dual. It is built with CGAL's exact predicates in a 2.5D domain, and a
+/// triangle is kept only when its three edges are adjacent supervoxel pairs
+/// and none is longer than max_edge.
+///
+/// Domains
+/// - Projection::Spherical (default): the directions from the sensor, i.e.
+///   the (azimuth, elevation) domain of a spinning LiDAR, without a seam
+///   (CGAL's Delaunay_triangulation_on_sphere_2 over the projections of the
+///   centres on a sphere around the sensor). Meshes walls as well as ground.
+/// - Projection::Xy: the ground-plane projection of S1 (CGAL's
+///   Delaunay_triangulation_2 on x, y). Vertical surfaces collapse there.
+///
+/// Guarantees of the result: faces are a subset of one planar (or spherical)
+/// triangulation, so no edge has more than two faces, no face is repeated and
+/// all faces are consistently oriented; faces are oriented so that their
+/// normals face the sensor (Spherical: every face; Xy: the orientation that
+/// most faces agree with, which keeps it consistent); collinear faces are
+/// dropped (exact test). A vertex where two face fans meet only at that
+/// vertex (a "bow tie", left when faces between them were rejected) is split
+/// by default: every fan but the first gets its own copy of the vertex, so
+/// the mesh is a manifold with boundary. Centres that coincide in the domain
+/// (the same direction from the sensor, or the same x, y) are merged into the
+/// first one (lowest id); later ones get no face. Centres at the sensor have
+/// no direction and get no face.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "svkit/supervoxels.h"
+
+namespace svkit {
+
+enum class Projection {
+  Spherical,  ///< directions from the sensor (azimuth, elevation), seam-free
+  Xy,         ///< ground plane x, y (S1)
+};
+
+/// "spherical", "xy"; throws InvalidArgument for anything else.
+[[nodiscard]] Projection parse_projection(std::string_view name);
+[[nodiscard]] std::string_view to_string(Projection projection);
+
+struct SurfaceParams {
+  Projection projection = Projection::Spherical;
+  double max_edge = 2.0;  ///< longest edge kept [m], > 0 (S1: 2 x seed size)
+  Eigen::Vector3d sensor = Eigen::Vector3d::Zero();  ///< sensor position [m]; faces face it
+  bool split_nonmanifold_vertices = true;  ///< split bow-tie vertices (else: leave them)
+  /// With normals given: a face is dropped when its normal deviates more than
+  /// this from the normal of any of its corners [degrees], in [0, 180]; 180
+  /// disables the test. Such faces cut across a corner (ground to a box side)
+  /// instead of lying on one surface. 68 chosen by measurement (doc/mesh.md).
+  double max_normal_deviation_deg = 68.0;
+  void validate() const;                   ///< throws svkit::InvalidArgument
+};
+
+struct DualTriangulation {
+  /// Triangles, corners counter-clockwise seen from the sensor. A corner < the
+  /// number of centres is a supervoxel id; corner centres.size() + j is the
+  /// copy of supervoxel `split_sources[j]` made when splitting a bow tie.
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  std::vector<std::uint32_t> split_sources;
+  std::size_t delaunay_faces = 0;         ///< faces of the Delaunay triangulation (solid ones)
+  std::size_t rejected_not_adjacent = 0;  ///< Delaunay faces with an edge that is no adjacent pair
+  std::size_t rejected_long_edge = 0;     ///< ... with all edges adjacent but one longer than max_edge
+  std::size_t rejected_degenerate = 0;    ///< ... kept so far but collinear in 3D
+  std::size_t rejected_normal = 0;        ///< ... kept so far but deviating from a corner's normal
+  std::size_t merged_centres = 0;         ///< centres that coincide in the domain with an earlier one
+  std::size_t centres_at_sensor = 0;      ///< centres at the sensor position
+  std::size_t nonmanifold_vertices = 0;   ///< bow-tie vertices found (split or not)
+};
+
+/// Triangulates `centres` (one per supervoxel) and keeps the triangles whose
+/// edges are in `adjacency` (same indexing) and no longer than max_edge.
+/// O(S log S). Deterministic: centres are inserted in id order.
+/// `normals` (one unit normal per centre, or empty) feed the corner-normal
+/// test of max_normal_deviation_deg.
+[[nodiscard]] DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres,
+                                                 const SupervoxelAdjacency& adjacency,
+                                                 const SurfaceParams& params = {},
+                                                 std::span<const Eigen::Vector3f> normals = {});
+
+}  // namespace svkit

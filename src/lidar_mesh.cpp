@@ -1,0 +1,321 @@
+// reconstruct_lidar_frame: S1 steps 1-6 composed of the library stages.
+//
+// One NeighborIndex over the voxel centroids serves the whole pipeline: its
+// k-nearest lists are computed once (in parallel) and feed both the normals
+// (PCA over the first normal_k - 1 neighbours plus the voxel) and the growth
+// (incremental K up to k_max), so the frame is searched once. Everything else
+// is sequential over small arrays or writes per-index slots: identical
+// results for any thread count.
+#include "svkit/lidar_mesh.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "svkit/error.h"
+#include "svkit/neighbors.h"
+#include "svkit/voxel_grid.h"
+
+namespace svkit {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+// A neighbourhood is degenerate (coincident or collinear voxels) when its
+// middle eigenvalue is below this share of the largest; same rule as normals.h.
+constexpr double kDegenerate = 1e-12;
+
+// A neighbourhood is linear (a single scan line: its normal is a guess)
+// when its middle eigenvalue is below this share of the largest. Measured on
+// the synthetic HDL-32E frames: a ring alone gives ratios below 1e-3 (noise /
+// extent), ground spanning two rings 0.05 and more.
+constexpr double kLinear = 0.01;
+
+struct VoxelNormals {
+  std::vector<Eigen::Vector3f> normals;
+  std::vector<std::uint8_t> planar;  // 1 = the neighbourhood spans a surface (not a line)
+};
+
+// PCA normal of each point over itself and the first k - 1 entries of its
+// neighbour list, oriented towards `viewpoint`; degenerate neighbourhoods get
+// the direction towards the viewpoint (as estimate_normals does).
+VoxelNormals pca_normals(std::span<const Eigen::Vector3d> pts, const NeighborLists& lists, std::size_t k,
+                         const Eigen::Vector3d& viewpoint) {
+  const std::size_t n = pts.size();
+  VoxelNormals result;
+  result.normals.resize(n);
+  result.planar.assign(n, 0);
+  std::vector<Eigen::Vector3f>& out = result.normals;
+  const std::size_t others = std::min(k - 1, lists.k);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 512), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const Eigen::Vector3d& p = pts[i];
+      const Eigen::Vector3d to_view = viewpoint - p;
+      Eigen::Vector3d nrm = to_view.squaredNorm() > 0.0 ? Eigen::Vector3d(to_view.normalized()) : Eigen::Vector3d::UnitZ();
+      const auto row = lists.row(i);
+      // Local coordinates relative to the point (precision far from the origin).
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      std::size_t count = 1;
+      for (std::size_t j = 0; j < others; ++j) {
+        if (row[j] == i) break;  // padding: no more neighbours
+        mean += pts[row[j]] - p;
+        ++count;
+      }
+      if (count >= 3) {
+        mean /= double(count);
+        Eigen::Matrix3d cov = mean * mean.transpose();  // the point itself, at local 0
+        for (std::size_t j = 0; j + 1 < count; ++j) {
+          const Eigen::Vector3d q = pts[row[j]] - p - mean;
+          cov.noalias() += q * q.transpose();
+        }
+        cov /= double(count);
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+        es.computeDirect(cov);
+        const Eigen::Vector3d ev = es.eigenvalues();
+        if (ev(2) > 0.0 && ev(1) > kDegenerate * ev(2)) {
+          const Eigen::Vector3d e = es.eigenvectors().col(0).normalized();
+          if (e.allFinite()) nrm = e.dot(to_view) < 0.0 ? Eigen::Vector3d(-e) : e;
+          result.planar[i] = ev(1) >= kLinear * ev(2);
+        }
+      }
+      out[i] = nrm.cast<float>();
+    }
+  });
+  return result;
+}
+
+}  // namespace
+
+void LidarMeshParams::validate() const {
+  const auto fail = [](const std::string& m) { throw InvalidArgument(m); };
+  if (!(voxel_size > 0.0) || !std::isfinite(voxel_size)) fail("voxel size must be finite and > 0, got " + num(voxel_size));
+  if (normal_k < 3) fail("normal_k must be >= 3, got " + std::to_string(normal_k));
+  if (normal_k > 256) fail("normal_k must be <= 256, got " + std::to_string(normal_k));
+  if (!sensor.allFinite()) fail("sensor position must be finite");
+  if (!(min_range >= 0.0) || !std::isfinite(min_range)) fail("min range must be finite and >= 0, got " + num(min_range));
+  if (!(seed_size >= voxel_size) || !std::isfinite(seed_size))
+    fail("seed size must be finite and >= the voxel size " + num(voxel_size) + ", got " + num(seed_size));
+  seed_params().validate();
+  grow_params().validate();
+  if (k_max > 255) fail("k_max must be <= 255, got " + std::to_string(k_max));
+  adjacency_params().validate();
+  surface_params().validate();
+  sharp_params().validate();
+}
+
+SeedParams LidarMeshParams::seed_params() const {
+  SeedParams p;
+  p.seed_size = seed_size;
+  p.min_fraction = seed_min_fraction;
+  p.min_voxels = seed_min_voxels;
+  p.range_window = seed_range_window;
+  p.seed_levels = seed_levels;
+  p.split_fill = seed_split_fill;
+  p.sensor = sensor;
+  return p;
+}
+
+GrowParams LidarMeshParams::grow_params() const {
+  GrowParams p;
+  p.spatial_weight = spatial_weight;
+  p.normal_weight = normal_weight;
+  p.reach_factor = reach_factor;
+  p.k_initial = k_initial;
+  p.k_step = k_step;
+  p.k_max = k_max;
+  p.max_expansions = max_expansions;
+  return p;
+}
+
+AdjacencyParams LidarMeshParams::adjacency_params() const {
+  AdjacencyParams p;
+  p.reliable_factor = reliable_factor;
+  p.max_gap_slope_deg = max_gap_slope_deg;
+  return p;
+}
+
+SurfaceParams LidarMeshParams::surface_params() const {
+  SurfaceParams p;
+  p.projection = projection;
+  p.max_edge = max_edge;
+  p.sensor = sensor;
+  p.split_nonmanifold_vertices = split_nonmanifold_vertices;
+  p.max_normal_deviation_deg = max_normal_deviation_deg;
+  return p;
+}
+
+SharpParams LidarMeshParams::sharp_params() const {
+  SharpParams p;
+  p.threshold = sharp_threshold;
+  p.min_voxels = sharp_min_voxels;
+  return p;
+}
+
+LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
+                                        const ProgressCallback& progress) {
+  params.validate();
+  const auto report = [&](double f) {
+    if (progress && !progress(f)) throw Cancelled();
+  };
+  const Clock::time_point t0 = Clock::now();
+  LidarMeshResult out;
+  LidarMeshTiming& tm = out.timing_ms;
+
+  // Step 1: voxels (finite points only), normals.
+  // Usable points: finite and beyond min_range (no-returns sit at the sensor).
+  const double min_range_sq = params.min_range * params.min_range;
+  const auto usable = [&](const Eigen::Vector3d& p) {
+    return p.allFinite() && (p - params.sensor).squaredNorm() >= min_range_sq;
+  };
+  std::vector<std::uint32_t> finite;
+  bool all_finite = true;
+  for (const auto& p : cloud.positions)
+    if (!usable(p)) {
+      all_finite = false;
+      break;
+    }
+  std::vector<Eigen::Vector3d> kept;
+  if (!all_finite) {
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+      if (usable(cloud.positions[i])) {
+        finite.push_back(static_cast<std::uint32_t>(i));
+        kept.push_back(cloud.positions[i]);
+      }
+  }
+  const std::span<const Eigen::Vector3d> pts = all_finite ? std::span<const Eigen::Vector3d>(cloud.positions) : kept;
+  out.points = pts.size();
+  out.invalid_points = cloud.size() - pts.size();
+
+  VoxelGridParams vp;
+  vp.voxel_size = params.voxel_size;
+  const Voxels voxels = voxel_grid(pts, vp);
+  Clock::time_point t1 = Clock::now();
+  tm.voxel = ms_between(t0, t1);
+  out.voxels = voxels.size();
+  report(0.1);
+
+  const NeighborIndex index(voxels.centroids);
+  const std::size_t list_k = std::max<std::size_t>(static_cast<std::size_t>(params.k_max),
+                                                   static_cast<std::size_t>(params.normal_k - 1));
+  const NeighborLists lists = neighbor_lists(index, list_k);
+  const VoxelNormals vn = pca_normals(voxels.centroids, lists, static_cast<std::size_t>(params.normal_k), params.sensor);
+  const std::vector<Eigen::Vector3f>& normals = vn.normals;
+  Clock::time_point t2 = Clock::now();
+  tm.normals = ms_between(t1, t2);
+  report(0.4);
+
+  // Step 2: seeds.
+  const SupervoxelSeeds seeds = seed_variable_scale(voxels, normals, params.seed_params());
+  Clock::time_point t3 = Clock::now();
+  tm.seeds = ms_between(t2, t3);
+  out.seeds = seeds.size();
+
+  // Step 3: growth.
+  const ProgressCallback grow_progress = progress ? ProgressCallback([&](double f) { return progress(0.45 + 0.3 * f); })
+                                                  : ProgressCallback();
+  out.supervoxels = grow_supervoxels(voxels, normals, lists, seeds, params.grow_params(), grow_progress);
+  Supervoxels& sv = out.supervoxels;
+  Clock::time_point t4 = Clock::now();
+  tm.clustering = ms_between(t3, t4);
+
+  // Step 4: adjacency.
+  sv.adjacency = supervoxel_adjacency(voxels, sv, params.adjacency_params());
+  Clock::time_point t5 = Clock::now();
+  tm.adjacency = ms_between(t4, t5);
+  report(0.8);
+
+  // Step 5: dual Delaunay mesh.
+  out.triangulation = triangulate_dual(sv.centres, sv.adjacency, params.surface_params(), sv.normals);
+  Clock::time_point t6 = Clock::now();
+  tm.triangulation = ms_between(t5, t6);
+
+  // Step 6: sharp supervoxels.
+  out.sharp = detect_sharp(sv, normals, params.sharp_params(), vn.planar);
+  Clock::time_point t7 = Clock::now();
+  tm.sharp = ms_between(t6, t7);
+
+  // The mesh.
+  const std::size_t ns = sv.size();
+  const auto& split = out.triangulation.split_sources;
+  TriangleMesh& mesh = out.mesh;
+  const std::size_t nv = ns + split.size();
+  mesh.vertices.resize(nv);
+  mesh.vertex_normals.resize(nv);
+  mesh.vertex_colors.resize(nv);
+  VertexProperty id_prop{"supervoxel_id", VertexProperty::Type::Int32, std::vector<double>(nv)};
+  VertexProperty width_prop{"width", VertexProperty::Type::Float32, std::vector<double>(nv)};
+  constexpr Rgb kSharp{255, 0, 0}, kPlain{160, 160, 160};
+  for (std::size_t v = 0; v < nv; ++v) {
+    const std::size_t s = v < ns ? v : split[v - ns];
+    mesh.vertices[v] = sv.centres[s];
+    mesh.vertex_normals[v] = sv.normals[s];
+    mesh.vertex_colors[v] = out.sharp.sharp[s] ? kSharp : kPlain;
+    id_prop.values[v] = double(s);
+    width_prop.values[v] = double(sv.widths[s]);
+  }
+  mesh.vertex_properties.push_back(std::move(id_prop));
+  mesh.vertex_properties.push_back(std::move(width_prop));
+  mesh.faces = out.triangulation.faces;
+
+  // Per point: supervoxel id and sharp flag (stored order of the cloud).
+  out.point_supervoxel.assign(cloud.size(), -1);
+  out.point_sharp.assign(cloud.size(), 0);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const std::int32_t s = sv.voxel_labels[voxels.point_to_voxel[i]];
+    const std::size_t at = all_finite ? i : finite[i];
+    out.point_supervoxel[at] = s;
+    out.point_sharp[at] = s >= 0 ? out.sharp.sharp[static_cast<std::size_t>(s)] : 0;
+  }
+
+  // Figures.
+  out.supervoxels_count = ns;
+  out.sharp_supervoxels = out.sharp.sharp_count;
+  out.isolated_supervoxels = sv.adjacency.isolated();
+  out.unassigned_voxels = sv.unassigned_voxels;
+  out.vertices = nv;
+  out.faces = mesh.faces.size();
+  {
+    std::vector<std::uint64_t> edges;
+    edges.reserve(3 * mesh.faces.size());
+    std::vector<std::uint8_t> used(nv, 0);
+    for (const auto& f : mesh.faces)
+      for (int e = 0; e < 3; ++e) {
+        const std::uint64_t a = f[e], b = f[(e + 1) % 3];
+        edges.push_back(std::min(a, b) << 32 | std::max(a, b));
+        used[f[e]] = 1;
+        out.max_edge = std::max(out.max_edge, (mesh.vertices[a] - mesh.vertices[b]).norm());
+      }
+    std::sort(edges.begin(), edges.end());
+    for (std::size_t i = 0; i < edges.size();) {
+      std::size_t j = i;
+      while (j < edges.size() && edges[j] == edges[i]) ++j;
+      ++out.edges;
+      out.boundary_edges += j - i == 1;
+      out.nonmanifold_edges += j - i > 2;
+      i = j;
+    }
+    for (const auto u : used) out.referenced_vertices += u;
+  }
+  tm.pipeline = ms_between(t0, Clock::now());
+  report(1.0);
+  return out;
+}
+
+}  // namespace svkit

@@ -1,0 +1,591 @@
+// Variable-scale supervoxels (S1 steps 2-4). Everything here is sequential
+// or writes per-index slots, so results never depend on the thread count:
+//  - neighbour lists: one kNN query per voxel (parallel, own rows);
+//  - seeds: voxels grouped by seed cube (sort by cube key), the minimum count
+//    from the median count of the cubes nearest in range;
+//  - growth: per expansion, bids (candidate, supervoxel, D) are collected in
+//    supervoxel order and resolved by (D, id), so the order is defined;
+//  - adjacency: touching pairs through a hash of voxel keys (lookups only, its
+//    iteration order is never used), reliable pairs through a radius search
+//    over the centres, then one sort.
+#include "svkit/supervoxels.h"
+
+#include <algorithm>
+#include <bit>
+#include <array>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <numbers>
+#include <sstream>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "svkit/error.h"
+#include "svkit/neighbors.h"
+
+namespace svkit {
+namespace {
+
+constexpr int kAxisBits = 21;  // voxel key layout of voxel_grid.h
+constexpr std::uint64_t kAxisMask = (std::uint64_t{1} << kAxisBits) - 1;
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw InvalidArgument(what);
+}
+
+void check_normals(const Voxels& voxels, std::span<const Eigen::Vector3f> normals, const char* stage) {
+  if (normals.size() != voxels.size())
+    throw InvalidArgument(std::string(stage) + ": " + std::to_string(normals.size()) + " normals for " +
+                          std::to_string(voxels.size()) + " voxels");
+}
+
+std::uint64_t pack_key(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
+  return x | (y << kAxisBits) | (z << (2 * kAxisBits));
+}
+
+// Open-addressing map from voxel key to voxel index; lookups only.
+class KeyTable {
+ public:
+  explicit KeyTable(std::span<const std::uint64_t> keys) {
+    const std::size_t cap = std::bit_ceil(std::max<std::size_t>(16, keys.size() * 2));
+    mask_ = cap - 1;
+    shift_ = 64 - std::countr_zero(cap);
+    slots_.assign(cap, Slot{kEmpty, 0});
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      std::size_t h = hash(keys[i]);
+      while (slots_[h].key != kEmpty) h = (h + 1) & mask_;
+      slots_[h] = Slot{keys[i], static_cast<std::uint32_t>(i)};
+    }
+  }
+  [[nodiscard]] std::int64_t find(std::uint64_t key) const {
+    std::size_t h = hash(key);
+    while (true) {
+      const Slot& s = slots_[h];
+      if (s.key == key) return s.value;
+      if (s.key == kEmpty) return -1;
+      h = (h + 1) & mask_;
+    }
+  }
+
+ private:
+  static constexpr std::uint64_t kEmpty = std::numeric_limits<std::uint64_t>::max();  // never a voxel key
+  struct Slot {
+    std::uint64_t key;
+    std::uint32_t value;
+  };
+  [[nodiscard]] std::size_t hash(std::uint64_t key) const {
+    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> shift_) & mask_;
+  }
+  std::vector<Slot> slots_;
+  std::size_t mask_ = 0;
+  int shift_ = 60;
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+
+NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k) {
+  NeighborLists out;
+  const std::size_t n = index.size();
+  out.k = k;
+  if (k == 0 || n == 0) return out;
+  out.indices.resize(n * k);
+  const auto pts = index.points();
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 512), [&](const tbb::blocked_range<std::size_t>& r) {
+    std::vector<std::uint32_t> idx;
+    std::vector<double> d2;
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      index.knn(pts[i], k + 1, idx, d2);
+      std::uint32_t* row = out.indices.data() + i * k;
+      std::size_t m = 0;
+      for (const std::uint32_t j : idx)
+        if (j != i && m < k) row[m++] = j;
+      for (; m < k; ++m) row[m] = static_cast<std::uint32_t>(i);
+    }
+  });
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// Seeding
+
+void SeedParams::validate() const {
+  require(seed_size > 0.0 && std::isfinite(seed_size), "seed size must be finite and > 0, got " + num(seed_size));
+  require(min_fraction >= 0.0 && min_fraction <= 1.0, "seed min_fraction must be in [0, 1], got " + num(min_fraction));
+  require(min_voxels >= 1, "seed min_voxels must be >= 1, got " + std::to_string(min_voxels));
+  require(range_window >= 1, "seed range_window must be >= 1, got " + std::to_string(range_window));
+  require(seed_levels >= 0 && seed_levels <= 8, "seed levels must be in [0, 8], got " + std::to_string(seed_levels));
+  require(split_fill >= 0.0 && std::isfinite(split_fill), "seed split fill must be finite and >= 0, got " + num(split_fill));
+  require(sensor.allFinite(), "sensor position must be finite");
+}
+
+SupervoxelSeeds seed_variable_scale(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
+                                    const SeedParams& params) {
+  params.validate();
+  check_normals(voxels, normals, "seed_variable_scale");
+  if (voxels.size() > 0 && params.seed_size < voxels.voxel_size)
+    throw InvalidArgument("seed size " + num(params.seed_size) + " is smaller than the voxel size " +
+                          num(voxels.voxel_size));
+  SupervoxelSeeds out;
+  out.seed_size = params.seed_size;
+  const std::size_t n = voxels.size();
+  if (n == 0) return out;
+
+  // (cube key, voxel) pairs; the cube of a voxel from its centroid relative
+  // to the grid origin, so the cubes move with a translated input.
+  const double S = params.seed_size;
+  const double vs = voxels.voxel_size;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> order(n);
+  for (std::size_t v = 0; v < n; ++v) {
+    const Eigen::Vector3d local = (voxels.centroids[v] - voxels.origin) / S;
+    std::uint64_t c[3];
+    for (int a = 0; a < 3; ++a)
+      c[a] = static_cast<std::uint64_t>(std::clamp(std::floor(local[a]), 0.0, double(kAxisMask)));
+    order[v] = {pack_key(c[0], c[1], c[2]), static_cast<std::uint32_t>(v)};
+  }
+  std::sort(order.begin(), order.end());
+
+  struct Cube {
+    std::size_t begin = 0, end = 0;  // run in `order`
+    double range = 0.0;
+    std::uint32_t count = 0;
+  };
+  std::vector<Cube> cubes;
+  for (std::size_t i = 0; i < n;) {
+    std::size_t j = i;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    while (j < n && order[j].first == order[i].first) {
+      mean += voxels.centroids[order[j].second] - voxels.origin;
+      ++j;
+    }
+    mean /= double(j - i);
+    Cube c;
+    c.begin = i;
+    c.end = j;
+    c.count = static_cast<std::uint32_t>(j - i);
+    c.range = (mean + voxels.origin - params.sensor).norm();
+    cubes.push_back(c);
+    i = j;
+  }
+  out.cubes = cubes.size();
+
+  // Reference count: the median count of the `range_window` cubes nearest in
+  // range (rank window in (range, cube) order).
+  std::vector<std::uint32_t> by_range(cubes.size());
+  for (std::size_t i = 0; i < cubes.size(); ++i) by_range[i] = static_cast<std::uint32_t>(i);
+  std::sort(by_range.begin(), by_range.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return cubes[a].range < cubes[b].range || (cubes[a].range == cubes[b].range && a < b);
+  });
+  const std::size_t w = std::min<std::size_t>(static_cast<std::size_t>(params.range_window), cubes.size());
+  std::vector<double> reference(cubes.size());
+  std::vector<std::uint32_t> window(w);
+  for (std::size_t r = 0; r < by_range.size(); ++r) {
+    std::size_t lo = r >= w / 2 ? r - w / 2 : 0;
+    lo = std::min(lo, by_range.size() - w);
+    for (std::size_t j = 0; j < w; ++j) window[j] = cubes[by_range[lo + j]].count;
+    std::nth_element(window.begin(), window.begin() + static_cast<std::ptrdiff_t>(w / 2), window.end());
+    double med = window[w / 2];
+    if (w % 2 == 0)
+      med = 0.5 * (med + *std::max_element(window.begin(), window.begin() + static_cast<std::ptrdiff_t>(w / 2)));
+    reference[by_range[r]] = med;
+  }
+
+  // A cell (cube or octant) of edge e with `members` seeds at the voxel
+  // nearest to its centre when it holds at least `need` voxels; it is halved
+  // first when allowed and at least two of its octants are full enough.
+  std::vector<std::uint32_t> members, scratch;
+  std::vector<std::pair<int, std::uint32_t>> octant_of;
+  const auto seed_cell = [&](std::span<const std::uint32_t> cell, const Eigen::Vector3d& corner, double e,
+                             double need) {
+    if (double(cell.size()) < need) {
+      ++out.dropped_cubes;
+      return;
+    }
+    const Eigen::Vector3d centre = corner + Eigen::Vector3d::Constant(0.5 * e);
+    std::uint32_t best = cell[0];
+    double best_d = std::numeric_limits<double>::infinity();
+    Eigen::Vector3d nsum = Eigen::Vector3d::Zero();
+    for (const std::uint32_t v : cell) {  // ascending voxel order: ties keep the smaller index
+      const double d = (voxels.centroids[v] - voxels.origin - centre).squaredNorm();
+      if (d < best_d) {
+        best_d = d;
+        best = v;
+      }
+      nsum += normals[v].cast<double>();
+    }
+    const double len = nsum.norm();
+    out.voxels.push_back(best);
+    out.normals.push_back(len > 0.0 ? Eigen::Vector3f((nsum / len).cast<float>()) : normals[best]);
+    out.sizes.push_back(static_cast<float>(e));
+  };
+  // Recursive split (depth <= seed_levels).
+  const std::function<void(std::vector<std::uint32_t>&, const Eigen::Vector3d&, double, int, double)> visit =
+      [&](std::vector<std::uint32_t>& cell, const Eigen::Vector3d& corner, double e, int level, double reference_count) {
+        const double h = 0.5 * e;
+        const double area_scale = std::pow(0.25, level);
+        if (level < params.seed_levels && h >= 2.0 * vs) {
+          std::array<std::vector<std::uint32_t>, 8> oct;
+          for (const std::uint32_t v : cell) {
+            const Eigen::Vector3d q = voxels.centroids[v] - voxels.origin - corner;
+            const int ox = q.x() >= h, oy = q.y() >= h, oz = q.z() >= h;
+            oct[static_cast<std::size_t>(ox | oy << 1 | oz << 2)].push_back(v);
+          }
+          const double full = params.split_fill * (h / vs) * (h / vs);
+          int full_octants = 0;
+          for (const auto& o : oct) full_octants += double(o.size()) >= full;
+          if (full_octants >= 2) {
+            for (int k = 0; k < 8; ++k) {
+              auto& o = oct[static_cast<std::size_t>(k)];
+              if (o.empty()) continue;
+              const Eigen::Vector3d c2 = corner + Eigen::Vector3d((k & 1) * h, ((k >> 1) & 1) * h, ((k >> 2) & 1) * h);
+              visit(o, c2, h, level + 1, reference_count);
+            }
+            return;
+          }
+        }
+        const double need =
+            std::max<double>(params.min_voxels, params.min_fraction * reference_count * area_scale);
+        seed_cell(cell, corner, e, need);
+      };
+
+  for (std::size_t ci = 0; ci < cubes.size(); ++ci) {
+    const Cube& c = cubes[ci];
+    members.clear();
+    for (std::size_t j = c.begin; j < c.end; ++j) members.push_back(order[j].second);
+    const std::uint64_t key = order[c.begin].first;
+    const Eigen::Vector3d corner(double(key & kAxisMask) * S, double((key >> kAxisBits) & kAxisMask) * S,
+                                 double((key >> (2 * kAxisBits)) & kAxisMask) * S);
+    visit(members, corner, S, 0, reference[ci]);
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// Growth
+
+void GrowParams::validate() const {
+  require(spatial_weight >= 0.0 && std::isfinite(spatial_weight),
+          "spatial weight mu must be finite and >= 0, got " + num(spatial_weight));
+  require(normal_weight >= 0.0 && std::isfinite(normal_weight),
+          "normal weight theta must be finite and >= 0, got " + num(normal_weight));
+  require(spatial_weight + normal_weight > 0.0, "spatial and normal weights must not both be 0");
+  require(reach_factor > 0.0 && std::isfinite(reach_factor),
+          "reach factor must be finite and > 0, got " + num(reach_factor));
+  require(k_initial >= 1, "k_initial must be >= 1, got " + std::to_string(k_initial));
+  require(k_step >= 0, "k_step must be >= 0, got " + std::to_string(k_step));
+  require(k_max >= k_initial, "k_max (" + std::to_string(k_max) + ") must be >= k_initial (" +
+                                  std::to_string(k_initial) + ")");
+  require(max_expansions >= 1, "max_expansions must be >= 1, got " + std::to_string(max_expansions));
+}
+
+Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
+                             const NeighborLists& lists, const SupervoxelSeeds& seeds, const GrowParams& params,
+                             const ProgressCallback& progress) {
+  params.validate();
+  check_normals(voxels, normals, "grow_supervoxels");
+  const std::size_t n = voxels.size();
+  const std::size_t ns = seeds.size();
+  if (seeds.normals.size() != ns) throw InvalidArgument("grow_supervoxels: seed normals do not match the seeds");
+  if (n > 0 && lists.size() != n)
+    throw InvalidArgument("grow_supervoxels: neighbour lists for " + std::to_string(lists.size()) + " points, " +
+                          std::to_string(n) + " voxels");
+  if (n > 0 && lists.k < static_cast<std::size_t>(params.k_max))
+    throw InvalidArgument("grow_supervoxels: neighbour lists have k = " + std::to_string(lists.k) +
+                          " < k_max = " + std::to_string(params.k_max));
+  if (ns > 0 && !(seeds.seed_size > 0.0)) throw InvalidArgument("grow_supervoxels: seeds carry no seed size");
+
+  Supervoxels out;
+  out.voxel_size = voxels.voxel_size;
+  out.voxel_labels.assign(n, Supervoxels::kUnassigned);
+  out.unassigned_voxels = n;
+  if (ns == 0) return out;
+
+  // Local coordinates (relative to the grid origin) keep sums accurate far
+  // from the origin.
+  std::vector<Eigen::Vector3d> local(n);
+  for (std::size_t v = 0; v < n; ++v) local[v] = voxels.centroids[v] - voxels.origin;
+
+  std::vector<std::int32_t>& label = out.voxel_labels;
+  std::vector<Eigen::Vector3d> psum(ns), nsum(ns), centre(ns);
+  std::vector<Eigen::Vector3d> snormal(ns);
+  std::vector<std::uint32_t> count(ns, 0);
+  std::vector<Eigen::Matrix3d> outer(ns, Eigen::Matrix3d::Zero());  // sum of (p - seed)(p - seed)^T
+  std::vector<std::vector<std::uint32_t>> open(ns);
+  std::vector<std::uint8_t> scan_from(n, 0);  // k_max <= 255 checked below
+
+  if (params.k_max > 255) throw InvalidArgument("k_max must be <= 255, got " + std::to_string(params.k_max));
+
+  for (std::size_t s = 0; s < ns; ++s) {
+    const std::uint32_t v = seeds.voxels[s];
+    if (v >= n) throw InvalidArgument("grow_supervoxels: seed voxel " + std::to_string(v) + " out of range");
+    if (label[v] != Supervoxels::kUnassigned)
+      throw InvalidArgument("grow_supervoxels: voxel " + std::to_string(v) + " seeds twice");
+    label[v] = static_cast<std::int32_t>(s);
+    psum[s] = local[v];
+    centre[s] = local[v];
+    nsum[s] = normals[v].cast<double>();
+    snormal[s] = seeds.normals[s].cast<double>().normalized();
+    if (!snormal[s].allFinite()) snormal[s] = normals[v].cast<double>();
+    count[s] = 1;
+    open[s].push_back(v);
+  }
+  std::size_t assigned = ns;
+
+  // Per supervoxel: R_seed = its seed cell's edge (variable scale).
+  std::vector<double> reach_sq(ns), wspace(ns);
+  for (std::size_t s = 0; s < ns; ++s) {
+    const double R = seeds.sizes.size() == ns ? double(seeds.sizes[s]) : seeds.seed_size;
+    reach_sq[s] = std::pow(params.reach_factor * R, 2);
+    wspace[s] = params.spatial_weight / (3.0 * R * R);
+  }
+  const double wnormal = params.normal_weight;
+
+  struct Bid {
+    std::uint32_t voxel;
+    std::uint32_t sv;
+    double d2;  // D^2: the same order as D
+  };
+  std::vector<Bid> bids;
+  std::vector<double> best_d(n, std::numeric_limits<double>::infinity());
+  std::vector<std::uint32_t> best_s(n, 0);
+  std::vector<std::uint32_t> fresh_begin(ns + 1);
+  std::vector<std::uint32_t> fresh;  // new members, grouped by supervoxel
+  std::vector<std::uint32_t> still_open;
+
+  int idle = 0;
+  int t = 1;
+  for (; t <= params.max_expansions && idle < 2; ++t) {
+    const int K = std::min(params.k_max, params.k_initial + (t - 1) * params.k_step);
+    const bool last_k = K == params.k_max;
+    bids.clear();
+    for (std::size_t s = 0; s < ns; ++s) {
+      still_open.clear();
+      const Eigen::Vector3d& c = centre[s];
+      const Eigen::Vector3d& ns_ = snormal[s];
+      for (const std::uint32_t m : open[s]) {
+        const auto row = lists.row(m);
+        bool bid = false;
+        int j = scan_from[m];
+        // Skip the assigned prefix for good: labels never go back.
+        while (j < K && label[row[j]] != Supervoxels::kUnassigned) ++j;
+        scan_from[m] = static_cast<std::uint8_t>(j);
+        for (; j < K; ++j) {
+          const std::uint32_t q = row[j];
+          if (label[q] != Supervoxels::kUnassigned) continue;
+          const double ds2 = (local[q] - c).squaredNorm();
+          if (ds2 > reach_sq[s]) continue;
+          const double dn = 1.0 - ns_.dot(normals[q].cast<double>());
+          bids.push_back(Bid{q, static_cast<std::uint32_t>(s), wspace[s] * ds2 + wnormal * dn * dn});
+          bid = true;
+        }
+        // A member stays open while K can still grow or it still bids.
+        if (bid || (!last_k && scan_from[m] < params.k_max)) still_open.push_back(m);
+      }
+      open[s].swap(still_open);
+    }
+    // Resolve: each voxel to the smallest (D, id).
+    for (const Bid& b : bids) {
+      if (b.d2 < best_d[b.voxel] || (b.d2 == best_d[b.voxel] && b.sv < best_s[b.voxel])) {
+        best_d[b.voxel] = b.d2;
+        best_s[b.voxel] = b.sv;
+      }
+    }
+    fresh.clear();
+    std::fill(fresh_begin.begin(), fresh_begin.end(), 0u);
+    // Bids come in supervoxel order, so winners come grouped by supervoxel.
+    std::size_t added = 0;
+    for (const Bid& b : bids) {
+      if (label[b.voxel] != Supervoxels::kUnassigned || best_s[b.voxel] != b.sv) continue;
+      label[b.voxel] = static_cast<std::int32_t>(b.sv);
+      fresh.push_back(b.voxel);
+      ++fresh_begin[b.sv + 1];
+      ++added;
+    }
+    for (const Bid& b : bids) best_d[b.voxel] = std::numeric_limits<double>::infinity();
+    for (std::size_t s = 0; s < ns; ++s) fresh_begin[s + 1] += fresh_begin[s];
+    // Update centres, normals, widths; new members open.
+    for (std::size_t s = 0; s < ns; ++s) {
+      const std::uint32_t b = fresh_begin[s], e = fresh_begin[s + 1];
+      if (b == e) continue;
+      const Eigen::Vector3d& base = local[seeds.voxels[s]];
+      for (std::uint32_t i = b; i < e; ++i) {
+        const std::uint32_t v = fresh[i];
+        const Eigen::Vector3d q = local[v] - base;
+        outer[s].noalias() += q * q.transpose();
+        psum[s] += local[v];
+        nsum[s] += normals[v].cast<double>();
+        open[s].push_back(v);
+      }
+      count[s] += e - b;
+      centre[s] = psum[s] / double(count[s]);
+      const double len = nsum[s].norm();
+      if (len > 0.0) snormal[s] = nsum[s] / len;
+    }
+    assigned += added;
+    idle = added == 0 ? idle + 1 : 0;
+    if (progress && !progress(double(assigned) / double(n))) throw Cancelled();
+  }
+  out.expansions = t - 1;
+
+  out.centres.resize(ns);
+  out.normals.resize(ns);
+  out.widths.resize(ns);
+  out.voxel_counts = count;
+  out.point_counts.assign(ns, 0);
+  out.seed_voxels = seeds.voxels;
+  for (std::size_t s = 0; s < ns; ++s) {
+    out.centres[s] = centre[s] + voxels.origin;
+    out.normals[s] = snormal[s].cast<float>();
+    // Variance-equivalent length along the principal axis: sqrt(12 lambda_1)
+    // of the members' covariance (relative to the seed voxel for precision).
+    const Eigen::Vector3d m = centre[s] - local[seeds.voxels[s]];
+    const Eigen::Matrix3d cov = outer[s] / double(count[s]) - m * m.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    es.computeDirect(cov, Eigen::EigenvaluesOnly);
+    const double l1 = std::max(0.0, es.eigenvalues()(2));
+    out.widths[s] = static_cast<float>(std::max(voxels.voxel_size, std::sqrt(12.0 * l1)));
+  }
+  for (std::size_t v = 0; v < n; ++v)
+    if (label[v] >= 0) out.point_counts[static_cast<std::size_t>(label[v])] += voxels.counts.empty() ? 1 : voxels.counts[v];
+  out.unassigned_voxels = n - assigned;
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// Adjacency
+
+bool SupervoxelAdjacency::contains(std::uint32_t a, std::uint32_t b) const {
+  if (a + 1 >= offsets.size()) return false;
+  const auto nb = of(a);
+  return std::binary_search(nb.begin(), nb.end(), b);
+}
+
+std::size_t SupervoxelAdjacency::isolated() const {
+  std::size_t k = 0;
+  for (std::size_t s = 0; s + 1 < offsets.size(); ++s) k += offsets[s + 1] == offsets[s];
+  return k;
+}
+
+void AdjacencyParams::validate() const {
+  require(reliable_factor >= 0.0 && std::isfinite(reliable_factor),
+          "reliable factor must be finite and >= 0, got " + num(reliable_factor));
+  require(max_gap_slope_deg >= 0.0 && max_gap_slope_deg <= 90.0,
+          "max gap slope must be in [0, 90] degrees, got " + num(max_gap_slope_deg));
+}
+
+SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels& sv, const AdjacencyParams& params) {
+  params.validate();
+  const std::size_t n = voxels.size();
+  const std::size_t ns = sv.size();
+  if (sv.voxel_labels.size() != n)
+    throw InvalidArgument("supervoxel_adjacency: " + std::to_string(sv.voxel_labels.size()) + " labels for " +
+                          std::to_string(n) + " voxels");
+  SupervoxelAdjacency adj;
+  if (ns == 0) return adj;
+
+  // Touching pairs: the 13 "forward" offsets of the 26-neighbourhood.
+  std::vector<std::uint64_t> pairs;  // a << 32 | b, a < b
+  {
+    const KeyTable table(voxels.keys);
+    static constexpr int kOffsets[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},   {-1, -1, 1},
+                                            {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},   {1, 0, 1},
+                                            {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
+    const auto limit = static_cast<int>(kAxisMask);
+    for (std::size_t v = 0; v < n; ++v) {
+      const std::int32_t a = sv.voxel_labels[v];
+      if (a < 0) continue;
+      const Eigen::Vector3i& c = voxels.coords[v];
+      for (const auto& o : kOffsets) {
+        const int x = c.x() + o[0], y = c.y() + o[1], z = c.z() + o[2];
+        if (x < 0 || y < 0 || z < 0 || x > limit || y > limit || z > limit) continue;
+        const std::int64_t u = table.find(pack_key(std::uint64_t(x), std::uint64_t(y), std::uint64_t(z)));
+        if (u < 0) continue;
+        const std::int32_t b = sv.voxel_labels[static_cast<std::size_t>(u)];
+        if (b < 0 || b == a) continue;
+        const auto lo = static_cast<std::uint64_t>(std::min(a, b)), hi = static_cast<std::uint64_t>(std::max(a, b));
+        pairs.push_back(lo << 32 | hi);
+      }
+    }
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  }
+  adj.touching_pairs = pairs.size();
+
+  // Reliable pairs: centres within reliable_factor x mean width.
+  std::vector<std::uint64_t> reliable;
+  if (params.reliable_factor > 0.0 && ns > 1) {
+    // Each pair is searched from its wider member (ties: the smaller id):
+    // its limit factor x (w_a + w_b) / 2 is then at most factor x w_a.
+    const NeighborIndex index(sv.centres);
+    const double max_sin = std::sin(params.max_gap_slope_deg * std::numbers::pi / 180.0);
+    const bool slope_test = params.max_gap_slope_deg < 90.0;
+    std::vector<std::uint32_t> idx;
+    std::vector<double> d2;
+    for (std::size_t a = 0; a < ns; ++a) {
+      const double wa = sv.widths[a];
+      index.radius(sv.centres[a], params.reliable_factor * wa, idx, d2);
+      for (std::size_t j = 0; j < idx.size(); ++j) {
+        const std::uint32_t b = idx[j];
+        const double wb = sv.widths[b];
+        if (b == a || wb > wa || (wb == wa && b < a)) continue;
+        const double lim = params.reliable_factor * 0.5 * (wa + wb);
+        if (d2[j] > lim * lim) continue;
+        const std::uint64_t key = std::uint64_t(std::min<std::size_t>(a, b)) << 32 | std::max<std::size_t>(a, b);
+        if (std::binary_search(pairs.begin(), pairs.end(), key)) continue;
+        if (slope_test && d2[j] > 0.0) {
+          const Eigen::Vector3d d = (sv.centres[b] - sv.centres[a]) / std::sqrt(d2[j]);
+          if (std::abs(d.dot(sv.normals[a].cast<double>())) > max_sin ||
+              std::abs(d.dot(sv.normals[b].cast<double>())) > max_sin)
+            continue;
+        }
+        reliable.push_back(key);
+      }
+    }
+    std::sort(reliable.begin(), reliable.end());
+  }
+  adj.reliable_pairs = reliable.size();
+
+  // CSR, both directions, neighbours ascending.
+  struct Entry {
+    std::uint32_t a, b;
+    std::uint8_t touching;
+  };
+  std::vector<Entry> entries;
+  entries.reserve(2 * (pairs.size() + reliable.size()));
+  for (const auto p : pairs) {
+    const auto a = static_cast<std::uint32_t>(p >> 32), b = static_cast<std::uint32_t>(p & 0xffffffffu);
+    entries.push_back({a, b, 1});
+    entries.push_back({b, a, 1});
+  }
+  for (const auto p : reliable) {
+    const auto a = static_cast<std::uint32_t>(p >> 32), b = static_cast<std::uint32_t>(p & 0xffffffffu);
+    entries.push_back({a, b, 0});
+    entries.push_back({b, a, 0});
+  }
+  std::sort(entries.begin(), entries.end(),
+            [](const Entry& x, const Entry& y) { return x.a < y.a || (x.a == y.a && x.b < y.b); });
+  adj.offsets.assign(ns + 1, 0);
+  adj.neighbors.resize(entries.size());
+  adj.touching.resize(entries.size());
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    ++adj.offsets[entries[i].a + 1];
+    adj.neighbors[i] = entries[i].b;
+    adj.touching[i] = entries[i].touching;
+  }
+  for (std::size_t s = 0; s < ns; ++s) adj.offsets[s + 1] += adj.offsets[s];
+  return adj;
+}
+
+}  // namespace svkit

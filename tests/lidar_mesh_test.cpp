@@ -1,0 +1,388 @@
+// The whole pipeline (reconstruct_lidar_frame) on the two real HDL-32E frames
+// of data/ and on synthetic frames with exact ground truth: invariants, not
+// snapshots.
+#include "svkit/lidar_mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <map>
+#include <numbers>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "svkit/error.h"
+#include "svkit/io.h"
+#include "svkit/metrics.h"
+#include "svkit/parallel.h"
+#include "svkit/synth.h"
+#include "svkit/topology.h"
+#include "test_support.h"
+
+namespace svkit {
+namespace {
+
+// The targets.
+constexpr double kMaxIsolatedShare = 0.05;   // at most 5% of supervoxels without a neighbour
+constexpr double kMinNearCoverage = 0.90;    // points within 12 m of the sensor within 0.2 m of the mesh
+constexpr double kCoverageTolerance = 0.2;   // [m]
+constexpr double kNearRange = 12.0;          // [m]
+
+std::vector<Eigen::Vector3d> valid_points(const PointCloud& c, const LidarMeshParams& p = {}) {
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& q : c.positions)
+    if (q.allFinite() && (q - p.sensor).norm() >= p.min_range) out.push_back(q);
+  return out;
+}
+
+double near_coverage(const PointCloud& c, const TriangleMesh& m, const LidarMeshParams& p = {}) {
+  CoverageParams cp;
+  cp.threshold = kCoverageTolerance;
+  cp.max_range = kNearRange;
+  cp.sensor = p.sensor;
+  return mesh_coverage(m, valid_points(c, p), cp).share();
+}
+
+void expect_clean_mesh(const LidarMeshResult& r, const LidarMeshParams& p, const std::string& what) {
+  SCOPED_TRACE(what);
+  ASSERT_NO_THROW(r.mesh.validate());
+  const MeshTopology t = mesh_topology(r.mesh);
+  EXPECT_EQ(t.nonmanifold_edges, 0u);
+  EXPECT_EQ(t.nonmanifold_vertices, 0u);
+  EXPECT_EQ(t.inconsistent_edges, 0u) << "consistently oriented";
+  EXPECT_EQ(t.degenerate_faces, 0u);
+  EXPECT_EQ(t.duplicate_faces, 0u);
+  EXPECT_LE(t.edge_length_max, p.max_edge);
+  // The report's figures agree with an independent count.
+  EXPECT_EQ(r.faces, t.faces);
+  EXPECT_EQ(r.edges, t.edges);
+  EXPECT_EQ(r.boundary_edges, t.boundary_edges);
+  EXPECT_EQ(r.nonmanifold_edges, 0u);
+  EXPECT_EQ(r.referenced_vertices, t.referenced_vertices);
+  EXPECT_NEAR(r.max_edge, t.edge_length_max, 1e-9);
+  // Faces face the sensor.
+  std::size_t away = 0;
+  for (const auto& f : r.mesh.faces) {
+    const auto& v = r.mesh.vertices;
+    const Eigen::Vector3d n = (v[f[1]] - v[f[0]]).cross(v[f[2]] - v[f[0]]);
+    away += n.dot(p.sensor - (v[f[0]] + v[f[1]] + v[f[2]]) / 3.0) <= 0.0;
+  }
+  EXPECT_EQ(away, 0u);
+}
+
+void expect_partition(const LidarMeshResult& r, const PointCloud& cloud) {
+  const Supervoxels& sv = r.supervoxels;
+  ASSERT_EQ(sv.voxel_labels.size(), r.voxels);
+  std::vector<std::uint32_t> count(sv.size(), 0);
+  std::size_t unassigned = 0;
+  for (const auto l : sv.voxel_labels) {
+    ASSERT_GE(l, -1);
+    ASSERT_LT(l, static_cast<std::int32_t>(sv.size()));
+    if (l < 0)
+      ++unassigned;
+    else
+      ++count[static_cast<std::size_t>(l)];
+  }
+  EXPECT_EQ(count, sv.voxel_counts) << "every voxel in exactly one supervoxel";
+  EXPECT_EQ(unassigned, r.unassigned_voxels) << "or reported unassigned";
+  ASSERT_EQ(r.point_supervoxel.size(), cloud.size());
+  ASSERT_EQ(r.point_sharp.size(), cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const std::int32_t s = r.point_supervoxel[i];
+    if (s < 0) {
+      EXPECT_EQ(r.point_sharp[i], 0);
+      continue;
+    }
+    EXPECT_EQ(r.point_sharp[i], r.sharp.sharp[static_cast<std::size_t>(s)]);
+  }
+  // Symmetric, sorted adjacency.
+  const SupervoxelAdjacency& a = sv.adjacency;
+  ASSERT_EQ(a.offsets.size(), sv.size() + 1);
+  for (std::uint32_t s = 0; s < sv.size(); ++s) {
+    const auto nb = a.of(s);
+    EXPECT_TRUE(std::is_sorted(nb.begin(), nb.end()));
+    EXPECT_TRUE(std::adjacent_find(nb.begin(), nb.end()) == nb.end());
+    for (const auto b : nb) EXPECT_TRUE(a.contains(b, s));
+  }
+}
+
+// The two real frames, reconstructed once.
+class RealFrames : public ::testing::Test {
+ protected:
+  struct Frame {
+    std::string name;
+    PointCloud cloud;
+    LidarMeshResult result;
+  };
+  static void SetUpTestSuite() {
+    for (const char* name : {"251370668", "251371071"}) {
+      Frame f;
+      f.name = name;
+      f.cloud = read_point_cloud(test::data_path(std::string("lidar/") + name + ".pcd"));
+      f.result = reconstruct_lidar_frame(f.cloud);
+      frames().push_back(std::move(f));
+    }
+  }
+  static std::vector<Frame>& frames() {
+    static std::vector<Frame> f;
+    return f;
+  }
+};
+
+TEST_F(RealFrames, MeshIsCleanAndCoversTheNearRange) {
+  const LidarMeshParams p;
+  for (const Frame& f : frames()) {
+    const LidarMeshResult& r = f.result;
+    expect_clean_mesh(r, p, f.name);
+    expect_partition(r, f.cloud);
+    ASSERT_GT(r.supervoxels_count, 0u);
+    const double isolated = double(r.isolated_supervoxels) / double(r.supervoxels_count);
+    const double coverage = near_coverage(f.cloud, r.mesh);
+    std::cout << f.name << ": points " << r.points << " voxels " << r.voxels << " supervoxels "
+              << r.supervoxels_count << " isolated " << isolated << " sharp " << r.sharp_supervoxels << " faces "
+              << r.faces << " F/V " << r.faces_per_vertex() << " coverage<12m " << coverage << " pipeline "
+              << r.timing_ms.pipeline << " ms\n";
+    EXPECT_LE(isolated, kMaxIsolatedShare) << f.name;
+    EXPECT_GE(coverage, kMinNearCoverage) << f.name;
+    EXPECT_GT(r.faces_per_vertex(), 0.5) << f.name;
+    EXPECT_GT(r.invalid_points, 0u) << "HDL frames store no-returns at the sensor";
+  }
+}
+
+TEST_F(RealFrames, SameOutputBytesForOneAndEightThreads) {
+  const Frame& f = frames()[0];
+  LidarMeshResult one, eight;
+  {
+    const ThreadLimit t(1);
+    one = reconstruct_lidar_frame(f.cloud);
+  }
+  {
+    const ThreadLimit t(8);
+    eight = reconstruct_lidar_frame(f.cloud);
+  }
+  EXPECT_EQ(one.point_supervoxel, eight.point_supervoxel);
+  EXPECT_EQ(one.point_sharp, eight.point_sharp);
+  const test::TempDir dir;
+  write_mesh(dir / "one.ply", one.mesh);
+  write_mesh(dir / "eight.ply", eight.mesh);
+  EXPECT_EQ(test::read_file(dir / "one.ply"), test::read_file(dir / "eight.ply"));
+}
+
+// Input and sensor translated together: the voxel grid (anchored at the
+// cloud's corner) moves along, so only rounding (1e-14 m near the origin,
+// 1e-9 m at 5e6) differs. Decisions that tie to that precision may flip,
+// hence the tolerances.
+void expect_translated(const PointCloud& cloud, const LidarMeshResult& base, const Eigen::Vector3d& t,
+                       double min_agreement, double max_face_change) {
+  PointCloud moved = cloud;
+  for (auto& q : moved.positions) q += t;
+  LidarMeshParams p;
+  p.sensor = t;
+  const LidarMeshResult r = reconstruct_lidar_frame(moved, p);
+  expect_clean_mesh(r, p, "translated");
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) same += r.point_supervoxel[i] == base.point_supervoxel[i];
+  EXPECT_GE(double(same) / double(cloud.size()), min_agreement);
+  EXPECT_LE(std::abs(double(r.faces) - double(base.faces)), max_face_change * double(base.faces));
+  // Vertices of supervoxels with the same id sit where they sat, moved by t.
+  std::vector<double> shift;
+  for (std::size_t v = 0; v < std::min(r.supervoxels_count, base.supervoxels_count); ++v)
+    shift.push_back((r.mesh.vertices[v] - t - base.mesh.vertices[v]).norm());
+  ASSERT_FALSE(shift.empty());
+  std::nth_element(shift.begin(), shift.begin() + static_cast<std::ptrdiff_t>(shift.size() / 2), shift.end());
+  EXPECT_LT(shift[shift.size() / 2], 1e-6);
+}
+
+TEST_F(RealFrames, TranslationMovesTheMeshAndChangesNothingElse) {
+  const Frame& f = frames()[0];
+  expect_translated(f.cloud, f.result, Eigen::Vector3d(12.5, -7.25, 0.5), 0.995, 0.005);
+}
+
+TEST_F(RealFrames, LargeOffsetChangesNothingBeyondTolerance) {
+  const Frame& f = frames()[0];
+  expect_translated(f.cloud, f.result, Eigen::Vector3d(4.0e5, 5.2e6, 87.0), 0.99, 0.01);
+}
+
+TEST_F(RealFrames, RotationAboutTheSensorChangesFiguresOnlyWithinTolerance) {
+  // A rotation re-aligns the voxel grid with the data, so voxels (and all
+  // that follows) differ in detail; the figures must not.
+  const Frame& f = frames()[1];
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Vector3d t(-3.0, 12.0, 0.5);
+  PointCloud moved = f.cloud;
+  for (auto& q : moved.positions) q = R * q + t;
+  LidarMeshParams p;
+  p.sensor = t;
+  const LidarMeshResult r = reconstruct_lidar_frame(moved, p);
+  expect_clean_mesh(r, p, "rotated");
+  const auto rel = [](double a, double b) { return std::abs(a - b) / std::max(1.0, b); };
+  EXPECT_LT(rel(double(r.supervoxels_count), double(f.result.supervoxels_count)), 0.05);
+  EXPECT_LT(rel(double(r.faces), double(f.result.faces)), 0.10);
+  EXPECT_NEAR(near_coverage(moved, r.mesh, p), near_coverage(f.cloud, f.result.mesh), 0.03);
+}
+
+TEST(LidarMesh, BadInputGivesAnErrorOrAValidMesh) {
+  const auto check = [](const PointCloud& c, const std::string& what) -> LidarMeshResult {
+    SCOPED_TRACE(what);
+    LidarMeshResult r;
+    try {
+      r = reconstruct_lidar_frame(c);
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "threw: " << e.what();
+      return r;
+    }
+    EXPECT_NO_THROW(r.mesh.validate());
+    const MeshTopology t = mesh_topology(r.mesh);
+    EXPECT_TRUE(t.is_clean_manifold());
+    EXPECT_EQ(r.point_supervoxel.size(), c.size());
+    return r;
+  };
+  PointCloud empty;
+  EXPECT_EQ(check(empty, "empty").faces, 0u);
+  PointCloud three;
+  three.positions = {{3, 0, -1}, {3, 0.1, -1}, {3.1, 0, -1}};
+  EXPECT_EQ(check(three, "three points").faces, 0u);
+  PointCloud line, wall, dup, nan, zeros;
+  for (int i = 0; i < 3000; ++i) line.positions.emplace_back(2.0 + 0.01 * i, 1.0 + 0.005 * i, -1.0);
+  check(line, "collinear");
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 40; ++j) wall.positions.emplace_back(3.0 + 0.05 * i, 0.0, -1.0 + 0.05 * j);
+  EXPECT_EQ(check(wall, "coplanar vertical, through the sensor").faces, 0u);
+  for (int i = 0; i < 2000; ++i) dup.positions.emplace_back(5.0, 1.0, -1.5);
+  check(dup, "one point repeated");
+  for (int i = 0; i < 50; ++i)
+    for (int j = 0; j < 50; ++j) {
+      nan.positions.emplace_back(3.0 + 0.04 * i, -1.0 + 0.04 * j, -1.8);
+      if ((i + j) % 7 == 0) nan.positions.emplace_back(std::nan(""), 0.0, 0.0);
+      if ((i + j) % 11 == 0) nan.positions.emplace_back(1.0, std::numeric_limits<double>::infinity(), 0.0);
+    }
+  const LidarMeshResult rn = check(nan, "NaN and Inf mixed in");
+  EXPECT_GT(rn.faces, 0u);
+  EXPECT_GT(rn.invalid_points, 0u);
+  for (std::size_t i = 0; i < nan.size(); ++i)
+    if (!nan.positions[i].allFinite()) {
+      EXPECT_EQ(rn.point_supervoxel[i], -1);
+    }
+  zeros.positions.assign(500, Eigen::Vector3d::Zero());
+  EXPECT_EQ(check(zeros, "only no-returns").points, 0u);
+}
+
+TEST(LidarMesh, BadParametersThrow) {
+  const auto expect_bad = [](const std::function<void(LidarMeshParams&)>& set, const char* what) {
+    LidarMeshParams p;
+    set(p);
+    EXPECT_THROW(p.validate(), InvalidArgument) << what;
+    EXPECT_THROW((void)reconstruct_lidar_frame(PointCloud{}, p), InvalidArgument) << what;
+  };
+  expect_bad([](auto& p) { p.voxel_size = 0.0; }, "voxel 0");
+  expect_bad([](auto& p) { p.seed_size = 0.1; }, "seed below voxel");
+  expect_bad([](auto& p) { p.max_edge = -1.0; }, "negative max edge");
+  expect_bad([](auto& p) { p.sharp_threshold = 2.0; }, "threshold above 1");
+  expect_bad([](auto& p) { p.normal_k = 2; }, "k below 3");
+  expect_bad([](auto& p) { p.k_max = 300; }, "k_max above 255");
+  expect_bad([](auto& p) { p.sensor.x() = std::nan(""); }, "NaN sensor");
+  expect_bad([](auto& p) { p.min_range = -1.0; }, "negative min range");
+  expect_bad([](auto& p) { p.reliable_factor = -1.0; }, "negative reliable factor");
+}
+
+TEST(LidarMesh, ProgressReportsAndCancels) {
+  SynthSceneParams sp;
+  sp.flat = true;
+  const SynthLidarFrame f = synth_lidar_frame(sp);
+  double last = -1.0;
+  bool monotone = true;
+  (void)reconstruct_lidar_frame(f.cloud, {}, [&](double x) {
+    monotone &= x >= last;
+    last = x;
+    return true;
+  });
+  EXPECT_TRUE(monotone);
+  EXPECT_DOUBLE_EQ(last, 1.0);
+  EXPECT_THROW((void)reconstruct_lidar_frame(f.cloud, {}, [](double x) { return x < 0.5; }), Cancelled);
+}
+
+// ---- synthetic frames with ground truth ----------------------------------
+
+TEST(LidarMeshSynthetic, FlatGroundIsOneConnectedMeshWithoutSharpSupervoxels) {
+  SynthSceneParams sp;
+  sp.flat = true;
+  const SynthLidarFrame f = synth_lidar_frame(sp);
+  const LidarMeshResult r = reconstruct_lidar_frame(f.cloud);
+  expect_clean_mesh(r, {}, "flat");
+  EXPECT_EQ(r.sharp_supervoxels, 0u);
+  // Where the scan lines are closer than max_edge the ground is one piece:
+  // every face within 8 m of the sensor is in the largest component.
+  const std::size_t nf = r.mesh.faces.size();
+  std::vector<std::size_t> parent(nf);
+  for (std::size_t i = 0; i < nf; ++i) parent[i] = i;
+  const auto root = [&](std::size_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::size_t> edge_face;
+  for (std::size_t i = 0; i < nf; ++i)
+    for (int k = 0; k < 3; ++k) {
+      const auto a = r.mesh.faces[i][k], b = r.mesh.faces[i][(k + 1) % 3];
+      const auto [it, fresh] = edge_face.emplace(std::make_pair(std::min(a, b), std::max(a, b)), i);
+      if (!fresh) parent[root(i)] = root(it->second);
+    }
+  std::map<std::size_t, std::size_t> size;
+  for (std::size_t i = 0; i < nf; ++i) ++size[root(i)];
+  std::size_t largest = 0, best = 0;
+  for (const auto& [k, s] : size)
+    if (s > best) {
+      best = s;
+      largest = k;
+    }
+  std::size_t near = 0, near_outside = 0;
+  for (std::size_t i = 0; i < nf; ++i) {
+    const auto& v = r.mesh.vertices;
+    const auto& fc = r.mesh.faces[i];
+    const Eigen::Vector3d c = (v[fc[0]] + v[fc[1]] + v[fc[2]]) / 3.0;
+    if (c.head<2>().norm() > 8.0) continue;
+    ++near;
+    near_outside += root(i) != largest;
+  }
+  EXPECT_GT(near, 500u);
+  EXPECT_EQ(near_outside, 0u);
+  std::cout << "flat ground: " << size.size() << " components, largest " << best << " of " << nf << " faces\n";
+}
+
+TEST(LidarMeshSynthetic, ScenesAreMeshedAccuratelyWallsIncluded) {
+  // Within 12 m of the sensor, 95% of the mesh surface lies within 0.05 m of
+  // the true surface (noise sigma 0.02 m); walls are meshed; coverage holds.
+  constexpr double kMinAccurateShare = 0.95;
+  for (const std::uint64_t seed : {1u, 2u, 3u}) {
+    SynthSceneParams sp;
+    sp.seed = seed;
+    SynthLidarParams lp;
+    lp.seed = seed;
+    const SynthLidarFrame f = synth_lidar_frame(sp, lp);
+    const LidarMeshResult r = reconstruct_lidar_frame(f.cloud);
+    expect_clean_mesh(r, {}, "seed " + std::to_string(seed));
+    SurfaceAccuracyParams ap;
+    ap.sampling.radius = kNearRange;
+    ap.sampling.samples = 50000;
+    ap.sampling.seed = seed;
+    const SurfaceAccuracy acc = surface_accuracy(r.mesh, f.scene, ap);
+    std::size_t wall_faces = 0;
+    for (const auto& fc : r.mesh.faces) {
+      bool wall = true;
+      for (const auto v : fc) {
+        const std::int32_t o = f.scene.object_at(r.mesh.vertices[v]);
+        wall &= o >= 0 && f.object_class[static_cast<std::size_t>(o)] == SynthClass::Wall;
+      }
+      wall_faces += wall;
+    }
+    const double coverage = near_coverage(f.cloud, r.mesh);
+    std::cout << "synthetic seed " << seed << ": accurate share " << acc.share_within_tolerance << " p95 " << acc.p95
+              << " wall faces " << wall_faces << " coverage<12m " << coverage << "\n";
+    EXPECT_GE(acc.share_within_tolerance, kMinAccurateShare) << "seed " << seed;
+    EXPECT_GT(wall_faces, 20u) << "seed " << seed;
+    EXPECT_GE(coverage, kMinNearCoverage) << "seed " << seed;
+  }
+}
+
+}  // namespace
+}  // namespace svkit

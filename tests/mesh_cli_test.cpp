@@ -1,0 +1,139 @@
+// `svkit mesh` end to end on the real frames of data/: written meshes read
+// back, report keys, per-point supervoxel file, batch mode, exit codes.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "svkit/io.h"
+#include "svkit/topology.h"
+#include "test_support.h"
+
+namespace svkit {
+namespace {
+
+namespace fs = std::filesystem;
+using test::run_svkit;
+
+std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+const fs::path kFrameA = test::data_path("lidar/251370668.pcd");
+const fs::path kFrameB = test::data_path("lidar/251371071.pcd");
+
+TEST(MeshCli, OneFrameWritesMeshReportAndSupervoxels) {
+  const test::TempDir dir;
+  const auto r = run_svkit("mesh " + q(kFrameA) + " -o " + q(dir / "a.ply") + " --report " + q(dir / "r.json") +
+                           " --supervoxels " + q(dir / "s.txt") + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json rep = nlohmann::json::parse(test::read_file(dir / "r.json"));
+  for (const char* key : {"points", "voxels", "supervoxels", "sharp_supervoxels", "isolated_supervoxels",
+                          "unassigned_voxels", "vertices", "edges", "faces", "boundary_edges", "nonmanifold_edges",
+                          "max_edge", "timing_ms", "coverage"})
+    EXPECT_TRUE(rep.contains(key)) << key;
+  for (const char* key : {"voxel", "normals", "seeds", "clustering", "adjacency", "triangulation", "sharp", "pipeline"})
+    EXPECT_TRUE(rep["timing_ms"].contains(key)) << key;
+  ASSERT_FALSE(rep["coverage"]["bands"].empty());
+  EXPECT_DOUBLE_EQ(rep["coverage"]["bands"][0]["range_min"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(rep["coverage"]["bands"][0]["range_max"].get<double>(), 5.0);
+  EXPECT_GE(rep["coverage"]["within_12m"]["share"].get<double>(), 0.9);
+  EXPECT_EQ(rep["nonmanifold_edges"].get<int>(), 0);
+
+  // The mesh as written: what the report says, clean.
+  const TriangleMesh mesh = read_mesh(dir / "a.ply");
+  EXPECT_EQ(mesh.num_vertices(), rep["vertices"].get<std::size_t>());
+  EXPECT_EQ(mesh.num_faces(), rep["faces"].get<std::size_t>());
+  EXPECT_TRUE(mesh_topology(mesh).is_clean_manifold());
+  ASSERT_EQ(mesh.vertex_colors.size(), mesh.num_vertices());
+  bool has_id = false, has_width = false;
+  for (const auto& p : mesh.vertex_properties) {
+    has_id |= p.name == "supervoxel_id";
+    has_width |= p.name == "width";
+  }
+  EXPECT_TRUE(has_id && has_width);
+
+  // One "id sharp" line per point of the file; no-returns (0,0,0) get -1 0.
+  const PointCloud cloud = read_point_cloud(kFrameA);
+  std::ifstream in(dir / "s.txt");
+  std::string line;
+  std::size_t lines = 0, unassigned = 0, sharp = 0;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    long id = 0;
+    int s = 0;
+    ASSERT_TRUE(ls >> id >> s) << "line " << lines;
+    ASSERT_GE(id, -1);
+    ASSERT_LT(id, rep["supervoxels"].get<long>());
+    ASSERT_TRUE(s == 0 || s == 1);
+    if (id < 0) {
+      ++unassigned;
+      EXPECT_EQ(s, 0);
+    }
+    if (lines < cloud.size() && cloud.positions[lines].isZero()) {
+      EXPECT_EQ(id, -1);
+    }
+    sharp += s;
+    ++lines;
+  }
+  EXPECT_EQ(lines, cloud.file_points());
+  EXPECT_GT(unassigned, 0u);
+  EXPECT_GT(sharp, 0u);
+}
+
+TEST(MeshCli, SameBytesForOneAndTwoThreadsAndOtherFormats) {
+  const test::TempDir dir;
+  ASSERT_EQ(run_svkit("mesh " + q(kFrameB) + " -o " + q(dir / "1.ply") + " --threads 1 --quiet").exit_code, 0);
+  ASSERT_EQ(run_svkit("mesh " + q(kFrameB) + " -o " + q(dir / "2.ply") + " --threads 2 --quiet").exit_code, 0);
+  EXPECT_EQ(test::read_file(dir / "1.ply"), test::read_file(dir / "2.ply"));
+  for (const char* ext : {"off", "obj"}) {
+    const fs::path out = dir / (std::string("m.") + ext);
+    ASSERT_EQ(run_svkit("mesh " + q(kFrameB) + " -o " + q(out) + " --quiet").exit_code, 0) << ext;
+    EXPECT_EQ(read_mesh(out).num_faces(), read_mesh(dir / "1.ply").num_faces()) << ext;
+  }
+}
+
+TEST(MeshCli, SeveralFramesGoToAFolderWithOneReportObjectEach) {
+  const test::TempDir dir;
+  const auto r = run_svkit("mesh " + q(kFrameA) + " " + q(kFrameB) + " -o " + q(dir / "out") + " --report " +
+                           q(dir / "r.json") + " --supervoxels " + q(dir / "labels") + " --projection xy --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "out" / "251370668.ply"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "251371071.ply"));
+  EXPECT_TRUE(fs::exists(dir / "labels" / "251371071.txt"));
+  const nlohmann::json rep = nlohmann::json::parse(test::read_file(dir / "r.json"));
+  ASSERT_EQ(rep["frames"].size(), 2u);
+  EXPECT_EQ(rep["params"]["projection"], "xy");
+  for (const auto& f : rep["frames"]) {
+    EXPECT_GT(f["faces"].get<int>(), 0);
+    EXPECT_TRUE(f["timing_ms"].contains("pipeline"));
+  }
+  // A folder as input: the same frames.
+  fs::create_directories(dir / "in");
+  fs::copy_file(kFrameA, dir / "in" / "a.pcd");
+  fs::copy_file(kFrameB, dir / "in" / "b.pcd");
+  ASSERT_EQ(run_svkit("mesh " + q(dir / "in") + " -o " + q(dir / "out2") + " --quiet").exit_code, 0);
+  EXPECT_TRUE(fs::exists(dir / "out2" / "a.ply"));
+  EXPECT_TRUE(fs::exists(dir / "out2" / "b.ply"));
+}
+
+TEST(MeshCli, ErrorsMapToExitCodes) {
+  const test::TempDir dir;
+  EXPECT_EQ(run_svkit("mesh " + q(dir / "missing.pcd") + " -o " + q(dir / "m.ply")).exit_code, 2);
+  EXPECT_EQ(run_svkit("mesh " + q(kFrameA) + " -o " + q(dir / "m.ply") + " --projection cylinder").exit_code, 1);
+  EXPECT_EQ(run_svkit("mesh " + q(kFrameA) + " -o " + q(dir / "m.ply") + " --sensor 1,2").exit_code, 1);
+  EXPECT_EQ(run_svkit("mesh " + q(kFrameA) + " -o " + q(dir / "m.ply") + " --voxel 0").exit_code, 1);
+  EXPECT_EQ(run_svkit("mesh " + q(kFrameA) + " -o " + q(dir / "m.ply") + " --sharp-threshold 3").exit_code, 1);
+  EXPECT_FALSE(fs::exists(dir / "m.ply")) << "no output after a failed run";
+  // An empty frame is a valid, empty mesh.
+  PointCloud empty;
+  empty.positions = {{0, 0, 0}};
+  write_point_cloud(dir / "empty.pcd", empty);
+  const auto r = run_svkit("mesh " + q(dir / "empty.pcd") + " -o " + q(dir / "e.ply") + " --quiet");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_mesh(dir / "e.ply").num_faces(), 0u);
+}
+
+}  // namespace
+}  // namespace svkit
