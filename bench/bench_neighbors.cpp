@@ -5,8 +5,9 @@
 //   *_knn16        k = 16 nearest (the normals workload)
 //   *_radius       all points within 0.3 m (the radius-outlier workload)
 // Candidates:
-//   svkit          NeighborIndex: nanoflann 1.4 kd-tree over recentred doubles
-//                  with result sets ordered by (distance, index)
+//   svkit          NeighborIndex: nanoflann 1.4 kd-tree over recentred, deduplicated
+//                  doubles with result sets ordered by (distance, index);
+//                  svkit_knn16_all = NeighborIndex::knn_all (leaf-batched), 1 thread
 //   nanoflann      bare nanoflann KNNResultSet / radiusSearch (no tie order), leaf size = Arg
 //   cgal           CGAL Orthogonal_k_neighbor_search / Fuzzy_sphere on a Kd_tree (sliding midpoint, bucket 10)
 //   grid           voxel hash grid (std::unordered_map of cells), cell size = Arg [mm], shell-by-shell kNN
@@ -29,6 +30,7 @@
 
 #include "svkit/io.h"
 #include "svkit/neighbors.h"
+#include "svkit/parallel.h"
 
 namespace {
 
@@ -65,6 +67,19 @@ void svkit_knn16(benchmark::State& state) {
       sum += idx.back();
     }
     benchmark::DoNotOptimize(sum);
+  }
+  counters(state);
+}
+
+void svkit_knn16_all(benchmark::State& state) {
+  const svkit::NeighborIndex index(frame());
+  svkit::ThreadLimit limit(1);
+  for (auto _ : state) {
+    std::vector<std::uint32_t> last(frame().size());
+    index.knn_all(kK, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double>) {
+      last[i] = idx.back();
+    });
+    benchmark::DoNotOptimize(last.data());
   }
   counters(state);
 }
@@ -332,6 +347,7 @@ void grid_radius(benchmark::State& state) {
 #define SVKIT_NB(fn) BENCHMARK(fn)->Unit(benchmark::kMillisecond)->UseRealTime()
 SVKIT_NB(svkit_build);
 SVKIT_NB(svkit_knn16);
+SVKIT_NB(svkit_knn16_all);
 SVKIT_NB(svkit_radius);
 SVKIT_NB(nanoflann_build)->ArgName("leaf")->Arg(10);
 SVKIT_NB(nanoflann_knn16)->ArgName("leaf")->Arg(4)->Arg(10)->Arg(20)->Arg(40);

@@ -299,8 +299,13 @@ TriangleMesh read_mesh(const std::filesystem::path& path, const ReadOptions& opt
 void write_atomically(const std::filesystem::path& path, const std::function<void(std::ostream&)>& body) {
   static std::atomic<unsigned> counter{0};
   const auto folder = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
-  const auto tmp = folder / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()) + "_" +
-                             std::to_string(counter++));
+  std::string name = ".";
+  name += path.filename().string();
+  name += ".tmp";
+  name += std::to_string(::getpid());
+  name += '_';
+  name += std::to_string(counter++);
+  const auto tmp = folder / name;
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw IoError("cannot write '" + path.string() + "': cannot create '" + tmp.string() + "': " +
@@ -329,11 +334,21 @@ void write_atomically(const std::filesystem::path& path, const std::function<voi
 
 void write_point_cloud(const std::filesystem::path& path, const PointCloud& cloud, const WriteOptions& options) {
   const FileFormat format = resolve(path, options.format);
-  try {
-    cloud.validate();
-  } catch (const InvalidArgument& e) {
-    throw InvalidArgument("cannot write '" + path.string() + "': " + e.what());
-  }
+  // Attribute lengths must match. Not the whole validate(): a cloud whose
+  // file_index is not increasing (points selected in another order) can
+  // still be written; write_pcd checks the indices it uses.
+  const std::size_t n = cloud.size();
+  auto check = [&](std::size_t size, const char* what) {
+    if (size != 0 && size != n)
+      throw InvalidArgument("cannot write '" + path.string() + "': " + what + " has " + std::to_string(size) +
+                            " entries for " + std::to_string(n) + " points");
+  };
+  check(cloud.normals.size(), "normals");
+  check(cloud.intensity.size(), "intensity");
+  check(cloud.ring.size(), "ring");
+  check(cloud.colors.size(), "colors");
+  check(cloud.labels.size(), "labels");
+  check(cloud.file_index.size(), "file_index");
   switch (format) {
     case FileFormat::Pcd:
       write_atomically(path, [&](std::ostream& out) { detail::write_pcd(out, cloud, options.encoding); });

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iosfwd>
+#include <array>
 #include <optional>
 #include <span>
 #include <string>
@@ -160,6 +161,7 @@ void write_xyz(std::ostream& out, const PointCloud& cloud);
 PointCloud read_bin(const std::filesystem::path& path, bool nuscenes, FileInfo* info);
 void write_bin(std::ostream& out, const PointCloud& cloud, bool nuscenes);
 
+/// OFF or OBJ (svkit's own text code; see io_mesh.cpp for why not OpenMesh).
 TriangleMesh read_text_mesh(const std::filesystem::path& path, FileFormat format, FileInfo* info);
 void write_text_mesh(std::ostream& out, const TriangleMesh& mesh, FileFormat format);
 

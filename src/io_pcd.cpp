@@ -82,7 +82,6 @@ PcdHeader parse_header(const std::filesystem::path& path, std::string_view s) {
     const bool last = end == std::string_view::npos;
     if (last) end = s.size();
     const std::string_view l = s.substr(pos, end - pos);
-    const std::size_t line_start = pos;
     pos = last ? s.size() : end + 1;
     ++line;
     tok.clear();
@@ -134,7 +133,6 @@ PcdHeader parse_header(const std::filesystem::path& path, std::string_view s) {
       need(1);
       h.data = lower(tok[1]);
       h.data_offset = pos;
-      (void)line_start;
       break;
     } else {
       throw_format(path, "header line " + std::to_string(line) + ": unknown keyword '" +
@@ -419,6 +417,16 @@ void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding) {
   const bool organised = cloud.is_organised() &&
                          static_cast<std::uint64_t>(cloud.width) * cloud.height == cloud.file_points();
   const std::size_t n = organised ? cloud.file_points() : n_stored;
+  if (organised && !cloud.file_index.empty()) {
+    std::vector<bool> used(n, false);
+    for (std::size_t i = 0; i < n_stored; ++i) {
+      const std::size_t j = cloud.file_index[i];
+      if (j >= n || used[j])
+        throw InvalidArgument("PCD: organised cloud: file_index[" + std::to_string(i) + "] = " + std::to_string(j) +
+                              (j >= n ? " is out of range" : " is used twice"));
+      used[j] = true;
+    }
+  }
   std::vector<char> rec(n * stride);
   if (organised && n != n_stored) {
     // Invalid points: NaN in float fields, 0 in integer fields.
@@ -459,17 +467,37 @@ void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding) {
     if (cloud.has_labels()) put(r + fields[k++].offset, cloud.labels[i]);
   }
 
+  // Appends only: GCC 12 warns (-Wrestrict, a false positive) on some
+  // std::string operator+ chains.
   std::string head = "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS";
-  for (const auto& f : fields) head += " " + f.name;
-  head += "\nSIZE";
-  for (const auto& f : fields) head += " " + std::to_string(f.size);
-  head += "\nTYPE";
-  for (const auto& f : fields) head += std::string(" ") + f.type;
-  head += "\nCOUNT";
+  auto line = [&head](const char* key) {
+    head += '\n';
+    head += key;
+  };
+  for (const auto& f : fields) {
+    head += ' ';
+    head += f.name;
+  }
+  line("SIZE");
+  for (const auto& f : fields) {
+    head += ' ';
+    head += std::to_string(f.size);
+  }
+  line("TYPE");
+  for (const auto& f : fields) {
+    head += ' ';
+    head += f.type;
+  }
+  line("COUNT");
   for (std::size_t i = 0; i < fields.size(); ++i) head += " 1";
-  head += "\nWIDTH " + std::to_string(organised ? cloud.width : n) + "\nHEIGHT " +
-          std::to_string(organised ? cloud.height : 1) + "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(n) +
-          "\nDATA ";
+  line("WIDTH ");
+  head += std::to_string(organised ? cloud.width : n);
+  line("HEIGHT ");
+  head += std::to_string(organised ? cloud.height : 1);
+  line("VIEWPOINT 0 0 0 1 0 0 0");
+  line("POINTS ");
+  head += std::to_string(n);
+  line("DATA ");
   head += encoding == Encoding::Ascii ? "ascii\n" : encoding == Encoding::Binary ? "binary\n" : "binary_compressed\n";
   out.write(head.data(), static_cast<std::streamsize>(head.size()));
 

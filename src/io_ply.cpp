@@ -512,7 +512,6 @@ void write_ply(std::ostream& out, const PlyWriteData& d, bool ascii) {
   if (!d.colors.empty())
     for (const char* nm : {"red", "green", "blue"}) props.push_back({nm, Scalar::U8});
   if (!d.labels.empty()) props.push_back({"label", Scalar::I32});
-  const std::size_t n_standard = props.size();
   for (const VertexProperty& p : d.extra) {
     const bool bad_name = p.name.empty() || std::any_of(p.name.begin(), p.name.end(), [](char ch) {
                             return std::isspace(static_cast<unsigned char>(ch)) != 0;
@@ -576,7 +575,6 @@ void write_ply(std::ostream& out, const PlyWriteData& d, bool ascii) {
         else
           put(r + props[k].offset, static_cast<float>(v));
       }
-      (void)n_standard;
     }
     if (!ascii) {
       out.write(rec.data(), static_cast<std::streamsize>((c1 - c0) * stride));

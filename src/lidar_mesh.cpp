@@ -148,6 +148,7 @@ AdjacencyParams LidarMeshParams::adjacency_params() const {
   AdjacencyParams p;
   p.reliable_factor = reliable_factor;
   p.max_gap_slope_deg = max_gap_slope_deg;
+  p.max_distance = max_edge;
   return p;
 }
 

@@ -35,17 +35,53 @@ struct LocalPoints {
   }
 };
 
-using Metric = nanoflann::L2_Simple_Adaptor<double, LocalPoints, double, std::uint32_t>;
+// Squared Euclidean distance, one definition for the tree searches and the
+// batched leaf scans so both give bit-identical distances.
+inline double dist_sq3(const double* a, const Eigen::Vector3d& b) {
+  const double dx = a[0] - b.x();
+  const double dy = a[1] - b.y();
+  const double dz = a[2] - b.z();
+  return dx * dx + dy * dy + dz * dz;
+}
+
+// nanoflann distance functor (its L2_Simple_Adaptor, with dist_sq3).
+struct Metric {
+  using ElementType = double;
+  using DistanceType = double;
+  const LocalPoints& data;
+  explicit Metric(const LocalPoints& d) : data(d) {}
+  [[nodiscard]] double evalMetric(const double* a, std::uint32_t b, std::size_t /*dim*/) const {
+    return dist_sq3(a, data.pts[b]);
+  }
+  template <class U, class V>
+  [[nodiscard]] double accum_dist(U a, V b, std::size_t /*dim*/) const {
+    return (a - b) * (a - b);
+  }
+};
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<Metric, LocalPoints, 3, std::uint32_t>;
+using Node = Tree::Node;
+
+struct Box3 {
+  Eigen::Vector3d lo, hi;
+};
+
+// Squared distance between two boxes (0 when they overlap): a lower bound of
+// the distance between any point of one and any point of the other.
+inline double box_gap_sq(const Box3& a, const Box3& b) {
+  double d = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    const double gap = std::max({0.0, b.lo[i] - a.hi[i], a.lo[i] - b.hi[i]});
+    d += gap * gap;
+  }
+  return d;
+}
 
 // A bound strictly above `d`: nanoflann admits a candidate only when its
 // distance is strictly below the bound and prunes a box only when the box is
 // farther than the bound (its incremental box distance may round up a little),
 // so candidates that tie with the current worst are still offered to the
 // result set, which then decides by (distance, index).
-inline double admit_bound(double d) {
-  return std::nextafter(d * (1.0 + 1e-12), std::numeric_limits<double>::infinity());
-}
+inline double admit_bound(double d) { return d + d * 1e-12 + std::numeric_limits<double>::min(); }
 
 inline bool before(double da, std::uint32_t ia, double db, std::uint32_t ib) {
   return da < db || (da == db && ia < ib);
@@ -187,7 +223,110 @@ struct NeighborIndex::Impl {
   LocalPoints local;  // distinct positions, recentred
   Groups groups;      // input indices per distinct position (empty: all distinct)
   std::unique_ptr<Tree> tree;  // refers to `local`; Impl never moves (held by pointer)
+  // For knn_all(): the recentred points in the tree's order (leaf by leaf,
+  // contiguous), and the leaves.
+  std::vector<Eigen::Vector3d> tree_pts;
+  std::vector<const Node*> leaves;
 };
+
+namespace {
+
+void collect_leaves(const Node* node, std::vector<const Node*>& out) {
+  if (node->child1 == nullptr && node->child2 == nullptr) {
+    out.push_back(node);
+    return;
+  }
+  collect_leaves(node->child1, out);
+  collect_leaves(node->child2, out);
+}
+
+// k nearest of every point of one leaf: one traversal for all of them, pruned
+// by the farthest current k-th distance among them (so exact for each).
+class LeafBatch {
+ public:
+  LeafBatch(const Tree& tree, const std::vector<Eigen::Vector3d>& tree_pts, const Groups& groups, std::size_t k)
+      : tree_(tree), tree_pts_(tree_pts), groups_(groups), k_(k) {}
+
+  void run(const Node* leaf, const NeighborIndex::KnnVisitor& visit) {
+    const std::size_t b = leaf->node_type.lr.left;
+    const std::size_t q = leaf->node_type.lr.right - b;
+    idx_.resize(q * k_);
+    dist_.resize(q * k_);
+    sets_.clear();
+    for (std::size_t j = 0; j < q; ++j) sets_.emplace_back(k_, &idx_[j * k_], &dist_[j * k_], groups_);
+    query_ = &tree_pts_[b];
+    count_ = q;
+    box_ = {query_[0], query_[0]};
+    for (std::size_t j = 1; j < q; ++j) {
+      box_.lo = box_.lo.cwiseMin(query_[j]);
+      box_.hi = box_.hi.cwiseMax(query_[j]);
+    }
+    Box3 root;
+    for (int d = 0; d < 3; ++d) {
+      root.lo[d] = tree_.root_bbox[static_cast<std::size_t>(d)].low;
+      root.hi[d] = tree_.root_bbox[static_cast<std::size_t>(d)].high;
+    }
+    search(tree_.root_node, root);
+    for (std::size_t j = 0; j < q; ++j) {
+      const std::uint32_t t = tree_.vAcc[b + j];
+      const std::span<const std::uint32_t> idx(&idx_[j * k_], k_);
+      const std::span<const double> dist(&dist_[j * k_], k_);
+      if (groups_.empty()) {
+        visit(t, idx, dist);
+      } else {
+        for (std::uint32_t g = groups_.start[t]; g < groups_.start[t + 1]; ++g) visit(groups_.members[g], idx, dist);
+      }
+    }
+  }
+
+ private:
+  [[nodiscard]] double bound() const {
+    double worst = 0.0;
+    for (const auto& s : sets_) worst = std::max(worst, s.worstDist());
+    return worst;
+  }
+
+  void search(const Node* node, const Box3& box) {
+    if (node->child1 == nullptr && node->child2 == nullptr) {
+      const auto& vacc = tree_.vAcc;
+      for (std::size_t c = node->node_type.lr.left; c < node->node_type.lr.right; ++c) {
+        const Eigen::Vector3d& p = tree_pts_[c];
+        const std::uint32_t t = vacc[c];
+        for (std::size_t j = 0; j < count_; ++j) {
+          const double d = dist_sq3(query_[j].data(), p);
+          if (d < sets_[j].worstDist()) sets_[j].addPoint(d, t);
+        }
+      }
+      return;
+    }
+    const auto f = static_cast<Eigen::Index>(node->node_type.sub.divfeat);
+    Box3 low = box, high = box;  // nanoflann: child1 holds values <= divlow, child2 >= divhigh
+    low.hi[f] = node->node_type.sub.divlow;
+    high.lo[f] = node->node_type.sub.divhigh;
+    const double d1 = box_gap_sq(box_, low);
+    const double d2 = box_gap_sq(box_, high);
+    if (d1 <= d2) {
+      if (d1 <= bound()) search(node->child1, low);
+      if (d2 <= bound()) search(node->child2, high);
+    } else {
+      if (d2 <= bound()) search(node->child2, high);
+      if (d1 <= bound()) search(node->child1, low);
+    }
+  }
+
+  const Tree& tree_;
+  const std::vector<Eigen::Vector3d>& tree_pts_;
+  const Groups& groups_;
+  std::size_t k_;
+  std::vector<std::uint32_t> idx_;
+  std::vector<double> dist_;
+  std::vector<KnnSet> sets_;
+  const Eigen::Vector3d* query_ = nullptr;
+  std::size_t count_ = 0;
+  Box3 box_;
+};
+
+}  // namespace
 
 NeighborIndex::NeighborIndex() : impl_(std::make_unique<Impl>()) {}
 
@@ -209,6 +348,9 @@ NeighborIndex::NeighborIndex(std::span<const Eigen::Vector3d> points) : impl_(st
   deduplicate(m.original, m.local.pts, m.groups);
   for (auto& p : m.local.pts) p -= m.centre;
   m.tree = std::make_unique<Tree>(3, m.local, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize));
+  m.tree_pts.resize(m.local.pts.size());
+  for (std::size_t j = 0; j < m.tree_pts.size(); ++j) m.tree_pts[j] = m.local.pts[m.tree->vAcc[j]];
+  collect_leaves(m.tree->root_node, m.leaves);
 }
 
 NeighborIndex::~NeighborIndex() = default;
@@ -264,6 +406,21 @@ void NeighborIndex::radius(const Eigen::Vector3d& q, double r, std::vector<std::
     dist_sq[i] = found[i].first;
     indices[i] = found[i].second;
   }
+}
+
+void NeighborIndex::knn_all(std::size_t k, const KnnVisitor& visit) const {
+  const std::size_t n = std::min(k, size());
+  if (size() == 0) return;
+  if (n == 0) {
+    for (std::size_t i = 0; i < size(); ++i) visit(i, {}, {});
+    return;
+  }
+  const Impl& m = *impl_;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m.leaves.size(), 16),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      LeafBatch batch(*m.tree, m.tree_pts, m.groups, n);
+                      for (std::size_t l = range.begin(); l != range.end(); ++l) batch.run(m.leaves[l], visit);
+                    });
 }
 
 double median_spacing(const NeighborIndex& index, std::size_t max_samples) {

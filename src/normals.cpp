@@ -4,8 +4,9 @@
 // (Eigen's closed-form 3x3 solver, which shifts and scales the matrix, so the
 // result does not depend on the data's scale). NormalMethod::Jet fits a CGAL
 // jet surface to the same neighbourhood instead (normals_jet.cpp). Points are
-// processed in parallel; every point's result depends on that point only and
-// is written to its own slot, so the output is identical for any thread count.
+// processed in parallel (NeighborIndex::knn_all); every point's result depends
+// on that point only and is written to its own slot, so the output is
+// identical for any thread count.
 #include "svkit/normals.h"
 
 #include <cmath>
@@ -13,8 +14,6 @@
 #include <string>
 
 #include <Eigen/Eigenvalues>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
@@ -30,7 +29,6 @@ Eigen::Vector3d jet_normal(std::span<const Eigen::Vector3d> local, const Eigen::
 
 namespace {
 
-constexpr std::size_t kGrain = 256;
 // A neighbourhood is degenerate (coincident or collinear points: the normal
 // is undefined) when its middle eigenvalue is below this share of the largest.
 constexpr double kDegenerate = 1e-12;
@@ -72,51 +70,47 @@ std::vector<Eigen::Vector3f> estimate_normals(const NeighborIndex& index, const 
   params.validate();
   const std::size_t n = index.size();
   const auto pts = index.points();
-  const auto k = static_cast<std::size_t>(params.k);
   const double r_sq = params.radius * params.radius;
   const bool capped = params.radius > 0.0;
   const bool jet = params.method == NormalMethod::Jet;
   std::vector<Eigen::Vector3f> normals(n);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& range) {
-    std::vector<std::uint32_t> idx;
-    std::vector<double> d2;
-    std::vector<Eigen::Vector3d> local;
-    for (std::size_t i = range.begin(); i != range.end(); ++i) {
-      const Eigen::Vector3d& p = pts[i];
-      index.knn(p, k, idx, d2);
-      std::size_t count = idx.size();
-      if (capped)
-        while (count > 0 && d2[count - 1] > r_sq) --count;  // sorted: drop the tail beyond the radius
-      Eigen::Vector3d nrm = towards(params.viewpoint, p);
-      if (count >= 3) {
-        local.resize(count);
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-        for (std::size_t j = 0; j < count; ++j) {
-          local[j] = pts[idx[j]] - p;
-          mean += local[j];
-        }
-        mean /= static_cast<double>(count);
-        Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-        for (std::size_t j = 0; j < count; ++j) {
-          const Eigen::Vector3d q = local[j] - mean;
-          cov.noalias() += q * q.transpose();
-        }
-        cov /= static_cast<double>(count);
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-        es.computeDirect(cov);
-        Eigen::Vector3d ev = es.eigenvalues();  // ascending
-        if (!(ev(1) > kRecheck * ev(2))) {
-          es.compute(cov);
-          ev = es.eigenvalues();
-        }
-        if (ev(2) > 0.0 && ev(1) > kDegenerate * ev(2)) {
-          const Eigen::Vector3d pca = es.eigenvectors().col(0).normalized();
-          const Eigen::Vector3d est = jet ? detail::jet_normal(local, pca) : pca;
-          if (est.allFinite()) nrm = est.dot(params.viewpoint - p) < 0.0 ? Eigen::Vector3d(-est) : est;
-        }
+  index.knn_all(static_cast<std::size_t>(params.k), [&](std::size_t i, std::span<const std::uint32_t> idx,
+                                                        std::span<const double> d2) {
+    const Eigen::Vector3d& p = pts[i];
+    std::size_t count = idx.size();
+    if (capped)
+      while (count > 0 && d2[count - 1] > r_sq) --count;  // sorted: drop the tail beyond the radius
+    Eigen::Vector3d nrm = towards(params.viewpoint, p);
+    if (count >= 3) {
+      // Coordinates relative to the query point: small numbers, full precision.
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (std::size_t j = 0; j < count; ++j) mean += pts[idx[j]] - p;
+      mean /= static_cast<double>(count);
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (std::size_t j = 0; j < count; ++j) {
+        const Eigen::Vector3d q = pts[idx[j]] - p - mean;
+        cov.noalias() += q * q.transpose();
       }
-      normals[i] = nrm.cast<float>();
+      cov /= static_cast<double>(count);
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      es.computeDirect(cov);
+      Eigen::Vector3d ev = es.eigenvalues();  // ascending
+      if (!(ev(1) > kRecheck * ev(2))) {
+        es.compute(cov);
+        ev = es.eigenvalues();
+      }
+      if (ev(2) > 0.0 && ev(1) > kDegenerate * ev(2)) {
+        Eigen::Vector3d est = es.eigenvectors().col(0).normalized();
+        if (jet) {
+          thread_local std::vector<Eigen::Vector3d> local;
+          local.resize(count);
+          for (std::size_t j = 0; j < count; ++j) local[j] = pts[idx[j]] - p;  // the query (distance 0) first
+          est = detail::jet_normal(local, est);
+        }
+        if (est.allFinite()) nrm = est.dot(params.viewpoint - p) < 0.0 ? Eigen::Vector3d(-est) : est;
+      }
     }
+    normals[i] = nrm.cast<float>();
   });
   return normals;
 }

@@ -55,32 +55,26 @@ FilterResult remove_statistical_outliers(std::span<const Eigen::Vector3d> points
 FilterResult remove_statistical_outliers(const NeighborIndex& index, const StatisticalOutlierParams& params) {
   params.validate();
   const std::size_t n = index.size();
-  const auto pts = index.points();
   // Mean distance of each point to its k nearest other points.
   std::vector<double> mean_dist(n, 0.0);
   const auto k = static_cast<std::size_t>(params.k);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
-    std::vector<std::uint32_t> idx;
-    std::vector<double> d2;
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      index.knn(pts[i], k + 1, idx, d2);
-      // Drop the point itself; a duplicate with a lower index may precede it,
-      // and when it is not among the results at all, drop the farthest.
-      std::size_t skip = idx.size() - 1;
-      for (std::size_t j = 0; j < idx.size(); ++j)
-        if (idx[j] == i) {
-          skip = j;
-          break;
-        }
-      double sum = 0.0;
-      std::size_t used = 0;
-      for (std::size_t j = 0; j < idx.size() && used < k; ++j) {
-        if (j == skip) continue;
-        sum += std::sqrt(d2[j]);
-        ++used;
+  index.knn_all(k + 1, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double> d2) {
+    // Drop the point itself; a duplicate with a lower index may precede it,
+    // and when it is not among the results at all, drop the farthest.
+    std::size_t skip = idx.size() - 1;
+    for (std::size_t j = 0; j < idx.size(); ++j)
+      if (idx[j] == i) {
+        skip = j;
+        break;
       }
-      mean_dist[i] = used ? sum / static_cast<double>(used) : 0.0;
+    double sum = 0.0;
+    std::size_t used = 0;
+    for (std::size_t j = 0; j < idx.size() && used < k; ++j) {
+      if (j == skip) continue;
+      sum += std::sqrt(d2[j]);
+      ++used;
     }
+    mean_dist[i] = used ? sum / static_cast<double>(used) : 0.0;
   });
   std::vector<char> keep(n, 1);
   if (n >= 2) {

@@ -5,16 +5,13 @@
 //    from the median count of the cubes nearest in range;
 //  - growth: per expansion, bids (candidate, supervoxel, D) are collected in
 //    supervoxel order and resolved by (D, id), so the order is defined;
-//  - adjacency: touching pairs through a hash of voxel keys (lookups only, its
-//    iteration order is never used), reliable pairs through a radius search
-//    over the centres, then one sort.
+//  - adjacency: touching pairs by one sweep over the sorted voxel keys,
+//    reliable pairs through a grid of the centres, then one sort.
 #include "svkit/supervoxels.h"
 
 #include <algorithm>
-#include <bit>
 #include <array>
 #include <cmath>
-#include <functional>
 #include <limits>
 #include <numbers>
 #include <sstream>
@@ -53,44 +50,6 @@ void check_normals(const Voxels& voxels, std::span<const Eigen::Vector3f> normal
 std::uint64_t pack_key(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
   return x | (y << kAxisBits) | (z << (2 * kAxisBits));
 }
-
-// Open-addressing map from voxel key to voxel index; lookups only.
-class KeyTable {
- public:
-  explicit KeyTable(std::span<const std::uint64_t> keys) {
-    const std::size_t cap = std::bit_ceil(std::max<std::size_t>(16, keys.size() * 2));
-    mask_ = cap - 1;
-    shift_ = 64 - std::countr_zero(cap);
-    slots_.assign(cap, Slot{kEmpty, 0});
-    for (std::size_t i = 0; i < keys.size(); ++i) {
-      std::size_t h = hash(keys[i]);
-      while (slots_[h].key != kEmpty) h = (h + 1) & mask_;
-      slots_[h] = Slot{keys[i], static_cast<std::uint32_t>(i)};
-    }
-  }
-  [[nodiscard]] std::int64_t find(std::uint64_t key) const {
-    std::size_t h = hash(key);
-    while (true) {
-      const Slot& s = slots_[h];
-      if (s.key == key) return s.value;
-      if (s.key == kEmpty) return -1;
-      h = (h + 1) & mask_;
-    }
-  }
-
- private:
-  static constexpr std::uint64_t kEmpty = std::numeric_limits<std::uint64_t>::max();  // never a voxel key
-  struct Slot {
-    std::uint64_t key;
-    std::uint32_t value;
-  };
-  [[nodiscard]] std::size_t hash(std::uint64_t key) const {
-    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> shift_) & mask_;
-  }
-  std::vector<Slot> slots_;
-  std::size_t mask_ = 0;
-  int shift_ = 60;
-};
 
 }  // namespace
 
@@ -202,24 +161,24 @@ SupervoxelSeeds seed_variable_scale(const Voxels& voxels, std::span<const Eigen:
     reference[by_range[r]] = med;
   }
 
-  // A cell (cube or octant) of edge e with `members` seeds at the voxel
-  // nearest to its centre when it holds at least `need` voxels; it is halved
-  // first when allowed and at least two of its octants are full enough.
-  std::vector<std::uint32_t> members, scratch;
-  std::vector<std::pair<int, std::uint32_t>> octant_of;
-  const auto seed_cell = [&](std::span<const std::uint32_t> cell, const Eigen::Vector3d& corner, double e,
-                             double need) {
-    if (double(cell.size()) < need) {
+  // Cells are processed in place: `work[b, e)` holds a cell's voxels; a
+  // halved cell is reordered by octant (counting sort through `scratch`) and
+  // its octants recurse on their sub-ranges.
+  std::vector<std::uint32_t> work(n), scratch(n);
+  for (std::size_t j = 0; j < n; ++j) work[j] = order[j].second;
+  const auto seed_cell = [&](std::size_t b, std::size_t e, const Eigen::Vector3d& corner, double edge, double need) {
+    if (double(e - b) < need) {
       ++out.dropped_cubes;
       return;
     }
-    const Eigen::Vector3d centre = corner + Eigen::Vector3d::Constant(0.5 * e);
-    std::uint32_t best = cell[0];
+    const Eigen::Vector3d centre = corner + Eigen::Vector3d::Constant(0.5 * edge);
+    std::uint32_t best = work[b];
     double best_d = std::numeric_limits<double>::infinity();
     Eigen::Vector3d nsum = Eigen::Vector3d::Zero();
-    for (const std::uint32_t v : cell) {  // ascending voxel order: ties keep the smaller index
+    for (std::size_t j = b; j < e; ++j) {
+      const std::uint32_t v = work[j];
       const double d = (voxels.centroids[v] - voxels.origin - centre).squaredNorm();
-      if (d < best_d) {
+      if (d < best_d || (d == best_d && v < best)) {
         best_d = d;
         best = v;
       }
@@ -228,46 +187,56 @@ SupervoxelSeeds seed_variable_scale(const Voxels& voxels, std::span<const Eigen:
     const double len = nsum.norm();
     out.voxels.push_back(best);
     out.normals.push_back(len > 0.0 ? Eigen::Vector3f((nsum / len).cast<float>()) : normals[best]);
-    out.sizes.push_back(static_cast<float>(e));
+    out.sizes.push_back(static_cast<float>(edge));
   };
-  // Recursive split (depth <= seed_levels).
-  const std::function<void(std::vector<std::uint32_t>&, const Eigen::Vector3d&, double, int, double)> visit =
-      [&](std::vector<std::uint32_t>& cell, const Eigen::Vector3d& corner, double e, int level, double reference_count) {
-        const double h = 0.5 * e;
-        const double area_scale = std::pow(0.25, level);
-        if (level < params.seed_levels && h >= 2.0 * vs) {
-          std::array<std::vector<std::uint32_t>, 8> oct;
-          for (const std::uint32_t v : cell) {
-            const Eigen::Vector3d q = voxels.centroids[v] - voxels.origin - corner;
-            const int ox = q.x() >= h, oy = q.y() >= h, oz = q.z() >= h;
-            oct[static_cast<std::size_t>(ox | oy << 1 | oz << 2)].push_back(v);
+  struct Visitor {
+    const SeedParams& params;
+    const Voxels& voxels;
+    std::vector<std::uint32_t>& work;
+    std::vector<std::uint32_t>& scratch;
+    const decltype(seed_cell)& seed;
+    double vs;
+    void operator()(std::size_t b, std::size_t e, const Eigen::Vector3d& corner, double edge, int level,
+                    double reference_count) const {
+      const double h = 0.5 * edge;
+      if (level < params.seed_levels && h >= 2.0 * vs) {
+        std::array<std::size_t, 9> start{};
+        const auto octant = [&](std::uint32_t v) {
+          const Eigen::Vector3d q = voxels.centroids[v] - voxels.origin - corner;
+          return static_cast<std::size_t>((q.x() >= h) | (q.y() >= h) << 1 | (q.z() >= h) << 2);
+        };
+        for (std::size_t j = b; j < e; ++j) ++start[octant(work[j]) + 1];
+        const double full = params.split_fill * (h / vs) * (h / vs);
+        int full_octants = 0;
+        for (int k = 0; k < 8; ++k) full_octants += double(start[static_cast<std::size_t>(k) + 1]) >= full;
+        if (full_octants >= 2) {
+          for (int k = 0; k < 8; ++k) start[static_cast<std::size_t>(k) + 1] += start[static_cast<std::size_t>(k)];
+          std::array<std::size_t, 9> fill = start;
+          for (std::size_t j = b; j < e; ++j) scratch[b + fill[octant(work[j])]++] = work[j];  // stable
+          std::copy(scratch.begin() + static_cast<std::ptrdiff_t>(b), scratch.begin() + static_cast<std::ptrdiff_t>(e),
+                    work.begin() + static_cast<std::ptrdiff_t>(b));
+          for (int k = 0; k < 8; ++k) {
+            const std::size_t ob = b + start[static_cast<std::size_t>(k)], oe = b + start[static_cast<std::size_t>(k) + 1];
+            if (ob == oe) continue;
+            const Eigen::Vector3d c2 = corner + Eigen::Vector3d((k & 1) * h, ((k >> 1) & 1) * h, ((k >> 2) & 1) * h);
+            (*this)(ob, oe, c2, h, level + 1, reference_count);
           }
-          const double full = params.split_fill * (h / vs) * (h / vs);
-          int full_octants = 0;
-          for (const auto& o : oct) full_octants += double(o.size()) >= full;
-          if (full_octants >= 2) {
-            for (int k = 0; k < 8; ++k) {
-              auto& o = oct[static_cast<std::size_t>(k)];
-              if (o.empty()) continue;
-              const Eigen::Vector3d c2 = corner + Eigen::Vector3d((k & 1) * h, ((k >> 1) & 1) * h, ((k >> 2) & 1) * h);
-              visit(o, c2, h, level + 1, reference_count);
-            }
-            return;
-          }
+          return;
         }
-        const double need =
-            std::max<double>(params.min_voxels, params.min_fraction * reference_count * area_scale);
-        seed_cell(cell, corner, e, need);
-      };
+      }
+      const double need =
+          std::max<double>(params.min_voxels, params.min_fraction * reference_count * std::pow(0.25, level));
+      seed(b, e, corner, edge, need);
+    }
+  };
+  const Visitor visit{params, voxels, work, scratch, seed_cell, vs};
 
   for (std::size_t ci = 0; ci < cubes.size(); ++ci) {
     const Cube& c = cubes[ci];
-    members.clear();
-    for (std::size_t j = c.begin; j < c.end; ++j) members.push_back(order[j].second);
     const std::uint64_t key = order[c.begin].first;
     const Eigen::Vector3d corner(double(key & kAxisMask) * S, double((key >> kAxisBits) & kAxisMask) * S,
                                  double((key >> (2 * kAxisBits)) & kAxisMask) * S);
-    visit(members, corner, S, 0, reference[ci]);
+    visit(c.begin, c.end, corner, S, 0, reference[ci]);
   }
   return out;
 }
@@ -483,6 +452,7 @@ void AdjacencyParams::validate() const {
           "reliable factor must be finite and >= 0, got " + num(reliable_factor));
   require(max_gap_slope_deg >= 0.0 && max_gap_slope_deg <= 90.0,
           "max gap slope must be in [0, 90] degrees, got " + num(max_gap_slope_deg));
+  require(max_distance > 0.0, "adjacency max distance must be > 0, got " + num(max_distance));
 }
 
 SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels& sv, const AdjacencyParams& params) {
@@ -495,27 +465,42 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
   SupervoxelAdjacency adj;
   if (ns == 0) return adj;
 
-  // Touching pairs: the 13 "forward" offsets of the 26-neighbourhood.
+  // Touching pairs: the 13 "forward" offsets of the 26-neighbourhood, as 5
+  // rows of voxel keys. Voxels come in ascending key order (x fastest), so
+  // each row's first candidate only moves forward: one sweep, no hashing.
   std::vector<std::uint64_t> pairs;  // a << 32 | b, a < b
   {
-    const KeyTable table(voxels.keys);
-    static constexpr int kOffsets[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},   {-1, -1, 1},
-                                            {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},   {1, 0, 1},
-                                            {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
-    const auto limit = static_cast<int>(kAxisMask);
+    const auto& keys = voxels.keys;
+    if (keys.size() != n || voxels.coords.size() != n)
+      throw InvalidArgument("supervoxel_adjacency: voxel keys or coordinates missing");
+    struct Row {
+      int dy, dz;
+      bool forward_only;  // the voxel's own row: only x + 1
+    };
+    static constexpr Row kRows[5] = {{0, 0, true}, {1, 0, false}, {-1, 1, false}, {0, 1, false}, {1, 1, false}};
+    std::size_t at[5] = {0, 0, 0, 0, 0};
+    const auto limit = static_cast<std::int64_t>(kAxisMask);
     for (std::size_t v = 0; v < n; ++v) {
+      if (v > 0 && keys[v] <= keys[v - 1]) throw InvalidArgument("supervoxel_adjacency: voxel keys are not ascending");
       const std::int32_t a = sv.voxel_labels[v];
-      if (a < 0) continue;
       const Eigen::Vector3i& c = voxels.coords[v];
-      for (const auto& o : kOffsets) {
-        const int x = c.x() + o[0], y = c.y() + o[1], z = c.z() + o[2];
-        if (x < 0 || y < 0 || z < 0 || x > limit || y > limit || z > limit) continue;
-        const std::int64_t u = table.find(pack_key(std::uint64_t(x), std::uint64_t(y), std::uint64_t(z)));
-        if (u < 0) continue;
-        const std::int32_t b = sv.voxel_labels[static_cast<std::size_t>(u)];
-        if (b < 0 || b == a) continue;
-        const auto lo = static_cast<std::uint64_t>(std::min(a, b)), hi = static_cast<std::uint64_t>(std::max(a, b));
-        pairs.push_back(lo << 32 | hi);
+      for (int r = 0; r < 5; ++r) {
+        const std::int64_t y = c.y() + kRows[r].dy, z = c.z() + kRows[r].dz;
+        if (y < 0 || z < 0 || y > limit || z > limit) continue;
+        const std::int64_t x0 = kRows[r].forward_only ? c.x() + 1 : std::max<std::int64_t>(c.x() - 1, 0);
+        const std::int64_t x1 = std::min<std::int64_t>(c.x() + 1, limit);
+        if (x0 > x1) continue;
+        const std::uint64_t lo = pack_key(std::uint64_t(x0), std::uint64_t(y), std::uint64_t(z));
+        const std::uint64_t hi = pack_key(std::uint64_t(x1), std::uint64_t(y), std::uint64_t(z));
+        std::size_t& j = at[r];
+        while (j < n && keys[j] < lo) ++j;
+        if (a < 0) continue;
+        for (std::size_t u = j; u < n && keys[u] <= hi; ++u) {
+          const std::int32_t b = sv.voxel_labels[u];
+          if (b < 0 || b == a) continue;
+          const auto p0 = static_cast<std::uint64_t>(std::min(a, b)), p1 = static_cast<std::uint64_t>(std::max(a, b));
+          pairs.push_back(p0 << 32 | p1);
+        }
       }
     }
     std::sort(pairs.begin(), pairs.end());
@@ -527,31 +512,65 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
   std::vector<std::uint64_t> reliable;
   if (params.reliable_factor > 0.0 && ns > 1) {
     // Each pair is searched from its wider member (ties: the smaller id):
-    // its limit factor x (w_a + w_b) / 2 is then at most factor x w_a.
-    const NeighborIndex index(sv.centres);
+    // its limit factor x (w_a + w_b) / 2 is then at most factor x w_a. The
+    // centres are bucketed in cubes of the largest search radius, so a
+    // search visits the 27 cubes around its centre.
+    std::vector<double> radius(ns);
+    double grid = 0.0;
+    for (std::size_t a = 0; a < ns; ++a) {
+      radius[a] = std::min(params.reliable_factor * double(sv.widths[a]), params.max_distance);
+      grid = std::max(grid, radius[a]);
+    }
+    Eigen::Vector3d lo = sv.centres[0], hi = sv.centres[0];
+    for (const auto& c : sv.centres) {
+      lo = lo.cwiseMin(c);
+      hi = hi.cwiseMax(c);
+    }
+    // Cubes of half the largest radius: a search visits 5 x 5 rows of 5.
+    grid = std::max({0.5 * grid, (hi - lo).maxCoeff() / double(kAxisMask - 4), 1e-9});
+    const auto cell_of = [&](const Eigen::Vector3d& c, int axis) {
+      return static_cast<std::int64_t>(std::floor((c[axis] - lo[axis]) / grid));
+    };
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> bucket(ns);
+    for (std::size_t a = 0; a < ns; ++a)
+      bucket[a] = {pack_key(std::uint64_t(cell_of(sv.centres[a], 0)), std::uint64_t(cell_of(sv.centres[a], 1)),
+                            std::uint64_t(cell_of(sv.centres[a], 2))),
+                   static_cast<std::uint32_t>(a)};
+    std::sort(bucket.begin(), bucket.end());
     const double max_sin = std::sin(params.max_gap_slope_deg * std::numbers::pi / 180.0);
     const bool slope_test = params.max_gap_slope_deg < 90.0;
-    std::vector<std::uint32_t> idx;
-    std::vector<double> d2;
     for (std::size_t a = 0; a < ns; ++a) {
       const double wa = sv.widths[a];
-      index.radius(sv.centres[a], params.reliable_factor * wa, idx, d2);
-      for (std::size_t j = 0; j < idx.size(); ++j) {
-        const std::uint32_t b = idx[j];
-        const double wb = sv.widths[b];
-        if (b == a || wb > wa || (wb == wa && b < a)) continue;
-        const double lim = params.reliable_factor * 0.5 * (wa + wb);
-        if (d2[j] > lim * lim) continue;
-        const std::uint64_t key = std::uint64_t(std::min<std::size_t>(a, b)) << 32 | std::max<std::size_t>(a, b);
-        if (std::binary_search(pairs.begin(), pairs.end(), key)) continue;
-        if (slope_test && d2[j] > 0.0) {
-          const Eigen::Vector3d d = (sv.centres[b] - sv.centres[a]) / std::sqrt(d2[j]);
-          if (std::abs(d.dot(sv.normals[a].cast<double>())) > max_sin ||
-              std::abs(d.dot(sv.normals[b].cast<double>())) > max_sin)
-            continue;
+      const std::int64_t cx = cell_of(sv.centres[a], 0), cy = cell_of(sv.centres[a], 1), cz = cell_of(sv.centres[a], 2);
+      for (std::int64_t dz = -2; dz <= 2; ++dz)
+        for (std::int64_t dy = -2; dy <= 2; ++dy) {
+          const std::int64_t y = cy + dy, z = cz + dz;
+          if (y < 0 || z < 0) continue;
+          // Cells x - 2 .. x + 2 of a row are contiguous in key order.
+          const std::uint64_t first = pack_key(std::uint64_t(std::max<std::int64_t>(cx - 2, 0)), std::uint64_t(y), std::uint64_t(z));
+          const std::uint64_t last = pack_key(std::uint64_t(cx + 2), std::uint64_t(y), std::uint64_t(z));
+          {
+            auto it = std::lower_bound(bucket.begin(), bucket.end(), std::make_pair(first, std::uint32_t{0}));
+            // (rows never wrap: cx + 2 stays below 2^21 by the grid size)
+            for (; it != bucket.end() && it->first <= last; ++it) {
+              const std::uint32_t b = it->second;
+              const double wb = sv.widths[b];
+              if (b == a || wb > wa || (wb == wa && b < a)) continue;
+              const double lim = std::min(params.reliable_factor * 0.5 * (wa + wb), params.max_distance);
+              const double d2 = (sv.centres[b] - sv.centres[a]).squaredNorm();
+              if (d2 > lim * lim) continue;
+              const std::uint64_t pair = std::uint64_t(std::min<std::size_t>(a, b)) << 32 | std::max<std::size_t>(a, b);
+              if (std::binary_search(pairs.begin(), pairs.end(), pair)) continue;
+              if (slope_test && d2 > 0.0) {
+                const Eigen::Vector3d d = (sv.centres[b] - sv.centres[a]) / std::sqrt(d2);
+                if (std::abs(d.dot(sv.normals[a].cast<double>())) > max_sin ||
+                    std::abs(d.dot(sv.normals[b].cast<double>())) > max_sin)
+                  continue;
+              }
+              reliable.push_back(pair);
+            }
+          }
         }
-        reliable.push_back(key);
-      }
     }
     std::sort(reliable.begin(), reliable.end());
   }

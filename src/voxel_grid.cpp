@@ -77,8 +77,8 @@ std::string to_str(double v) {
 }
 
 // Sorts values by their bits [shift, shift + bits) with an LSD radix sort
-// (each pass stable); the low bits below `shift` are the point index, so the
-// result equals a full sort of the 64-bit values.
+// (each pass stable). The bits below `shift` carry a payload (here a slot);
+// above shift + bits the values are zero.
 void radix_sort(std::vector<std::uint64_t>& v, int shift, int bits) {
   if (bits <= 0 || v.size() < 2) return;
   const int passes = (bits + 10) / 11;

@@ -214,6 +214,23 @@ TEST(PcdRoundTrip, SelectedSubsetOfOrganisedCloudWritesNanAtRemovedPoints) {
   expect_same_attributes(sub, r);
 }
 
+TEST(PcdRoundTrip, CloudSelectedInReverseOrderCanBeWritten) {
+  // file_index is then decreasing: not a valid() cloud, but writable; the
+  // organised PCD puts every point back in its cell.
+  TempDir tmp;
+  const PointCloud src = read_point_cloud(data_path("tabletop/test57.pcd"));
+  std::vector<std::uint32_t> rev(src.size());
+  for (std::size_t i = 0; i < rev.size(); ++i) rev[i] = static_cast<std::uint32_t>(rev.size() - 1 - i);
+  const PointCloud r = select(src, rev);
+  write_point_cloud(tmp / "r.pcd", r);
+  write_point_cloud(tmp / "r.ply", r);
+  expect_same_attributes(src, read_point_cloud(tmp / "r.pcd"));
+  EXPECT_EQ(read_point_cloud(tmp / "r.ply").size(), src.size());
+  PointCloud dup = r;
+  dup.file_index[1] = dup.file_index[0];
+  EXPECT_THROW(write_point_cloud(tmp / "d.pcd", dup), InvalidArgument);
+}
+
 TEST(PcdReader, ReadsPclAsciiConventions) {
   // PCL writes packed rgb as its integer bits in ascii, COUNT > 1 fields
   // (fpfh 33) and padding fields must be parsed and skipped.
@@ -529,9 +546,20 @@ TEST(ReadSpeed, BinaryAndCompressedPcd) {
   };
   const double lidar = time_ms("lidar/251370668.pcd");
   const double rs1 = time_ms("registration/rs1.pcd");
-  std::printf("read 69k-point binary PCD: %.2f ms; 3.4 MB binary_compressed PCD: %.2f ms\n", lidar, rs1);
+  TempDir tmp;
+  write_point_cloud(tmp / "lidar.ply", read_point_cloud(data_path("lidar/251370668.pcd")));
+  double ply = 1e9;
+  for (int rep = 0; rep < 3; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const PointCloud c = read_point_cloud(tmp / "lidar.ply");
+    ply = std::min(ply, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    EXPECT_EQ(c.size(), 69088u);
+  }
+  std::printf("read 69k-point binary PCD: %.2f ms; binary PLY: %.2f ms; 3.4 MB binary_compressed PCD: %.2f ms\n",
+              lidar, ply, rs1);
 #ifdef NDEBUG
   EXPECT_LT(lidar, 50.0);
+  EXPECT_LT(ply, 50.0);
   EXPECT_LT(rs1, 300.0);
 #endif
 }

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "svkit/error.h"
+#include "svkit/parallel.h"
 
 namespace svkit {
 namespace {
@@ -229,6 +230,53 @@ TEST(Neighbors, ConcurrentQueriesAgree) {
   }
   for (auto& t : threads) t.join();
   EXPECT_EQ(serial, parallel);
+}
+
+// knn_all() must give exactly what one knn() per point gives.
+void expect_knn_all_matches(const Cloud& c, std::size_t k) {
+  const NeighborIndex index(c);
+  std::vector<std::vector<std::uint32_t>> all_idx(c.size());
+  std::vector<std::vector<double>> all_d2(c.size());
+  std::vector<int> calls(c.size(), 0);
+  index.knn_all(k, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double> d2) {
+    all_idx[i].assign(idx.begin(), idx.end());
+    all_d2[i].assign(d2.begin(), d2.end());
+    ++calls[i];
+  });
+  std::vector<std::uint32_t> idx;
+  std::vector<double> d2;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    ASSERT_EQ(calls[i], 1) << i;
+    index.knn(c[i], k, idx, d2);
+    ASSERT_EQ(all_idx[i], idx) << "k " << k << " point " << i;
+    ASSERT_EQ(all_d2[i], d2) << "k " << k << " point " << i;  // bit-identical
+  }
+}
+
+TEST(Neighbors, KnnAllEqualsKnnPerPoint) {
+  expect_knn_all_matches(random_cloud(3000, 10.0, 13), 16);
+  expect_knn_all_matches(random_cloud(3000, 10.0, 13), 1);
+  expect_knn_all_matches(random_cloud(500, 1.0, 14, Eigen::Vector3d(1e6, -2e6, 5e5)), 9);
+  Cloud dups = lattice(7);
+  for (std::size_t i = 0; i < 200; i += 2) dups.push_back(dups[i]);
+  for (int i = 0; i < 30; ++i) dups.emplace_back(3, 3, 3);
+  for (const std::size_t k : {0u, 1u, 5u, 27u, 40u, 2000u}) expect_knn_all_matches(dups, k);
+  expect_knn_all_matches(Cloud{}, 4);
+  expect_knn_all_matches(Cloud{{1, 2, 3}}, 4);
+}
+
+TEST(Neighbors, KnnAllSameForAnyThreadCount) {
+  const Cloud c = random_cloud(20000, 5.0, 15);
+  const NeighborIndex index(c);
+  auto run = [&](int threads) {
+    ThreadLimit limit(threads);
+    std::vector<std::uint32_t> flat(c.size() * 8);
+    index.knn_all(8, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double>) {
+      std::copy(idx.begin(), idx.end(), flat.begin() + static_cast<std::ptrdiff_t>(8 * i));
+    });
+    return flat;
+  };
+  EXPECT_EQ(run(1), run(8));
 }
 
 TEST(Neighbors, BadInputThrows) {

@@ -332,6 +332,22 @@ TEST(Png, IndependentReaderDecodesTheExactPixels) {
   }
 }
 
+TEST(Png, LibpngAcceptsTheFile) {
+  // libpng's pngfix (Debian libpng-tools) as a second independent reader, when installed.
+  const std::filesystem::path pngfix = "/usr/bin/pngfix";
+  if (!std::filesystem::exists(pngfix)) GTEST_SKIP() << "pngfix not installed (Debian libpng-tools)";
+  test::TempDir tmp;
+  TriangleMesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0.3}, {0, 1, 0.1}, {1, 1, 0.5}};
+  m.faces = {Face{0, 1, 2}, Face{1, 3, 2}};
+  RenderParams p;
+  p.width = 320;
+  p.height = 200;
+  write_png(tmp / "r.png", render_mesh(m, p));
+  const std::string cmd = pngfix.string() + " '" + (tmp / "r.png").string() + "' >/dev/null 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0);
+}
+
 TEST(Png, FlatAreasCompress) {
   Image img{800, 500, std::vector<std::uint8_t>(3 * 800 * 500, 255)};
   const std::string png = encode_png(img);

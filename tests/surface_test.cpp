@@ -60,25 +60,51 @@ void expect_faces_face_sensor(std::span<const Eigen::Vector3d> c, const DualTria
   }
 }
 
-TEST(Surface, GroundGridIsACleanOrientedSheetInBothDomains) {
-  const auto c = ground(10, 12, 0.5);
-  const SupervoxelAdjacency adj = all_within(c, 0.75);  // 4- and diagonal neighbours
+// A wall grid facing the sensor (x = 6), jittered: nearly isotropic in the
+// directions from the sensor, like the ground grid in x, y.
+std::vector<Eigen::Vector3d> wall(int ny, int nz, double step) {
+  std::vector<Eigen::Vector3d> c;
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      c.emplace_back(6.0 + 0.01 * std::sin(3.0 * j + k), (j - ny / 2) * step + 0.011 * std::cos(5.0 * j + k),
+                     (k - nz / 2) * step + 0.012 * std::sin(2.0 * j + 3.0 * k));
+  return c;
+}
+
+std::uint32_t source(std::span<const Eigen::Vector3d> c, const DualTriangulation& t, std::uint32_t v) {
+  return v < c.size() ? v : t.split_sources[v - c.size()];
+}
+
+TEST(Surface, GridsAreCleanOrientedSheets) {
+  // Ground in x, y and a wall in the spherical domain: a disk each, two
+  // triangles per grid cell, all facing the sensor.
+  const auto g = ground(10, 12, 0.5);
+  const auto w = wall(10, 12, 0.5);
   for (const Projection proj : {Projection::Spherical, Projection::Xy}) {
+    const auto& c = proj == Projection::Xy ? g : w;
     SurfaceParams p;
     p.projection = proj;
-    const DualTriangulation t = triangulate_dual(c, adj, p);
+    const DualTriangulation t = triangulate_dual(c, all_within(c, 0.75), p);
     const MeshTopology topo = mesh_topology(as_mesh(c, t));
     EXPECT_TRUE(topo.is_clean_manifold()) << to_string(proj);
-    EXPECT_EQ(topo.connected_components, 1u);
-    EXPECT_EQ(topo.boundary_loops, 1u);
+    EXPECT_EQ(topo.connected_components, 1u) << to_string(proj);
+    EXPECT_EQ(topo.boundary_loops, 1u) << to_string(proj);
     EXPECT_EQ(topo.euler_characteristic, 1) << "a disk";
     EXPECT_EQ(t.faces.size(), 2u * 9u * 11u) << "two triangles per grid cell";
     expect_faces_face_sensor(c, t, Eigen::Vector3d::Zero());
   }
+  // The ground seen from the sensor is foreshortened (scan lines are closer
+  // in elevation than neighbours in azimuth), so the spherical Delaunay
+  // triangulation has edges that skip a row; they are not adjacent pairs and
+  // are rejected. What is kept is still clean and faces the sensor.
+  const DualTriangulation sg = triangulate_dual(g, all_within(g, 0.75));
+  EXPECT_GT(sg.rejected_not_adjacent, 0u);
+  EXPECT_TRUE(mesh_topology(as_mesh(g, sg)).is_clean_manifold());
+  expect_faces_face_sensor(g, sg, Eigen::Vector3d::Zero());
 }
 
 TEST(Surface, OnlyAdjacentPairsAndShortEdges) {
-  const auto c = ground(8, 8, 0.5);
+  const auto c = wall(8, 8, 0.5);
   SupervoxelAdjacency adj = all_within(c, 0.75);
   // Remove the pair (9, 10) both ways.
   SupervoxelAdjacency cut;
@@ -95,15 +121,16 @@ TEST(Surface, OnlyAdjacentPairsAndShortEdges) {
   EXPECT_GT(t.rejected_not_adjacent, 0u);
   for (const Tri& f : t.faces)
     for (int e = 0; e < 3; ++e) {
-      EXPECT_TRUE(cut.contains(f[e], f[(e + 1) % 3]));
-      EXPECT_FALSE((f[e] == 9 && f[(e + 1) % 3] == 10) || (f[e] == 10 && f[(e + 1) % 3] == 9));
+      const std::uint32_t a = source(c, t, f[e]), b = source(c, t, f[(e + 1) % 3]);
+      EXPECT_TRUE(cut.contains(a, b));
+      EXPECT_FALSE((a == 9 && b == 10) || (a == 10 && b == 9));
     }
   SurfaceParams shortp;
   shortp.max_edge = 0.6;  // diagonals (0.71 m) are too long
   const DualTriangulation s = triangulate_dual(c, adj, shortp);
   EXPECT_GT(s.rejected_long_edge, 0u);
   for (const Tri& f : s.faces)
-    for (int e = 0; e < 3; ++e) EXPECT_LE((c[f[e]] - c[f[(e + 1) % 3]]).norm(), 0.6);
+    for (int e = 0; e < 3; ++e) EXPECT_LE((c[source(c, s, f[e])] - c[source(c, s, f[(e + 1) % 3])]).norm(), 0.6);
 }
 
 TEST(Surface, SphericalDomainHasNoSeamAndMeshesWalls) {

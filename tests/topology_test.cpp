@@ -305,14 +305,14 @@ TEST(StatsCli, PrintsTheFiguresOfAnOffMesh) {
   }
   const auto j = test::run_svkit("stats '" + (tmp / "m.off").string() + "' --json");
   ASSERT_EQ(j.exit_code, 0) << j.err;
-  EXPECT_NE(j.out.find("\"euler_characteristic\": 3"), std::string::npos) << j.out;  // sphere (2) + disk (1)
+  EXPECT_NE(j.out.find("\"euler_characteristic\": 2"), std::string::npos) << j.out;  // sphere + disk - shared vertex
   EXPECT_NE(j.out.find("\"connected_components\": 2"), std::string::npos) << j.out;
   EXPECT_NE(j.out.find("\"nonmanifold_vertices\": 1"), std::string::npos) << j.out;
   EXPECT_NE(j.out.find("\"boundary_loops\": 1"), std::string::npos) << j.out;
   EXPECT_NE(j.out.find("\"clean_manifold\": false"), std::string::npos) << j.out;
   const auto h = test::run_svkit("stats '" + (tmp / "m.off").string() + "'");
   ASSERT_EQ(h.exit_code, 0) << h.err;
-  EXPECT_NE(h.out.find("euler characteristic  3"), std::string::npos) << h.out;
+  EXPECT_NE(h.out.find("euler characteristic  2"), std::string::npos) << h.out;
   EXPECT_NE(h.out.find("faces                 5"), std::string::npos) << h.out;
   const auto missing = test::run_svkit("stats '" + (tmp / "none.off").string() + "'");
   EXPECT_EQ(missing.exit_code, 2);

@@ -5,6 +5,7 @@
 /// squared distance, ties broken by index, so they are deterministic.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <vector>
@@ -35,6 +36,15 @@ class NeighborIndex {
   /// All points within distance r of q (|p - q| <= r), nearest first.
   void radius(const Eigen::Vector3d& q, double r, std::vector<std::uint32_t>& indices,
               std::vector<double>& dist_sq) const;
+
+  using KnnVisitor = std::function<void(std::size_t i, std::span<const std::uint32_t> indices,
+                                        std::span<const double> dist_sq)>;
+  /// knn(points()[i], k, ...) for every point i, handed to visit(i, indices,
+  /// dist_sq) once per point (the same results, bit for bit). Runs in
+  /// parallel: visit is called concurrently for different i and must only
+  /// write state of its own i. Faster than one knn() call per point (the
+  /// points of a kd-tree leaf share one traversal; see doc/stages.md).
+  void knn_all(std::size_t k, const KnnVisitor& visit) const;
 
  private:
   struct Impl;

@@ -10,6 +10,7 @@
 /// any thread count, and ids follow the seeds' cube order.
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -167,6 +168,11 @@ struct AdjacencyParams {
   /// [degrees], in [0, 90]; 90 disables the test. Keeps depth jumps (a pole
   /// in front of a wall) apart while ring gaps on a surface are bridged.
   double max_gap_slope_deg = 90.0;
+  /// Discontinuous pairs farther apart than this are never adjacent [m], > 0
+  /// (infinity: no limit). The pipeline sets it to the mesh's max_edge: a
+  /// longer pair could never become a mesh edge, and the bound keeps the
+  /// search local.
+  double max_distance = std::numeric_limits<double>::infinity();
   void validate() const;  ///< throws svkit::InvalidArgument
 };
 
