@@ -38,3 +38,25 @@ if(SVKIT_BENCH_PCL)
   target_link_libraries(bench_pcl_peer PRIVATE svkit::svkit ${SVKIT_PCL_LIBS} OpenMP::OpenMP_CXX
                         benchmark::benchmark benchmark::benchmark_main)
 endif()
+
+# `svkit mesh` whole pipeline (issue 3): bench_mesh alone, and with
+# -DSVKIT_BENCH_PCL=ON bench_pcl_mesh = the same benchmarks plus PCL's VCCS
+# and voxel grid + normals + GP3 (pcl_peer_mesh.cpp) in one binary.
+add_executable(bench_mesh bench_mesh.cpp)
+target_compile_options(bench_mesh PRIVATE ${SVKIT_WARNINGS})
+target_compile_definitions(bench_mesh PRIVATE ${SVKIT_BENCH_DEFS})
+target_link_libraries(bench_mesh PRIVATE svkit::svkit benchmark::benchmark benchmark::benchmark_main)
+if(SVKIT_BENCH_PCL)
+  find_path(SVKIT_PCL_MESH_INCLUDE_DIR pcl/point_cloud.h PATH_SUFFIXES pcl-1.13 REQUIRED)
+  set(SVKIT_PCL_MESH_LIBS)
+  foreach(lib pcl_segmentation pcl_surface pcl_features pcl_filters pcl_search pcl_kdtree pcl_octree pcl_common flann_cpp lz4)
+    find_library(SVKIT_MESHLIB_${lib} NAMES ${lib} REQUIRED)
+    list(APPEND SVKIT_PCL_MESH_LIBS ${SVKIT_MESHLIB_${lib}})
+  endforeach()
+  add_executable(bench_pcl_mesh pcl_peer_mesh.cpp bench_mesh.cpp)
+  target_compile_options(bench_pcl_mesh PRIVATE ${SVKIT_WARNINGS})
+  target_compile_definitions(bench_pcl_mesh PRIVATE ${SVKIT_BENCH_DEFS})
+  target_include_directories(bench_pcl_mesh SYSTEM PRIVATE ${SVKIT_PCL_MESH_INCLUDE_DIR})
+  target_link_libraries(bench_pcl_mesh PRIVATE svkit::svkit ${SVKIT_PCL_MESH_LIBS}
+                        benchmark::benchmark benchmark::benchmark_main)
+endif()

@@ -3,7 +3,9 @@
 // near to far range). Workloads, single-threaded, every point as a query:
 //   *_build        build the structure
 //   *_knn16        k = 16 nearest (the normals workload)
-//   *_radius       all points within 0.3 m (the radius-outlier workload)
+//   *_radius       all points within 0.3 m, sorted by distance (the radius-outlier
+//                  workload), around the 64,056 real returns (the frame's 5,032
+//                  copies of (0,0,0), missing returns, would make it output-bound)
 // Candidates:
 //   svkit          NeighborIndex: nanoflann 1.4 kd-tree over recentred, deduplicated
 //                  doubles with result sets ordered by (distance, index);
@@ -91,6 +93,7 @@ void svkit_radius(benchmark::State& state) {
   for (auto _ : state) {
     std::uint64_t sum = 0;
     for (const auto& q : frame()) {
+      if (q.squaredNorm() < 0.01) continue;  // missing return at (0,0,0)
       index.radius(q, kRadius, idx, d2);
       sum += idx.size();
     }
@@ -144,6 +147,7 @@ void nanoflann_radius(benchmark::State& state) {
   for (auto _ : state) {
     std::uint64_t sum = 0;
     for (const auto& q : a.pts) {
+      if (q.squaredNorm() < 0.01) continue;  // missing return at (0,0,0)
       tree.radiusSearch(q.data(), kRadius * kRadius, found, nanoflann::SearchParams(32, 0.0f, true));
       sum += found.size();
     }
@@ -212,12 +216,17 @@ void cgal_radius(benchmark::State& state) {
   CgalTree tree(ids.begin(), ids.end(), CgalTree::Splitter(), Traits(pmap));
   tree.build();
   std::vector<std::size_t> found;
+  std::vector<std::pair<double, std::size_t>> sorted;
   for (auto _ : state) {
     std::uint64_t sum = 0;
     for (const auto& q : pts) {
+      if (q.x() * q.x() + q.y() * q.y() + q.z() * q.z() < 0.01) continue;  // missing return at (0,0,0)
       found.clear();
       tree.search(std::back_inserter(found), Sphere(q, kRadius, 0.0, tree.traits()));
-      sum += found.size();
+      sorted.clear();  // sorted by (distance, index), as the others return them
+      for (const auto i : found) sorted.emplace_back(CGAL::squared_distance(pts[i], q), i);
+      std::sort(sorted.begin(), sorted.end());
+      sum += sorted.size();
     }
     benchmark::DoNotOptimize(sum);
   }
@@ -275,10 +284,11 @@ class HashGrid {
     }
   }
 
-  std::size_t radius_count(const Eigen::Vector3d& q, double r) const {
+  // All points within r, sorted by (distance, index) like NeighborIndex::radius.
+  void radius(const Eigen::Vector3d& q, double r, std::vector<std::pair<double, std::uint32_t>>& out) const {
+    out.clear();
     const int s = static_cast<int>(std::ceil(r / h_));
     const Eigen::Vector3i c = coord(q);
-    std::size_t count = 0;
     for (int dz = -s; dz <= s; ++dz)
       for (int dy = -s; dy <= s; ++dy)
         for (int dx = -s; dx <= s; ++dx) {
@@ -286,10 +296,12 @@ class HashGrid {
           if ((n.array() < 0).any()) continue;
           const auto it = cells_.find(key(n));
           if (it == cells_.end()) continue;
-          for (std::uint32_t j = it->second.first; j < it->second.second; ++j)
-            count += (pts_[order_[j]] - q).squaredNorm() <= r * r;
+          for (std::uint32_t j = it->second.first; j < it->second.second; ++j) {
+            const double d = (pts_[order_[j]] - q).squaredNorm();
+            if (d <= r * r) out.emplace_back(d, order_[j]);
+          }
         }
-    return count;
+    std::sort(out.begin(), out.end());
   }
 
  private:
@@ -334,9 +346,14 @@ void grid_knn16(benchmark::State& state) {
 
 void grid_radius(benchmark::State& state) {
   const HashGrid g(frame(), cell_of(state));
+  std::vector<std::pair<double, std::uint32_t>> found;
   for (auto _ : state) {
     std::uint64_t sum = 0;
-    for (const auto& q : frame()) sum += g.radius_count(q, kRadius);
+    for (const auto& q : frame()) {
+      if (q.squaredNorm() < 0.01) continue;  // missing return at (0,0,0)
+      g.radius(q, kRadius, found);
+      sum += found.size();
+    }
     benchmark::DoNotOptimize(sum);
   }
   counters(state);

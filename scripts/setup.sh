@@ -11,6 +11,7 @@ PACKAGES=(
   libopenmesh-dev libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev
   libnanoflann-dev liblzf-dev libpcap-dev nlohmann-json3-dev libcli11-dev
   python3 python3-meshio python3-numpy
+  pcl-tools libpng-tools   # readers that are not ours, for the tests (PCL is never linked by svkit)
 )
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi

@@ -1,6 +1,6 @@
-# Every src/*.cpp is part of the library. CGAL and OpenMesh stay in here.
+# Every src/*.cpp is part of the library. CGAL, TBB and LZF stay in here.
 file(GLOB SVKIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-# Shared, so an installed svkit carries its private dependencies (CGAL, OpenMesh,
+# Shared, so an installed svkit carries its private dependencies (CGAL,
 # TBB, LZF) itself and consumers only see Eigen.
 add_library(svkit SHARED ${SVKIT_SOURCES})
 add_library(svkit::svkit ALIAS svkit)
@@ -11,9 +11,11 @@ target_include_directories(svkit PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(svkit
   PUBLIC Eigen3::Eigen
-  PRIVATE $<BUILD_INTERFACE:CGAL::CGAL> $<BUILD_INTERFACE:OpenMeshCore>
+  PRIVATE $<BUILD_INTERFACE:CGAL::CGAL>
           $<BUILD_INTERFACE:TBB::tbb> $<BUILD_INTERFACE:liblzf::liblzf> Threads::Threads)
 # CGAL: exact predicates with GMP/MPFR; no CGAL header in include/svkit.
+# OpenMesh is not linked: its 9.0 readers/writers keep float32 positions (see
+# doc/formats.md); the tests use it as an independent topology check.
 target_compile_definitions(svkit PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
 set_target_properties(svkit PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME svkit)
 install(TARGETS svkit EXPORT svkitTargets

@@ -1,7 +1,7 @@
-// NeighborIndex: a nanoflann kd-tree over recentred double coordinates, with
-// result sets that order neighbours by (squared distance, index) so that
-// equal distances (duplicate points, lattices) give the same answer whatever
-// the tree's shape. The choice of nanoflann over a voxel hash grid and CGAL's
+// NeighborIndex: a nanoflann kd-tree over recentred double coordinates, one
+// tree point per distinct position, with result sets that order neighbours
+// by (squared distance, index) so that equal distances (duplicate points,
+// lattices) give the same answer whatever the tree's shape. The choice of nanoflann over a voxel hash grid and CGAL's
 // kd-tree was made by measurement: see doc/stages.md, "Neighbour search".
 #include "svkit/neighbors.h"
 
@@ -20,8 +20,8 @@
 namespace svkit {
 namespace {
 
-// Leaf size of the kd-tree: 10 (nanoflann's default) measured within noise of
-// 8..20 for k = 16 on the HDL-32E frame; see doc/stages.md.
+// Leaf size of the kd-tree: nanoflann's default 10. On the HDL-32E frame
+// (k = 16) leaf 4 was clearly slower and 20 or 40 within noise; doc/stages.md.
 constexpr std::size_t kLeafSize = 10;
 
 // nanoflann dataset adaptor over the recentred points.

@@ -61,18 +61,14 @@ NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k) {
   out.k = k;
   if (k == 0 || n == 0) return out;
   out.indices.resize(n * k);
-  const auto pts = index.points();
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 512), [&](const tbb::blocked_range<std::size_t>& r) {
-    std::vector<std::uint32_t> idx;
-    std::vector<double> d2;
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      index.knn(pts[i], k + 1, idx, d2);
-      std::uint32_t* row = out.indices.data() + i * k;
-      std::size_t m = 0;
-      for (const std::uint32_t j : idx)
-        if (j != i && m < k) row[m++] = j;
-      for (; m < k; ++m) row[m] = static_cast<std::uint32_t>(i);
-    }
+  // knn_all gives knn(points()[i], k + 1) for every i, bit for bit, with one
+  // tree traversal per kd-tree leaf instead of one per point.
+  index.knn_all(k + 1, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double>) {
+    std::uint32_t* row = out.indices.data() + i * k;
+    std::size_t m = 0;
+    for (const std::uint32_t j : idx)
+      if (j != i && m < k) row[m++] = j;
+    for (; m < k; ++m) row[m] = static_cast<std::uint32_t>(i);
   });
   return out;
 }
@@ -539,36 +535,41 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
     std::sort(bucket.begin(), bucket.end());
     const double max_sin = std::sin(params.max_gap_slope_deg * std::numbers::pi / 180.0);
     const bool slope_test = params.max_gap_slope_deg < 90.0;
-    for (std::size_t a = 0; a < ns; ++a) {
+    // Searches in bucket order: the first key of each of the 25 rows then
+    // only moves forward, so each row keeps a cursor (one sweep, no binary
+    // searches). The pairs are sorted below, so the order found is irrelevant.
+    std::size_t at[25] = {};
+    for (std::size_t i = 0; i < ns; ++i) {
+      const std::uint32_t a = bucket[i].second;
       const double wa = sv.widths[a];
       const std::int64_t cx = cell_of(sv.centres[a], 0), cy = cell_of(sv.centres[a], 1), cz = cell_of(sv.centres[a], 2);
+      int row = 0;
       for (std::int64_t dz = -2; dz <= 2; ++dz)
-        for (std::int64_t dy = -2; dy <= 2; ++dy) {
+        for (std::int64_t dy = -2; dy <= 2; ++dy, ++row) {
           const std::int64_t y = cy + dy, z = cz + dz;
           if (y < 0 || z < 0) continue;
           // Cells x - 2 .. x + 2 of a row are contiguous in key order.
           const std::uint64_t first = pack_key(std::uint64_t(std::max<std::int64_t>(cx - 2, 0)), std::uint64_t(y), std::uint64_t(z));
           const std::uint64_t last = pack_key(std::uint64_t(cx + 2), std::uint64_t(y), std::uint64_t(z));
-          {
-            auto it = std::lower_bound(bucket.begin(), bucket.end(), std::make_pair(first, std::uint32_t{0}));
-            // (rows never wrap: cx + 2 stays below 2^21 by the grid size)
-            for (; it != bucket.end() && it->first <= last; ++it) {
-              const std::uint32_t b = it->second;
-              const double wb = sv.widths[b];
-              if (b == a || wb > wa || (wb == wa && b < a)) continue;
-              const double lim = std::min(params.reliable_factor * 0.5 * (wa + wb), params.max_distance);
-              const double d2 = (sv.centres[b] - sv.centres[a]).squaredNorm();
-              if (d2 > lim * lim) continue;
-              const std::uint64_t pair = std::uint64_t(std::min<std::size_t>(a, b)) << 32 | std::max<std::size_t>(a, b);
-              if (std::binary_search(pairs.begin(), pairs.end(), pair)) continue;
-              if (slope_test && d2 > 0.0) {
-                const Eigen::Vector3d d = (sv.centres[b] - sv.centres[a]) / std::sqrt(d2);
-                if (std::abs(d.dot(sv.normals[a].cast<double>())) > max_sin ||
-                    std::abs(d.dot(sv.normals[b].cast<double>())) > max_sin)
-                  continue;
-              }
-              reliable.push_back(pair);
+          std::size_t& k = at[row];
+          while (k < ns && bucket[k].first < first) ++k;
+          // (rows never wrap: cx + 2 stays below 2^21 by the grid size)
+          for (std::size_t u = k; u < ns && bucket[u].first <= last; ++u) {
+            const std::uint32_t b = bucket[u].second;
+            const double wb = sv.widths[b];
+            if (b == a || wb > wa || (wb == wa && b < a)) continue;
+            const double lim = std::min(params.reliable_factor * 0.5 * (wa + wb), params.max_distance);
+            const double d2 = (sv.centres[b] - sv.centres[a]).squaredNorm();
+            if (d2 > lim * lim) continue;
+            const std::uint64_t pair = std::uint64_t(std::min(a, b)) << 32 | std::max(a, b);
+            if (std::binary_search(pairs.begin(), pairs.end(), pair)) continue;
+            if (slope_test && d2 > 0.0) {
+              const Eigen::Vector3d d = (sv.centres[b] - sv.centres[a]) / std::sqrt(d2);
+              if (std::abs(d.dot(sv.normals[a].cast<double>())) > max_sin ||
+                  std::abs(d.dot(sv.normals[b].cast<double>())) > max_sin)
+                continue;
             }
+            reliable.push_back(pair);
           }
         }
     }
@@ -576,34 +577,39 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
   }
   adj.reliable_pairs = reliable.size();
 
-  // CSR, both directions, neighbours ascending.
-  struct Entry {
-    std::uint32_t a, b;
-    std::uint8_t touching;
-  };
-  std::vector<Entry> entries;
-  entries.reserve(2 * (pairs.size() + reliable.size()));
-  for (const auto p : pairs) {
-    const auto a = static_cast<std::uint32_t>(p >> 32), b = static_cast<std::uint32_t>(p & 0xffffffffu);
-    entries.push_back({a, b, 1});
-    entries.push_back({b, a, 1});
-  }
-  for (const auto p : reliable) {
-    const auto a = static_cast<std::uint32_t>(p >> 32), b = static_cast<std::uint32_t>(p & 0xffffffffu);
-    entries.push_back({a, b, 0});
-    entries.push_back({b, a, 0});
-  }
-  std::sort(entries.begin(), entries.end(),
-            [](const Entry& x, const Entry& y) { return x.a < y.a || (x.a == y.a && x.b < y.b); });
+  // CSR, both directions, neighbours ascending. Both pair lists are sorted
+  // (a < b) and disjoint; walking their merge in ascending (a, b) order and
+  // appending b to row a and a to row b fills every row in ascending order:
+  // row x first gets its smaller neighbours (pairs (a, x), a < x, come before
+  // any pair (x, .)) in ascending a, then its larger ones in ascending b.
   adj.offsets.assign(ns + 1, 0);
-  adj.neighbors.resize(entries.size());
-  adj.touching.resize(entries.size());
-  for (std::size_t i = 0; i < entries.size(); ++i) {
-    ++adj.offsets[entries[i].a + 1];
-    adj.neighbors[i] = entries[i].b;
-    adj.touching[i] = entries[i].touching;
-  }
+  for (const auto* list : {&pairs, &reliable})
+    for (const auto p : *list) {
+      ++adj.offsets[(p >> 32) + 1];
+      ++adj.offsets[(p & 0xffffffffu) + 1];
+    }
   for (std::size_t s = 0; s < ns; ++s) adj.offsets[s + 1] += adj.offsets[s];
+  const std::size_t total = adj.offsets[ns];
+  adj.neighbors.resize(total);
+  adj.touching.resize(total);
+  {
+    std::vector<std::uint32_t> fill(adj.offsets.begin(), adj.offsets.end() - 1);
+    const auto put = [&](std::uint64_t p, std::uint8_t touching) {
+      const auto a = static_cast<std::uint32_t>(p >> 32), b = static_cast<std::uint32_t>(p & 0xffffffffu);
+      const std::uint32_t ia = fill[a]++, ib = fill[b]++;
+      adj.neighbors[ia] = b;
+      adj.touching[ia] = touching;
+      adj.neighbors[ib] = a;
+      adj.touching[ib] = touching;
+    };
+    std::size_t i = 0, j = 0;
+    while (i < pairs.size() || j < reliable.size()) {
+      if (j == reliable.size() || (i < pairs.size() && pairs[i] < reliable[j]))
+        put(pairs[i++], 1);
+      else
+        put(reliable[j++], 0);
+    }
+  }
   return adj;
 }
 

@@ -19,6 +19,8 @@ foreach(src ${SVKIT_TEST_SOURCES})
   add_dependencies(${name} svkit_cli)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
+# OpenMesh's halfedge mesh is the independent check of svkit's topology figures.
+target_link_libraries(openmesh_crosscheck_test PRIVATE OpenMeshCore)
 
 # Files svkit writes, read back by a reader that is not ours (Debian's meshio).
 add_test(NAME meshio_reads_svkit_files
@@ -29,3 +31,10 @@ add_test(NAME installed_package_consumer
   COMMAND ${CMAKE_COMMAND} -DSVKIT_SOURCE=${PROJECT_SOURCE_DIR} -DSVKIT_BUILD=${PROJECT_BINARY_DIR}
           -DWORK=${PROJECT_BINARY_DIR}/consumer_test -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 set_tests_properties(installed_package_consumer PROPERTIES TIMEOUT 900)
+
+# PCD files svkit writes, read back by PCL's own reader (Debian's pcl-tools,
+# installed by scripts/setup.sh; a test dependency only, never linked).
+find_program(SVKIT_PCL_PCD2PLY pcl_pcd2ply REQUIRED)
+add_test(NAME pcl_reads_svkit_pcd
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/pcl_reads_svkit_pcd.py $<TARGET_FILE:svkit_cli>
+          ${PROJECT_SOURCE_DIR}/data ${SVKIT_PCL_PCD2PLY})

@@ -27,10 +27,18 @@
 
 namespace fs = std::filesystem;
 using svkit::test::data_path;
-using svkit::test::run_svkit;
 using svkit::test::TempDir;
 
 namespace {
+
+// Runs the program; in a sanitizer build a report on stderr fails the test
+// even when the exit code happens to be the expected one (ASan exits with 1).
+svkit::test::CommandResult run_svkit(const std::string& args) {
+  auto r = svkit::test::run_svkit(args);
+  EXPECT_EQ(r.err.find("Sanitizer"), std::string::npos) << "svkit " << args << "\n" << r.err;
+  EXPECT_EQ(r.err.find("runtime error:"), std::string::npos) << "svkit " << args << "\n" << r.err;
+  return r;
+}
 
 // Float32 coordinates printed and parsed back: relative error of one float ulp
 // plus the 1e-4 absolute slack of the reference values' printout.

@@ -80,7 +80,9 @@ void write_point_cloud(const std::filesystem::path& path, const PointCloud& clou
                                      FileInfo* info = nullptr);
 
 /// Writes a triangle mesh to PLY (binary unless Encoding::Ascii), OFF or OBJ,
-/// through OpenMesh; vertex normals, colours and extra properties go to PLY.
+/// with svkit's own writers (double positions where float32 would lose
+/// precision; see doc/formats.md for why not OpenMesh 9.0); vertex normals,
+/// colours and extra properties go to PLY.
 void write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh, const WriteOptions& options = {});
 
 /// One integer per line. read_labels throws FormatError on a non-integer line.

@@ -1,7 +1,7 @@
 #pragma once
 /// \file mesh.h
 /// A triangle mesh as svkit returns it: plain arrays, so users need no
-/// OpenMesh or CGAL to read it. Writers go through OpenMesh (see io.h).
+/// OpenMesh or CGAL to read it (see io.h for the readers and writers).
 #include <array>
 #include <cstdint>
 #include <string>

@@ -1,0 +1,112 @@
+// `svkit mesh` (svkit::reconstruct_lidar_frame, voxels -> mesh, issue 3) on
+//   svkit_mesh_real:     data/lidar/251370668.pcd (69,088 points)
+//   svkit_mesh_synth:    a synthetic HDL-32E frame (synth_lidar_frame, scene seed 1)
+//   svkit_mesh_merged10: ten frames merged for the linear-growth check: the two
+//                        real frames, each under five rigid motions (rotation
+//                        about z + translation far enough apart that the copies
+//                        never share a voxel), concatenated (~10x the points)
+// Arg = threads (svkit::ThreadLimit). Loading and merging are not timed. The
+// counters give the points, the mesh figures and the mean timing_ms per stage.
+// Linked alone (bench_mesh) and, with -DSVKIT_BENCH_PCL=ON, with the PCL peers
+// of pcl_peer_mesh.cpp in one binary (bench_pcl_mesh).
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Geometry>
+
+#include "svkit/io.h"
+#include "svkit/lidar_mesh.h"
+#include "svkit/parallel.h"
+#include "svkit/synth.h"
+
+namespace {
+
+const svkit::PointCloud& real_frame() {
+  static const svkit::PointCloud c = svkit::read_point_cloud(SVKIT_DATA_DIR "/lidar/251370668.pcd");
+  return c;
+}
+
+const svkit::PointCloud& synth_frame() {
+  static const svkit::PointCloud c = [] {
+    svkit::SynthSceneParams sp;
+    sp.seed = 1;
+    svkit::SynthLidarParams lp;
+    lp.seed = 1;
+    return svkit::synth_lidar_frame(sp, lp).cloud;
+  }();
+  return c;
+}
+
+const svkit::PointCloud& merged10() {
+  static const svkit::PointCloud c = [] {
+    const svkit::PointCloud a = svkit::read_point_cloud(SVKIT_DATA_DIR "/lidar/251370668.pcd");
+    const svkit::PointCloud b = svkit::read_point_cloud(SVKIT_DATA_DIR "/lidar/251371071.pcd");
+    svkit::PointCloud out;
+    out.positions.reserve(5 * (a.size() + b.size()));
+    for (int k = 0; k < 5; ++k)
+      for (const svkit::PointCloud* f : {&a, &b}) {
+        const int copy = 2 * k + (f == &b ? 1 : 0);
+        const Eigen::Matrix3d rot =
+            Eigen::AngleAxisd(0.6 * copy, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        // 400 m apart along x: the frames (< 200 m across) never overlap.
+        const Eigen::Vector3d shift(400.0 * copy, 0.0, 0.0);
+        for (const auto& p : f->positions) {
+          if (!p.allFinite() || p.squaredNorm() < 0.01) continue;  // no-returns stay out
+          out.positions.push_back(rot * p + shift);
+        }
+      }
+    return out;
+  }();
+  return c;
+}
+
+void run_mesh(benchmark::State& state, const svkit::PointCloud& cloud) {
+  const int threads = static_cast<int>(state.range(0));
+  const svkit::ThreadLimit limit(threads);
+  svkit::LidarMeshTiming sum;
+  std::size_t faces = 0, supervoxels = 0, voxels = 0;
+  double runs = 0;
+  for (auto _ : state) {
+    const svkit::LidarMeshResult r = svkit::reconstruct_lidar_frame(cloud);
+    benchmark::DoNotOptimize(r.mesh.faces.data());
+    faces = r.faces;
+    supervoxels = r.supervoxels_count;
+    voxels = r.voxels;
+    const auto& t = r.timing_ms;
+    sum.voxel += t.voxel;
+    sum.normals += t.normals;
+    sum.seeds += t.seeds;
+    sum.clustering += t.clustering;
+    sum.adjacency += t.adjacency;
+    sum.triangulation += t.triangulation;
+    sum.sharp += t.sharp;
+    sum.pipeline += t.pipeline;
+    runs += 1;
+  }
+  state.counters["points"] = static_cast<double>(cloud.size());
+  state.counters["threads"] = threads;
+  state.counters["voxels"] = static_cast<double>(voxels);
+  state.counters["supervoxels"] = static_cast<double>(supervoxels);
+  state.counters["faces"] = static_cast<double>(faces);
+  if (runs > 0) {
+    state.counters["ms_voxel"] = sum.voxel / runs;
+    state.counters["ms_normals"] = sum.normals / runs;
+    state.counters["ms_seeds"] = sum.seeds / runs;
+    state.counters["ms_cluster"] = sum.clustering / runs;
+    state.counters["ms_adjacency"] = sum.adjacency / runs;
+    state.counters["ms_triang"] = sum.triangulation / runs;
+    state.counters["ms_sharp"] = sum.sharp / runs;
+  }
+}
+
+void svkit_mesh_real(benchmark::State& state) { run_mesh(state, real_frame()); }
+void svkit_mesh_synth(benchmark::State& state) { run_mesh(state, synth_frame()); }
+void svkit_mesh_merged10(benchmark::State& state) { run_mesh(state, merged10()); }
+
+}  // namespace
+
+BENCHMARK(svkit_mesh_real)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(svkit_mesh_synth)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(svkit_mesh_merged10)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
