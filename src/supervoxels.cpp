@@ -537,12 +537,25 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
     const bool slope_test = params.max_gap_slope_deg < 90.0;
     // Searches in bucket order: the first key of each of the 25 rows then
     // only moves forward, so each row keeps a cursor (one sweep, no binary
-    // searches). The pairs are sorted below, so the order found is irrelevant.
+    // searches). Only the cells meeting the box of half-edge radius[a] (a
+    // hair wider, against rounding) around the centre are visited: a pair
+    // searched from a is at most radius[a] apart. Pairs already touching are
+    // removed after the sort; the order found is irrelevant.
+    const auto cell_at = [&](double v, int axis) { return static_cast<std::int64_t>(std::floor((v - lo[axis]) / grid)); };
     std::size_t at[25] = {};
     for (std::size_t i = 0; i < ns; ++i) {
       const std::uint32_t a = bucket[i].second;
       const double wa = sv.widths[a];
-      const std::int64_t cx = cell_of(sv.centres[a], 0), cy = cell_of(sv.centres[a], 1), cz = cell_of(sv.centres[a], 2);
+      const Eigen::Vector3d& ca = sv.centres[a];
+      const std::int64_t cx = cell_of(ca, 0), cy = cell_of(ca, 1), cz = cell_of(ca, 2);
+      const double r = radius[a] * (1.0 + 1e-6) + 1e-6 * grid;
+      std::int64_t box_lo[3], box_hi[3];
+      const std::int64_t cc[3] = {cx, cy, cz};
+      for (int ax = 0; ax < 3; ++ax) {
+        box_lo[ax] = std::max(cell_at(ca[ax] - r, ax), cc[ax] - 2);
+        box_hi[ax] = std::min(cell_at(ca[ax] + r, ax), cc[ax] + 2);
+      }
+      const std::uint64_t x_lo = std::uint64_t(std::max<std::int64_t>(box_lo[0], 0));
       int row = 0;
       for (std::int64_t dz = -2; dz <= 2; ++dz)
         for (std::int64_t dy = -2; dy <= 2; ++dy, ++row) {
@@ -550,30 +563,40 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
           if (y < 0 || z < 0) continue;
           // Cells x - 2 .. x + 2 of a row are contiguous in key order.
           const std::uint64_t first = pack_key(std::uint64_t(std::max<std::int64_t>(cx - 2, 0)), std::uint64_t(y), std::uint64_t(z));
-          const std::uint64_t last = pack_key(std::uint64_t(cx + 2), std::uint64_t(y), std::uint64_t(z));
           std::size_t& k = at[row];
           while (k < ns && bucket[k].first < first) ++k;
+          if (y < box_lo[1] || y > box_hi[1] || z < box_lo[2] || z > box_hi[2] || box_hi[0] < 0) continue;
+          const std::uint64_t from = pack_key(x_lo, std::uint64_t(y), std::uint64_t(z));
           // (rows never wrap: cx + 2 stays below 2^21 by the grid size)
-          for (std::size_t u = k; u < ns && bucket[u].first <= last; ++u) {
+          const std::uint64_t last = pack_key(std::uint64_t(box_hi[0]), std::uint64_t(y), std::uint64_t(z));
+          std::size_t u = k;
+          while (u < ns && bucket[u].first < from) ++u;
+          for (; u < ns && bucket[u].first <= last; ++u) {
             const std::uint32_t b = bucket[u].second;
             const double wb = sv.widths[b];
             if (b == a || wb > wa || (wb == wa && b < a)) continue;
             const double lim = std::min(params.reliable_factor * 0.5 * (wa + wb), params.max_distance);
-            const double d2 = (sv.centres[b] - sv.centres[a]).squaredNorm();
+            const double d2 = (sv.centres[b] - ca).squaredNorm();
             if (d2 > lim * lim) continue;
-            const std::uint64_t pair = std::uint64_t(std::min(a, b)) << 32 | std::max(a, b);
-            if (std::binary_search(pairs.begin(), pairs.end(), pair)) continue;
             if (slope_test && d2 > 0.0) {
-              const Eigen::Vector3d d = (sv.centres[b] - sv.centres[a]) / std::sqrt(d2);
+              const Eigen::Vector3d d = (sv.centres[b] - ca) / std::sqrt(d2);
               if (std::abs(d.dot(sv.normals[a].cast<double>())) > max_sin ||
                   std::abs(d.dot(sv.normals[b].cast<double>())) > max_sin)
                 continue;
             }
-            reliable.push_back(pair);
+            reliable.push_back(std::uint64_t(std::min(a, b)) << 32 | std::max(a, b));
           }
         }
     }
     std::sort(reliable.begin(), reliable.end());
+    // Drop the touching pairs (both lists sorted).
+    std::size_t kept = 0, t = 0;
+    for (const std::uint64_t p : reliable) {
+      while (t < pairs.size() && pairs[t] < p) ++t;
+      if (t < pairs.size() && pairs[t] == p) continue;
+      reliable[kept++] = p;
+    }
+    reliable.resize(kept);
   }
   adj.reliable_pairs = reliable.size();
 
