@@ -17,7 +17,6 @@ option(SVKIT_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(SVKIT_BENCH_PCL "Build the optional PCL peer benchmarks (needs Debian's libpcl-dev)" OFF)
 option(SVKIT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(SVKIT_TSAN "Build with ThreadSanitizer" OFF)
-option(SVKIT_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
