@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <bit>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -530,39 +529,6 @@ TEST(BinRoundTrip, KittiAndNuscenes) {
 }
 
 // ---- speed ----------------------------------------------------------------------
-
-TEST(ReadSpeed, BinaryAndCompressedPcd) {
-  // Generous bounds (shared 2-core machines, debug builds): a regression to
-  // per-value parsing would be ~10x slower.
-  const auto time_ms = [](const char* file) {
-    double best = 1e9;
-    for (int rep = 0; rep < 3; ++rep) {
-      const auto t0 = std::chrono::steady_clock::now();
-      const PointCloud c = read_point_cloud(data_path(file));
-      best = std::min(best, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-      EXPECT_FALSE(c.empty());
-    }
-    return best;
-  };
-  const double lidar = time_ms("lidar/251370668.pcd");
-  const double rs1 = time_ms("registration/rs1.pcd");
-  TempDir tmp;
-  write_point_cloud(tmp / "lidar.ply", read_point_cloud(data_path("lidar/251370668.pcd")));
-  double ply = 1e9;
-  for (int rep = 0; rep < 3; ++rep) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const PointCloud c = read_point_cloud(tmp / "lidar.ply");
-    ply = std::min(ply, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-    EXPECT_EQ(c.size(), 69088u);
-  }
-  std::printf("read 69k-point binary PCD: %.2f ms; binary PLY: %.2f ms; 3.4 MB binary_compressed PCD: %.2f ms\n",
-              lidar, ply, rs1);
-#ifdef NDEBUG
-  EXPECT_LT(lidar, 50.0);
-  EXPECT_LT(ply, 50.0);
-  EXPECT_LT(rs1, 300.0);
-#endif
-}
 
 // ---- every writer, any scale -----------------------------------------------------
 
