@@ -23,21 +23,12 @@
 #include <pcl/segmentation/supervoxel_clustering.h>
 #include <pcl/surface/gp3.h>
 
+#include "pcl_frame.h"
 #include "svkit/io.h"
 
 namespace {
 
-pcl::PointCloud<pcl::PointXYZ>::Ptr pcl_frame() {
-  static const pcl::PointCloud<pcl::PointXYZ>::Ptr cloud = [] {
-    const svkit::PointCloud c = svkit::read_point_cloud(SVKIT_DATA_DIR "/lidar/251370668.pcd");
-    auto out = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    out->reserve(c.size());
-    for (const auto& p : c.positions)  // float32 in the file: the conversion is exact
-      out->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
-    return out;
-  }();
-  return cloud;
-}
+using svkit::bench::pcl_frame;
 
 void pcl_vccs(benchmark::State& state) {
   const auto cloud = pcl_frame();

@@ -15,22 +15,13 @@
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 
+#include "pcl_frame.h"
 #include "svkit/io.h"
 #include "svkit/parallel.h"
 
 namespace {
 
-pcl::PointCloud<pcl::PointXYZ>::ConstPtr pcl_frame() {
-  static const pcl::PointCloud<pcl::PointXYZ>::ConstPtr cloud = [] {
-    const svkit::PointCloud c = svkit::read_point_cloud(SVKIT_DATA_DIR "/lidar/251370668.pcd");
-    auto out = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    out->reserve(c.size());
-    for (const auto& p : c.positions)  // float32 in the file: the conversion is exact
-      out->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
-    return out;
-  }();
-  return cloud;
-}
+using svkit::bench::pcl_frame;
 
 void pcl_voxel_grid(benchmark::State& state) {
   const auto cloud = pcl_frame();

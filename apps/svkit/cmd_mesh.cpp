@@ -198,12 +198,14 @@ void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, con
     const double min_sq = o.params.min_range * o.params.min_range;
     for (const auto& p : cloud.positions)
       if (p.allFinite() && (p - o.params.sensor).squaredNorm() >= min_sq) valid.push_back(p);
-    const MeshCoverage cov = mesh_coverage(r.mesh, valid, cp);
+    // Distances once, for both coverage figures.
+    const std::vector<double> dist = distances_to_mesh(r.mesh, valid);
+    const MeshCoverage cov = mesh_coverage(valid, dist, cp);
     job.report = frame_report(r, &cov, cp);
     // The figure: points within 12 m of the sensor within 0.2 m of the mesh.
     CoverageParams near = cp;
     near.max_range = 12.0;
-    const MeshCoverage c12 = mesh_coverage(r.mesh, valid, near);
+    const MeshCoverage c12 = mesh_coverage(valid, dist, near);
     job.report["coverage"]["within_12m"] = Json{{"points", c12.points}, {"covered", c12.covered}, {"share", c12.share()}};
     job.report["input"] = job.input.string();
     job.report["output"] = job.mesh.string();
