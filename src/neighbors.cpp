@@ -109,9 +109,10 @@ class KnnSet {
 
   [[nodiscard]] std::size_t size() const { return count_; }
   [[nodiscard]] bool full() const { return count_ == k_; }
-  [[nodiscard]] double worstDist() const { return full() ? bound_ : std::numeric_limits<double>::max(); }
+  // bound_ stays at max() until the set is full.
+  [[nodiscard]] double worstDist() const { return bound_; }
 
-  bool addPoint(double d, std::uint32_t tree_index) {
+  [[gnu::always_inline]] bool addPoint(double d, std::uint32_t tree_index) {
     if (groups_.empty()) {
       insert(d, tree_index);
       return true;
@@ -123,7 +124,7 @@ class KnnSet {
   }
 
  private:
-  bool insert(double d, std::uint32_t i) {
+  [[gnu::always_inline]] bool insert(double d, std::uint32_t i) {
     std::size_t pos;
     if (count_ == k_) {
       if (!before(d, i, dist_[k_ - 1], idx_[k_ - 1])) return false;
@@ -266,6 +267,7 @@ class LeafBatch {
       root.lo[d] = tree_.root_bbox[static_cast<std::size_t>(d)].low;
       root.hi[d] = tree_.root_bbox[static_cast<std::size_t>(d)].high;
     }
+    bound_ = std::numeric_limits<double>::max();
     search(tree_.root_node, root);
     for (std::size_t j = 0; j < q; ++j) {
       const std::uint32_t t = tree_.vAcc[b + j];
@@ -280,23 +282,41 @@ class LeafBatch {
   }
 
  private:
-  [[nodiscard]] double bound() const {
+  // The largest current k-th bound among the batch's queries: a cell farther
+  // than this from the batch's box holds no candidate for any of them. Cached
+  // (bound_) and refreshed after each leaf scan, the only place it changes.
+  [[nodiscard]] double bound() const { return bound_; }
+  void refresh_bound() {
     double worst = 0.0;
     for (const auto& s : sets_) worst = std::max(worst, s.worstDist());
-    return worst;
+    bound_ = worst;
   }
 
   void search(const Node* node, const Box3& box) {
     if (node->child1 == nullptr && node->child2 == nullptr) {
       const auto& vacc = tree_.vAcc;
+      // Queries whose own bound the cell cannot beat skip the cell: the same
+      // candidates are offered to each remaining query as before (a point of
+      // the cell is never closer than the cell), so results are unchanged.
+      active_.clear();
+      for (std::size_t j = 0; j < count_; ++j) {
+        double gap = 0.0;
+        for (int d = 0; d < 3; ++d) {
+          const double g = std::max({0.0, box.lo[d] - query_[j][d], query_[j][d] - box.hi[d]});
+          gap += g * g;
+        }
+        if (gap <= sets_[j].worstDist()) active_.push_back(static_cast<std::uint32_t>(j));
+      }
+      if (active_.empty()) return;
       for (std::size_t c = node->node_type.lr.left; c < node->node_type.lr.right; ++c) {
         const Eigen::Vector3d& p = tree_pts_[c];
         const std::uint32_t t = vacc[c];
-        for (std::size_t j = 0; j < count_; ++j) {
+        for (const std::uint32_t j : active_) {
           const double d = dist_sq3(query_[j].data(), p);
           if (d < sets_[j].worstDist()) sets_[j].addPoint(d, t);
         }
       }
+      refresh_bound();
       return;
     }
     const auto f = static_cast<Eigen::Index>(node->node_type.sub.divfeat);
@@ -324,6 +344,8 @@ class LeafBatch {
   const Eigen::Vector3d* query_ = nullptr;
   std::size_t count_ = 0;
   Box3 box_;
+  double bound_ = std::numeric_limits<double>::max();
+  std::vector<std::uint32_t> active_;
 };
 
 }  // namespace

@@ -20,6 +20,7 @@
 #include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
@@ -465,7 +466,7 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
   // rows of voxel keys. Voxels come in ascending key order (x fastest), so
   // each row's first candidate only moves forward: one sweep, no hashing.
   std::vector<std::uint64_t> pairs;  // a << 32 | b, a < b
-  {
+  const auto find_touching = [&] {
     const auto& keys = voxels.keys;
     if (keys.size() != n || voxels.coords.size() != n)
       throw InvalidArgument("supervoxel_adjacency: voxel keys or coordinates missing");
@@ -501,12 +502,12 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
     }
     std::sort(pairs.begin(), pairs.end());
     pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-  }
-  adj.touching_pairs = pairs.size();
-
+  };
   // Reliable pairs: centres within reliable_factor x mean width.
   std::vector<std::uint64_t> reliable;
-  if (params.reliable_factor > 0.0 && ns > 1) {
+  const bool want_reliable = params.reliable_factor > 0.0 && ns > 1;
+  const auto find_reliable = [&] {
+    if (!want_reliable) return;
     // Each pair is searched from its wider member (ties: the smaller id):
     // its limit factor x (w_a + w_b) / 2 is then at most factor x w_a. The
     // centres are bucketed in cubes of the largest search radius, so a
@@ -589,6 +590,11 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
         }
     }
     std::sort(reliable.begin(), reliable.end());
+  };
+  // The two searches are independent: run them side by side.
+  tbb::parallel_invoke(find_touching, find_reliable);
+  adj.touching_pairs = pairs.size();
+  if (want_reliable) {
     // Drop the touching pairs (both lists sorted).
     std::size_t kept = 0, t = 0;
     for (const std::uint64_t p : reliable) {
