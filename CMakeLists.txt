@@ -17,6 +17,7 @@ option(SVKIT_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(SVKIT_BENCH_PCL "Build the optional PCL peer benchmarks (needs Debian's libpcl-dev)" OFF)
 option(SVKIT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(SVKIT_TSAN "Build with ThreadSanitizer" OFF)
+option(SVKIT_FUZZ "Build the libFuzzer targets in fuzz/ (needs CMAKE_CXX_COMPILER=clang++)" OFF)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -49,6 +50,9 @@ if(SVKIT_BUILD_TESTS)
 endif()
 if(SVKIT_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(SVKIT_FUZZ AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
+  add_subdirectory(fuzz)
 endif()
 
 # Installed CMake package: find_package(svkit) + svkit::svkit

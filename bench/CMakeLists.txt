@@ -60,3 +60,9 @@ if(SVKIT_BENCH_PCL)
   target_link_libraries(bench_pcl_mesh PRIVATE svkit::svkit ${SVKIT_PCL_MESH_LIBS}
                         benchmark::benchmark benchmark::benchmark_main)
 endif()
+
+# Benchmarks of later stages, one file each (pcap decoding, segmentation,
+# registration); each may add its own optional PCL peer under SVKIT_BENCH_PCL.
+foreach(part pcap segment register)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake OPTIONAL)
+endforeach()

@@ -2,6 +2,7 @@
 file(GLOB SVKIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 # Shared, so an installed svkit carries its private dependencies (CGAL,
 # TBB, LZF) itself and consumers only see Eigen.
+find_package(nlohmann_json 3 CONFIG REQUIRED)  # header-only, private (JSON outputs of the library)
 add_library(svkit SHARED ${SVKIT_SOURCES})
 add_library(svkit::svkit ALIAS svkit)
 target_compile_features(svkit PUBLIC cxx_std_20)
@@ -12,7 +13,8 @@ target_include_directories(svkit PUBLIC
 target_link_libraries(svkit
   PUBLIC Eigen3::Eigen
   PRIVATE $<BUILD_INTERFACE:CGAL::CGAL>
-          $<BUILD_INTERFACE:TBB::tbb> $<BUILD_INTERFACE:liblzf::liblzf> Threads::Threads)
+          $<BUILD_INTERFACE:TBB::tbb> $<BUILD_INTERFACE:liblzf::liblzf>
+          $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> Threads::Threads)
 # CGAL: exact predicates with GMP/MPFR; no CGAL header in include/svkit.
 # OpenMesh is not linked: its 9.0 readers/writers keep float32 positions (see
 # doc/formats.md); the tests use it as an independent topology check.

@@ -15,5 +15,6 @@ void add_mesh_command(CLI::App& app);
 void add_stats_command(CLI::App& app);
 void add_synth_command(CLI::App& app);
 void add_render_command(CLI::App& app);
+void add_eval_command(CLI::App& app);
 
 }  // namespace svkit::cli

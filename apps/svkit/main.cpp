@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   svkit::cli::add_stats_command(app);
   svkit::cli::add_synth_command(app);
   svkit::cli::add_render_command(app);
+  svkit::cli::add_eval_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
