@@ -16,5 +16,7 @@ void add_stats_command(CLI::App& app);
 void add_synth_command(CLI::App& app);
 void add_render_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
+void add_register_command(CLI::App& app);
+void add_localize_command(CLI::App& app);
 
 }  // namespace svkit::cli

@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   svkit::cli::add_synth_command(app);
   svkit::cli::add_render_command(app);
   svkit::cli::add_eval_command(app);
+  svkit::cli::add_register_command(app);
+  svkit::cli::add_localize_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

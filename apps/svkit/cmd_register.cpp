@@ -1,0 +1,217 @@
+// svkit register SOURCE TARGET -o T.txt: the rigid pose mapping SOURCE into
+// TARGET's frame (register_clouds, registration.h: voxel grid, normals, FPFH,
+// SAC-IA, ICP), written as a 4x4 row-major matrix on 4 lines. A mesh input
+// (OFF, OBJ, PLY with faces) is sampled with face normals.
+#include <chrono>
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "svkit/error.h"
+#include "svkit/io.h"
+#include "svkit/parallel.h"
+#include "svkit/registration.h"
+
+namespace svkit::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+struct RegisterOptions {
+  CommonOptions common;
+  std::string source, target, output, report, initial;
+  std::string source_viewpoint = "0,0,0";
+  std::string target_viewpoint = "0,0,0";
+  std::string method = "plane";
+  std::string loss = "truncated";
+  std::size_t mesh_samples = 50000;
+  RegistrationParams params;
+};
+
+Json pose_json(const Eigen::Matrix4d& m) {
+  Json rows = Json::array();
+  for (int r = 0; r < 4; ++r) rows.push_back(Json{m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
+  return rows;
+}
+
+// A 4x4 matrix from 16 numbers (row-major) in a text file.
+Eigen::Matrix4d read_pose(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError("register: cannot open the initial pose " + path.string());
+  Eigen::Matrix4d m;
+  for (int i = 0; i < 16; ++i)
+    if (!(in >> m(i / 4, i % 4)))
+      throw FormatError("register: " + path.string() + " must hold 16 numbers (4x4 row-major), number " +
+                        std::to_string(i + 1) + " is missing or not a number");
+  if (!m.allFinite()) throw FormatError("register: " + path.string() + " holds a non-finite number");
+  const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
+  if ((r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-3 || r.determinant() < 0.0)
+    throw FormatError("register: the initial pose in " + path.string() + " is not a rigid transform (rotation part "
+                      "not orthonormal with det +1)");
+  return orthonormalize(m);
+}
+
+}  // namespace
+
+/// A point cloud, or a mesh sampled with its face normals (shared with cmd_localize.cpp).
+PointCloud read_cloud_or_mesh(const fs::path& path, const ReadOptions& ropt, std::size_t mesh_samples) {
+  FileInfo info;
+  PointCloud cloud = read_point_cloud(path, ropt, &info);
+  if (info.faces > 0) return sample_mesh_points(read_mesh(path, ropt), mesh_samples);
+  return cloud;
+}
+
+namespace {
+
+void write_pose(const fs::path& path, const Eigen::Matrix4d& m) {
+  write_atomically(path, [&](std::ostream& os) {
+    char buf[64];
+    for (int r = 0; r < 4; ++r) {
+      for (int c = 0; c < 4; ++c) {
+        std::snprintf(buf, sizeof buf, "%.17g", m(r, c));
+        os << (c ? " " : "") << buf;
+      }
+      os << "\n";
+    }
+  });
+}
+
+void run_register(RegisterOptions& o) {
+  o.params.source_viewpoint = parse_vector3(o.source_viewpoint, "--source-viewpoint");
+  o.params.target_viewpoint = parse_vector3(o.target_viewpoint, "--target-viewpoint");
+  if (o.method == "plane") o.params.icp.method = IcpMethod::PointToPlane;
+  else if (o.method == "point") o.params.icp.method = IcpMethod::PointToPoint;
+  else throw InvalidArgument("register: --icp must be 'plane' or 'point', got '" + o.method + "'");
+  if (o.loss == "huber") o.params.sac_ia.loss = RobustLoss::Huber;
+  else if (o.loss == "truncated") o.params.sac_ia.loss = RobustLoss::Truncated;
+  else throw InvalidArgument("register: --loss must be 'huber' or 'truncated', got '" + o.loss + "'");
+  if (o.mesh_samples < 1) throw InvalidArgument("register: --mesh-samples must be >= 1");
+  if (!o.initial.empty()) o.params.initial = read_pose(o.initial);
+  o.params.validate();
+  const ThreadLimit threads(o.common.threads);
+  const ReadOptions ropt = read_options(o.common);
+  const auto start = std::chrono::steady_clock::now();
+  const PointCloud source = read_cloud_or_mesh(o.source, ropt, o.mesh_samples);
+  const PointCloud target = read_cloud_or_mesh(o.target, ropt, o.mesh_samples);
+  if (source.size() < 3 || target.size() < 3)
+    throw InvalidArgument("register: " + o.source + " has " + std::to_string(source.size()) + " and " + o.target +
+                          " " + std::to_string(target.size()) + " valid points; at least 3 each are needed");
+  const RegistrationResult r = register_clouds(source, target, o.params);
+  for (const auto& w : r.warnings) std::cerr << "warning: " << w << "\n";
+  if (!o.report.empty()) {
+    Json rep;
+    rep["source"] = o.source;
+    rep["target"] = o.target;
+    rep["success"] = r.success;
+    rep["pose"] = pose_json(r.pose);
+    rep["fitness_mse"] = r.fitness_mse;
+    rep["inlier_rmse"] = r.fine.inlier_rmse;
+    rep["inlier_fraction"] = r.inlier_fraction;
+    rep["converged"] = r.fine.converged;
+    if (!r.message.empty()) rep["message"] = r.message;
+    rep["source_points"] = source.size();
+    rep["target_points"] = target.size();
+    rep["source_voxels"] = r.source_points;
+    rep["target_voxels"] = r.target_points;
+    rep["source_keypoints"] = r.source_keypoints;
+    rep["target_keypoints"] = r.target_keypoints;
+    if (!o.params.icp_only)
+      rep["sac_ia"] = Json{{"success", r.coarse.success},
+                           {"pose", pose_json(r.coarse.pose)},
+                           {"error", r.coarse.error},
+                           {"fitness_mse", r.coarse.fitness_mse},
+                           {"inliers", r.coarse.inliers},
+                           {"scored_points", r.coarse.scored_points},
+                           {"inlier_fraction", r.coarse.inlier_fraction()},
+                           {"iterations", r.coarse.iterations},
+                           {"hypotheses", r.coarse.hypotheses}};
+    rep["icp"] = Json{{"iterations", r.fine.iterations},
+                      {"converged", r.fine.converged},
+                      {"fitness_mse", r.fine.fitness_mse},
+                      {"inliers", r.fine.inliers},
+                      {"inlier_fraction", r.fine.inlier_fraction}};
+    rep["params"] = Json{{"voxel", r.voxel_size},
+                         {"normal_radius", r.normal_radius},
+                         {"feature_radius", r.feature_radius},
+                         {"keypoint_spacing", r.keypoint_spacing},
+                         {"max_correspondence_distance", r.max_correspondence_distance},
+                         {"icp_voxel", r.icp_voxel_size},
+                         {"seed", o.params.sac_ia.seed},
+                         {"iterations", o.params.sac_ia.max_iterations},
+                         {"loss", o.loss},
+                         {"similarity", o.params.sac_ia.edge_similarity},
+                         {"icp_only", o.params.icp_only},
+                         {"icp", o.method}};
+    rep["warnings"] = r.warnings;
+    rep["timing_ms"] = Json{{"prepare", r.timing_ms.prepare},
+                            {"sac_ia", r.timing_ms.sac_ia},
+                            {"icp", r.timing_ms.icp},
+                            {"registration", r.timing_ms.total}};
+    rep["threads"] = o.common.threads > 0 ? o.common.threads : hardware_threads();
+    rep["wall_ms"] = ms_since(start);
+    write_json(o.report, rep);
+  }
+  if (!r.success) throw AlgorithmError("register: no pose found: " + r.message);
+  write_pose(o.output, r.pose);
+  if (!o.common.quiet)
+    std::cout << "wrote " << o.output << " (fitness_mse " << r.fitness_mse << ", inlier fraction "
+              << r.inlier_fraction << ")\n";
+}
+
+}  // namespace
+
+void add_register_command(CLI::App& app) {
+  auto o = std::make_shared<RegisterOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "register",
+      "Rigid pose mapping SOURCE into TARGET's frame: voxel grid, normals, FPFH, SAC-IA coarse alignment, ICP "
+      "refinement. Writes the 4x4 pose, row-major, 4 lines. Mesh inputs are sampled");
+  cmd->add_option("SOURCE", o->source, "Cloud (or mesh) to move")->required();
+  cmd->add_option("TARGET", o->target, "Cloud (or mesh) that stays")->required();
+  cmd->add_option("-o,--output", o->output, "Pose file: 4 lines of 4 numbers")->required();
+  cmd->add_option("--voxel", o->params.voxel_size,
+                  "Voxel edge [input units]; 0 = automatic (at most --auto-voxel-points source voxels)")
+      ->capture_default_str();
+  cmd->add_option("--auto-voxel-points", o->params.auto_voxel_points, "Source voxels of the automatic voxel, >= 100")
+      ->capture_default_str();
+  cmd->add_option("--normal-radius", o->params.normal_radius, "Normals radius [units]; 0 = 3 x voxel")
+      ->capture_default_str();
+  cmd->add_option("--feature-radius", o->params.feature_radius, "FPFH radius [units]; 0 = 6 x voxel")
+      ->capture_default_str();
+  cmd->add_option("--max-distance", o->params.max_correspondence_distance,
+                  "SAC-IA inlier / ICP pair distance [units]; 0 = 2 x voxel")
+      ->capture_default_str();
+  cmd->add_option("--icp-voxel", o->params.icp_voxel_size, "ICP on clouds at this voxel [units]; 0 = the voxel")
+      ->capture_default_str();
+  cmd->add_option("--seed", o->params.sac_ia.seed, "SAC-IA seed")->capture_default_str();
+  cmd->add_option("--iterations", o->params.sac_ia.max_iterations, "SAC-IA samples drawn, >= 1")->capture_default_str();
+  cmd->add_option("--loss", o->loss, "SAC-IA error: truncated (min(d, max-distance)^2) or huber")->capture_default_str();
+  cmd->add_option("--similarity", o->params.sac_ia.edge_similarity,
+                  "SAC-IA pre-rejection: sample edge lengths agree within this ratio, [0, 1); 0 = off")
+      ->capture_default_str();
+  cmd->add_option("--icp-iterations", o->params.icp.max_iterations, "ICP iterations, >= 1")->capture_default_str();
+  cmd->add_option("--icp", o->method, "ICP error: plane (point-to-plane) or point")->capture_default_str();
+  cmd->add_flag("--icp-only", o->params.icp_only, "Skip FPFH and SAC-IA: ICP from --initial (or the identity)");
+  cmd->add_option("--initial", o->initial, "Initial pose file (4x4 row-major) for --icp-only");
+  cmd->add_option("--source-viewpoint", o->source_viewpoint, "Computed source normals face X,Y,Z")
+      ->capture_default_str();
+  cmd->add_option("--target-viewpoint", o->target_viewpoint, "Computed target normals face X,Y,Z")
+      ->capture_default_str();
+  cmd->add_option("--mesh-samples", o->mesh_samples, "Points sampled on a mesh input")->capture_default_str();
+  cmd->add_option("--report", o->report, "JSON report: pose, fitness, SAC-IA and ICP figures, settings, timing_ms");
+  add_input_format_option(*cmd, o->common);
+  add_threads_option(*cmd, o->common);
+  add_quiet_flag(*cmd, o->common);
+  cmd->callback([o] { run_register(*o); });
+}
+
+}  // namespace svkit::cli

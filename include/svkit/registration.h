@@ -1,0 +1,306 @@
+#pragma once
+/// \file registration.h
+/// Rigid registration: SAC-IA coarse alignment over FPFH correspondences,
+/// ICP refinement (point-to-point or point-to-plane), the pairwise pipeline
+/// `register_clouds` and the per-instance pipeline `localize_instances`
+/// (segmented workpieces against a template, S2).
+///
+/// Conventions
+/// - A pose is a 4x4 rigid transform (rotation orthonormal, det +1, last row
+///   0 0 0 1) mapping source coordinates into the target frame: x_t = R x_s + t.
+/// - Units are the input's; every length parameter is in input units, and
+///   the pipelines' automatic values are multiples of the voxel size, which
+///   itself follows the data's size. Squared quantities end in `_mse`/`_sq`.
+/// - Far from the origin: all estimates work on coordinates relative to
+///   centroids (double precision), so a cloud near 1e6 registers as well as
+///   one near 0.
+/// - fitness_mse (S2 Eq. 24): mean of |R p_i + t - q_i|^2 over the pairs of a
+///   source point and its nearest target point within the correspondence
+///   distance; inlier_rmse = sqrt(fitness_mse); inlier_fraction = pairs /
+///   source points considered.
+/// - "Found nothing" (no consensus, too few points) is data: success = false
+///   with a message, never an exception. Exceptions: InvalidArgument for bad
+///   parameters or mismatched array lengths.
+/// - Seeded and deterministic: the same input and seed give the same pose
+///   for any thread count (hypotheses are drawn sequentially from a local
+///   std::mt19937_64 and scored in parallel, the best chosen by (error, draw
+///   order)).
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "svkit/features.h"
+#include "svkit/mesh.h"
+#include "svkit/neighbors.h"
+#include "svkit/point_cloud.h"
+#include "svkit/progress.h"
+
+namespace svkit {
+
+// ---------------------------------------------------------------------------
+// Rigid transforms
+
+/// The rigid transform minimising sum |R p_i + t - q_i|^2 (Kabsch/Umeyama
+/// without scale, SVD of the cross-covariance about the centroids, with the
+/// reflection fix so det R = +1). Fewer than 3 pairs or collinear points:
+/// the rotation is the best proper one the SVD allows (may be non-unique).
+[[nodiscard]] Eigen::Matrix4d rigid_transform(std::span<const Eigen::Vector3d> p, std::span<const Eigen::Vector3d> q);
+
+/// The nearest proper rotation (SVD, det +1) in the upper-left block; the
+/// last row set to 0 0 0 1.
+[[nodiscard]] Eigen::Matrix4d orthonormalize(const Eigen::Matrix4d& pose);
+
+/// Rotation angle [deg] of pose a^-1 b and the distance between their
+/// translations.
+struct PoseDifference {
+  double rotation_deg = 0.0;
+  double translation = 0.0;
+};
+[[nodiscard]] PoseDifference pose_difference(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b);
+
+/// Points of `points` moved by `pose`.
+[[nodiscard]] std::vector<Eigen::Vector3d> transform_points(std::span<const Eigen::Vector3d> points,
+                                                            const Eigen::Matrix4d& pose);
+
+// ---------------------------------------------------------------------------
+// A cloud prepared for registration
+
+/// Downsampled points with normals, keypoints and their FPFH, and the
+/// neighbour index over the points. A target also carries the descriptor
+/// index (FeatureIndex over `features`).
+struct PreparedCloud {
+  std::vector<Eigen::Vector3d> points;      ///< voxel centroids
+  std::vector<Eigen::Vector3f> normals;     ///< one unit normal per point
+  std::vector<std::uint32_t> keypoints;     ///< indices into points, ascending
+  std::vector<Fpfh> features;               ///< one per keypoint
+  NeighborIndex index;                      ///< over points
+  FeatureIndex feature_index;               ///< over features (targets only; empty otherwise)
+  double voxel_size = 0.0;
+};
+
+struct PrepareParams {
+  double voxel_size = 0.005;      ///< voxel edge [units], > 0
+  double normal_radius = 0.015;   ///< normals over the neighbours within this distance [units], > 0
+  int normal_k = 24;              ///< ... and at most this many neighbours, >= 3
+  double feature_radius = 0.03;   ///< FPFH radius [units], > 0
+  double keypoint_spacing = 0.0;  ///< one keypoint per cube of this edge [units], >= 0; 0 = every point
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();  ///< computed normals face it (unless outward)
+  bool outward_normals = false;   ///< computed normals point away from the centroid (closed models)
+  bool use_input_normals = true;  ///< keep the cloud's own normals (averaged per voxel) when it has them
+  bool build_feature_index = false;  ///< also build the FeatureIndex (a target)
+  void validate() const;          ///< throws svkit::InvalidArgument
+};
+
+/// Voxel downsampling, normals (the cloud's own, averaged per voxel, or PCA
+/// normals oriented as asked), keypoints (the point nearest to each
+/// keypoint-cube centroid) and their FPFH. O(N log N + K m log N).
+[[nodiscard]] PreparedCloud prepare_cloud(const PointCloud& cloud, const PrepareParams& params);
+
+// ---------------------------------------------------------------------------
+// SAC-IA
+
+enum class RobustLoss {
+  Huber,      ///< d^2 / 2 up to the threshold, linear beyond (PCL's SAC-IA default)
+  Truncated,  ///< min(d, threshold)^2
+};
+
+struct SacIaParams {
+  std::uint64_t seed = 1;
+  int samples = 3;                    ///< correspondences per hypothesis, >= 3
+  int correspondence_k = 5;           ///< random choice among the k most similar target features, >= 1
+  double min_sample_distance = 0.0;   ///< min distance between the sample's source points [units], >= 0
+  double max_correspondence_distance = 0.01;  ///< inlier distance and robust-loss threshold [units], > 0
+  /// Truncated by default: with partial overlap (a model against one view)
+  /// the Huber tail of the unseen points can outweigh the seen ones.
+  RobustLoss loss = RobustLoss::Truncated;
+  int max_iterations = 5000;          ///< samples drawn, >= 1
+  /// Pre-rejection: a sample is scored only if every distance between two of
+  /// its source points and the distance between their target matches agree
+  /// within this ratio (shorter / longer), in [0, 1); 0 = score every sample.
+  double edge_similarity = 0.9;
+  /// Early stop once the best hypothesis has this share of inliers, in (0, 1].
+  double stop_inlier_fraction = 0.95;
+  std::size_t max_score_points = 400;  ///< source points scored (evenly strided), >= 3
+  void validate() const;               ///< throws svkit::InvalidArgument
+};
+
+struct SacIaResult {
+  bool success = false;                              ///< a hypothesis was scored
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();  ///< source -> target
+  double error = 0.0;            ///< mean robust loss over the scored points
+  double fitness_mse = 0.0;      ///< over the scored points' inlier pairs
+  std::size_t inliers = 0;       ///< scored points within max_correspondence_distance
+  std::size_t scored_points = 0;
+  int iterations = 0;            ///< samples drawn
+  int hypotheses = 0;            ///< samples scored (passed pre-rejection)
+  std::string message;           ///< why success = false
+  [[nodiscard]] double inlier_fraction() const { return scored_points ? double(inliers) / double(scored_points) : 0.0; }
+};
+
+/// Coarse alignment of `source` into `target` (target.feature_index built).
+/// Correspondences: each source keypoint with a valid descriptor and its
+/// correspondence_k nearest target descriptors. O(K log K_t + I s log N_t)
+/// for I hypotheses scored on s points; parallel and deterministic.
+[[nodiscard]] SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, const SacIaParams& params);
+
+// ---------------------------------------------------------------------------
+// ICP
+
+enum class IcpMethod { PointToPoint, PointToPlane };
+
+struct IcpParams {
+  IcpMethod method = IcpMethod::PointToPlane;  ///< point-to-plane needs target normals
+  double max_correspondence_distance = 0.01;   ///< pairs farther apart are ignored [units], > 0
+  int max_iterations = 50;                     ///< >= 1
+  /// Converged when the fitness MSE changes by less than this share between
+  /// two iterations, or the increment moves no point of the source's extent
+  /// by more than this share of that extent; in (0, 1).
+  double relative_tolerance = 1e-6;
+  void validate() const;  ///< throws svkit::InvalidArgument
+};
+
+struct IcpResult {
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();  ///< source -> target
+  double fitness_mse = 0.0;   ///< at the final pose
+  double inlier_rmse = 0.0;   ///< sqrt(fitness_mse)
+  std::size_t inliers = 0;    ///< pairs within the correspondence distance at the final pose
+  double inlier_fraction = 0.0;
+  int iterations = 0;
+  bool converged = false;
+  std::string message;        ///< why not converged (too few pairs, ...)
+};
+
+/// ICP of `source` onto the points of `target` from `initial`. Target
+/// normals (one per target point) are needed for point-to-plane (empty:
+/// point-to-point is used). O(iterations x N log M), parallel, deterministic.
+[[nodiscard]] IcpResult icp(std::span<const Eigen::Vector3d> source, const NeighborIndex& target,
+                            std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial,
+                            const IcpParams& params = {});
+
+/// fitness_mse, inliers and inlier_fraction of `source` moved by `pose`
+/// against `target`, with the given correspondence distance.
+struct Fitness {
+  double fitness_mse = 0.0;
+  std::size_t inliers = 0;
+  double inlier_fraction = 0.0;
+};
+[[nodiscard]] Fitness evaluate_fitness(std::span<const Eigen::Vector3d> source, const NeighborIndex& target,
+                                       const Eigen::Matrix4d& pose, double max_correspondence_distance);
+
+// ---------------------------------------------------------------------------
+// Pipeline: voxel -> normals -> keypoints -> FPFH -> SAC-IA -> ICP
+
+struct RegistrationParams {
+  /// Voxel edge [units], >= 0; 0 = automatic: the smallest of the sizes
+  /// diag/2000 * sqrt(2)^j that leaves at most `auto_voxel_points` source
+  /// voxels (diag = source bounding-box diagonal), and at least twice the
+  /// source's median point spacing.
+  double voxel_size = 0.0;
+  std::size_t auto_voxel_points = 2500;  ///< >= 100
+  double normal_radius = 0.0;     ///< [units], >= 0; 0 = 3 x voxel
+  double feature_radius = 0.0;    ///< [units], >= 0; 0 = 6 x voxel
+  double keypoint_spacing = 0.0;  ///< source keypoints [units], >= 0; 0 = 2 x voxel
+  double max_correspondence_distance = 0.0;  ///< SAC-IA inliers and ICP pairs [units], >= 0; 0 = 2 x voxel
+  double icp_voxel_size = 0.0;    ///< ICP on clouds downsampled at this edge [units], >= 0; 0 = the voxel
+  Eigen::Vector3d source_viewpoint = Eigen::Vector3d::Zero();  ///< computed source normals face it
+  Eigen::Vector3d target_viewpoint = Eigen::Vector3d::Zero();  ///< computed target normals face it
+  bool icp_only = false;          ///< skip FPFH and SAC-IA: ICP from `initial`
+  Eigen::Matrix4d initial = Eigen::Matrix4d::Identity();
+  /// SAC-IA settings; its max_correspondence_distance and
+  /// min_sample_distance are set by the pipeline (from the fields above;
+  /// min_sample_distance = feature radius).
+  SacIaParams sac_ia;
+  IcpParams icp;                  ///< its max_correspondence_distance is set by the pipeline
+  void validate() const;          ///< throws svkit::InvalidArgument
+};
+
+struct RegistrationTiming {
+  double prepare = 0.0, sac_ia = 0.0, icp = 0.0, total = 0.0;  ///< [ms]
+};
+
+struct RegistrationResult {
+  bool success = false;            ///< a coarse pose was found (or icp_only) and ICP ran
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();  ///< source -> target
+  SacIaResult coarse;
+  IcpResult fine;
+  double fitness_mse = 0.0;        ///< = fine.fitness_mse (ICP clouds)
+  double inlier_fraction = 0.0;    ///< = fine.inlier_fraction
+  // The settings the pipeline used (automatic ones resolved).
+  double voxel_size = 0.0, normal_radius = 0.0, feature_radius = 0.0, keypoint_spacing = 0.0,
+         max_correspondence_distance = 0.0, icp_voxel_size = 0.0;
+  std::size_t source_points = 0, target_points = 0;        ///< after downsampling
+  std::size_t source_keypoints = 0, target_keypoints = 0;
+  RegistrationTiming timing_ms;
+  std::vector<std::string> warnings;  ///< e.g. sizes that suggest mismatched units
+  std::string message;                ///< why success = false
+};
+
+/// Registers `source` into `target`'s frame.
+[[nodiscard]] RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target,
+                                                 const RegistrationParams& params = {});
+
+/// The automatic voxel size of RegistrationParams (see voxel_size).
+/// O(N log N) per tried size (5 tries), plus one neighbour index.
+[[nodiscard]] double auto_voxel_size(std::span<const Eigen::Vector3d> points, std::size_t max_voxels);
+
+/// A warning text when the two clouds' bounding-box diagonals differ by more
+/// than `max_ratio` (mismatched units, e.g. mm against m), else empty.
+[[nodiscard]] std::string size_mismatch_warning(std::span<const Eigen::Vector3d> a, std::span<const Eigen::Vector3d> b,
+                                                double max_ratio, const std::string& what_a, const std::string& what_b);
+
+// ---------------------------------------------------------------------------
+// Localisation of segmented instances against a template
+
+/// A template cloud from a mesh: `samples` points uniform by area (seeded,
+/// metrics.h sample_mesh_surface), each with its face's unit normal
+/// (counter-clockwise faces: outward for a closed, consistently oriented
+/// mesh). Throws InvalidArgument for samples = 0 or a mesh without area.
+[[nodiscard]] PointCloud sample_mesh_points(const TriangleMesh& mesh, std::size_t samples, std::uint64_t seed = 1);
+
+struct LocalizeParams {
+  /// Voxel size etc. as in register_clouds, with the automatic voxel from
+  /// the template (diag / 60 when 0). Each segment is the source, the
+  /// template the target (prepared once); the pose reported is the inverse
+  /// (template -> scene).
+  RegistrationParams registration;
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();  ///< the scene's sensor: segment normals face it
+  double high_match_mse = 1.2;        ///< fitness below this is a high match [units^2] (S2: 1.2 mm^2), > 0
+  std::size_t min_points = 30;        ///< segments with fewer points are not registered, >= 3
+  void validate() const;              ///< throws svkit::InvalidArgument
+};
+
+struct InstancePose {
+  std::int32_t label = 0;
+  std::size_t points = 0;              ///< points of the segment
+  bool success = false;                ///< registered (false: see message)
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();  ///< template -> scene
+  double fitness_mse = 0.0;            ///< segment points (full resolution) against the template points
+  double inlier_fraction = 0.0;        ///< share of segment points with a template point within the distance
+  bool high_match = false;             ///< fitness_mse < high_match_mse
+  bool converged = false;              ///< ICP converged
+  double ms = 0.0;                     ///< time for this instance
+  std::string message;
+};
+
+struct LocalizeResult {
+  std::vector<InstancePose> instances;  ///< ascending label
+  double high_registration_rate = 0.0;  ///< share of instances with a high match
+  double prepare_template_ms = 0.0;
+  double total_ms = 0.0;
+  double voxel_size = 0.0;
+  std::vector<std::string> warnings;
+};
+
+/// Registers every labelled segment of `scene` (labels[i] per point; labels
+/// <= 0 are background) to `part`, in parallel across instances. A template
+/// without normals gets outward PCA normals. Deterministic for any thread
+/// count. `progress` gets the share of instances done.
+[[nodiscard]] LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::int32_t> labels,
+                                                const PointCloud& part, const LocalizeParams& params = {},
+                                                const ProgressCallback& progress = {});
+
+}  // namespace svkit
