@@ -15,6 +15,7 @@ void add_mesh_command(CLI::App& app);
 void add_stats_command(CLI::App& app);
 void add_synth_command(CLI::App& app);
 void add_render_command(CLI::App& app);
+void add_segment_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
 void add_register_command(CLI::App& app);
 void add_localize_command(CLI::App& app);

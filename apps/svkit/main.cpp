@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   svkit::cli::add_stats_command(app);
   svkit::cli::add_synth_command(app);
   svkit::cli::add_render_command(app);
+  svkit::cli::add_segment_command(app);
   svkit::cli::add_eval_command(app);
   svkit::cli::add_register_command(app);
   svkit::cli::add_localize_command(app);

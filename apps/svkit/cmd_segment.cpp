@@ -1,0 +1,184 @@
+// svkit segment INPUT -o OUT.ply: stacked objects -> plane removal ->
+// supervoxels -> MLS refinement -> convexity-aware merging -> instances
+// (segment_instances, segment.h). OUT.ply is the cloud coloured by instance
+// with an int `label` vertex property; --labels writes one label per point of
+// the input file (invalid points included, 0 = background).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "svkit/error.h"
+#include "svkit/io.h"
+#include "svkit/parallel.h"
+#include "svkit/segment.h"
+
+namespace svkit::cli {
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+struct SegmentOptions {
+  CommonOptions common;
+  std::string input;
+  std::string output;
+  std::string labels;
+  std::string report;
+  std::string refine = "mls";
+  std::string merge = "fused";
+  SegmentParams params;
+};
+
+// A distinct colour per instance (golden-angle hue walk), grey background.
+Rgb instance_colour(std::int32_t label) {
+  if (label <= 0) return {128, 128, 128};
+  const double h = std::fmod(static_cast<double>(label) * 137.50776405, 360.0) / 60.0;
+  const double s = 0.85, v = label % 2 ? 0.95 : 0.75;
+  const int i = static_cast<int>(h) % 6;
+  const double f = h - std::floor(h);
+  const double p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+  double r = 0, g = 0, b = 0;
+  switch (i) {
+    case 0: r = v, g = t, b = p; break;
+    case 1: r = q, g = v, b = p; break;
+    case 2: r = p, g = v, b = t; break;
+    case 3: r = p, g = q, b = v; break;
+    case 4: r = t, g = p, b = v; break;
+    default: r = v, g = p, b = q; break;
+  }
+  auto c = [](double x) { return static_cast<std::uint8_t>(std::lround(std::clamp(x, 0.0, 1.0) * 255.0)); };
+  return {c(r), c(g), c(b)};
+}
+
+Json params_report(const SegmentOptions& o, const SegmentResult& r) {
+  const SegmentParams& p = o.params;
+  return Json{{"voxel", r.voxel_size},
+              {"seed", r.seed_size},
+              {"voxel_derived", p.voxel_size == 0.0},
+              {"seed_derived", p.seed_size == 0.0},
+              {"plane_threshold", p.plane_threshold},
+              {"outlier_k", p.outlier_k},
+              {"outlier_std_mul", p.outlier_std_mul},
+              {"normal_k", p.normal_k},
+              {"spatial_weight", p.vccs.spatial_weight},
+              {"normal_weight", p.vccs.normal_weight},
+              {"refine", o.refine},
+              {"merge", o.merge},
+              {"merge_threshold", p.merge.threshold},
+              {"concavity_tolerance_deg", p.merge.concavity_tolerance_deg}};
+}
+
+void run_segment(SegmentOptions& o) {
+  if (o.refine == "mls")
+    o.params.mls.enabled = true;
+  else if (o.refine == "none")
+    o.params.mls.enabled = false;
+  else
+    throw InvalidArgument("segment: --refine must be mls or none, got " + o.refine);
+  o.params.merge.method = parse_merge_method(o.merge);
+  o.params.validate();
+  const ThreadLimit threads(o.common.threads);
+  const auto start = std::chrono::steady_clock::now();
+
+  FileInfo info;
+  PointCloud cloud = read_point_cloud(o.input, read_options(o.common), &info);
+  const double read_ms = ms_since(start);
+  const SegmentResult r = segment_instances(cloud, o.params);
+
+  auto t = std::chrono::steady_clock::now();
+  PointCloud out;
+  out.positions = cloud.positions;
+  out.labels = r.labels;
+  out.colors.resize(out.labels.size());
+  for (std::size_t i = 0; i < out.labels.size(); ++i) out.colors[i] = instance_colour(out.labels[i]);
+  WriteOptions wopt;
+  wopt.format = FileFormat::Ply;
+  write_point_cloud(o.output, out, wopt);
+  if (!o.labels.empty()) {
+    const std::vector<std::int32_t> per_file = to_file_order<std::int32_t>(cloud, std::span<const std::int32_t>(r.labels), 0);
+    write_labels(o.labels, per_file);
+  }
+  const double write_ms = ms_since(t);
+
+  if (!o.report.empty()) {
+    const SegmentTiming& tm = r.timing_ms;
+    Json j;
+    j["input"] = o.input;
+    j["output"] = o.output;
+    j["points"] = r.points;
+    j["file_points"] = cloud.file_points();
+    j["voxels"] = r.voxels;
+    j["plane_found"] = r.plane_found;
+    j["plane"] = Json::array({r.plane(0), r.plane(1), r.plane(2), r.plane(3)});
+    j["plane_voxels"] = r.plane_voxels;
+    j["outlier_voxels"] = r.outlier_voxels;
+    j["foreground_voxels"] = r.foreground_voxels;
+    j["seeds"] = r.seeds;
+    j["supervoxels"] = r.supervoxels;
+    j["supervoxel_points"] = r.supervoxel_points;
+    j["kept_points"] = r.kept_points;
+    j["kept_fraction"] = r.kept_fraction();
+    j["adjacent_pairs"] = r.merge.pairs;
+    j["convex_pairs"] = r.merge.convex_pairs;
+    j["merged_pairs"] = r.merge.merged_pairs;
+    j["lambda"] = r.merge.lambda;
+    j["instances"] = r.instances;
+    j["labelled_points"] = r.labelled_points;
+    j["params"] = params_report(o, r);
+    j["timing_ms"] = Json{{"read", read_ms},       {"voxel", tm.voxel},     {"plane", tm.plane},
+                          {"outliers", tm.outliers}, {"normals", tm.normals}, {"supervoxels", tm.supervoxels},
+                          {"refine", tm.refine},   {"merge", tm.merge},     {"labels", tm.labels},
+                          {"segment", tm.total},   {"write", write_ms},     {"wall", ms_since(start)}};
+    j["threads"] = o.common.threads > 0 ? o.common.threads : hardware_threads();
+    write_json(o.report, j);
+  }
+  if (!o.common.quiet)
+    std::cout << "segment: " << r.instances << " instances, " << r.supervoxels << " supervoxels, kept "
+              << r.kept_fraction() * 100.0 << " % after refinement, " << r.timing_ms.total << " ms; wrote "
+              << o.output << "\n";
+}
+
+}  // namespace
+
+void add_segment_command(CLI::App& app) {
+  auto o = std::make_shared<SegmentOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "segment",
+      "Instances of stacked objects on a plane (S2): voxel grid, RANSAC plane removal, statistical outliers, "
+      "supervoxels (Eq. 4-9), MLS refinement (Eq. 10-12), convexity-aware fused merging (Eq. 13-20). See "
+      "doc/segment.md");
+  cmd->add_option("INPUT", o->input, "Point cloud file (PCD, PLY, ...)")->required();
+  cmd->add_option("-o,--output", o->output, "Output PLY: the cloud coloured by instance, int `label` per vertex")
+      ->required();
+  cmd->add_option("--labels", o->labels,
+                  "Label file: one integer per point of the input file, in file order (invalid points included); "
+                  "0 = background, 1..n = instances by first point");
+  cmd->add_option("--voxel", o->params.voxel_size,
+                  "Voxel edge R_voxel [input units], >= 0; 0 = 5 x the median point spacing")
+      ->capture_default_str();
+  cmd->add_option("--seed", o->params.seed_size, "Seed size R_seed [input units], >= voxel; 0 = 4 x voxel")
+      ->capture_default_str();
+  cmd->add_option("--plane-threshold", o->params.plane_threshold, "RANSAC plane inlier distance [x voxel], > 0")
+      ->capture_default_str();
+  cmd->add_option("--merge-threshold", o->params.merge.threshold,
+                  "Fused merging: merge adjacent patches with delta below this, > 0 (S2: 0.25-0.35)")
+      ->capture_default_str();
+  cmd->add_option("--refine", o->refine, "Supervoxel refinement: mls (S2) or none (VCCS-style patches)")
+      ->capture_default_str();
+  cmd->add_option("--merge", o->merge,
+                  "Merging: fused (S2), lccp (convex-connected patches) or euclidean (connected plane-free voxels)")
+      ->capture_default_str();
+  cmd->add_option("--report", o->report, "JSON report: counts and milliseconds per stage");
+  add_input_format_option(*cmd, o->common);
+  add_threads_option(*cmd, o->common);
+  add_quiet_flag(*cmd, o->common);
+  cmd->callback([o] { run_segment(*o); });
+}
+
+}  // namespace svkit::cli

@@ -1,0 +1,273 @@
+#pragma once
+/// \file segment.h
+/// Instance segmentation of stacked, colourless objects seen by a depth camera
+/// (S2: "An Improved Supervoxel Clustering Algorithm of 3D Point Clouds for the
+/// Localization of Industrial Robots", 2022), as library stages plus the
+/// pipeline `segment_instances` that `svkit segment` runs:
+///
+///   voxel_grid -> RANSAC plane removal -> statistical outliers (S2 Eq. 3)
+///   -> PCA normals -> seed_vccs (Eq. 4-6) -> grow_vccs (Eq. 7-9)
+///   -> refine_mls (Eq. 10-12) -> merge_patches (Eq. 13-20) -> labels.
+///
+/// Conventions
+/// - Lengths in the input's units. Every threshold except the voxel and seed
+///   sizes is relative to them (a ratio or an angle), so one default set serves
+///   metre-scale tabletop scenes and millimetre-scale piles once the voxel and
+///   seed sizes are given. Coordinates are recentred internally.
+/// - Normals face the viewpoint (see SegmentParams::viewpoint), which the
+///   convexity test needs.
+/// - Labels: one per point of the input cloud; 0 = background (plane, outliers,
+///   points dropped by the refinement, voxels no supervoxel reached), 1..n =
+///   instances, numbered by their first point in cloud (= file) order.
+/// - Deterministic: the same input and parameters give the same labels for any
+///   thread count (per-supervoxel work writes its own slots; growth and merging
+///   are sequential and ordered).
+/// - Errors: parameters out of range throw svkit::InvalidArgument. An empty
+///   cloud, a plane-only cloud or a cloud without any supervoxel is not an
+///   error: it gives zero instances.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "svkit/point_cloud.h"
+#include "svkit/voxel_grid.h"
+
+namespace svkit {
+
+// --------------------------------------------------------------------------
+// The voxel graph the over-segmentation works on.
+
+/// Selected voxels of a grid with their normals and 26-adjacency (CSR,
+/// ascending, symmetric). Node i is voxel `voxel[i]` of the grid.
+struct VoxelGraph {
+  double voxel_size = 0.0;
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();  ///< the grid's origin (seed cells align with it)
+  std::vector<Eigen::Vector3i> coords;        ///< integer voxel coordinates of each node
+  std::vector<std::uint32_t> voxel;           ///< grid voxel of each node, ascending
+  std::vector<Eigen::Vector3d> centroids;     ///< node positions
+  std::vector<Eigen::Vector3f> normals;       ///< unit normals facing the viewpoint
+  std::vector<std::uint32_t> offsets;         ///< size() + 1 entries
+  std::vector<std::uint32_t> neighbors;       ///< 26-neighbours among the nodes
+  [[nodiscard]] std::size_t size() const { return voxel.size(); }
+  [[nodiscard]] std::span<const std::uint32_t> of(std::size_t i) const {
+    return {neighbors.data() + offsets[i], offsets[i + 1] - offsets[i]};
+  }
+};
+
+/// The graph over `selected` voxels (ascending grid indices) of `voxels`, with
+/// one normal per selected voxel. O(V log V).
+[[nodiscard]] VoxelGraph voxel_graph(const Voxels& voxels, std::span<const std::uint32_t> selected,
+                                     std::span<const Eigen::Vector3f> normals);
+
+// --------------------------------------------------------------------------
+// Over-segmentation (S2 Eq. 4-9).
+
+struct VccsParams {
+  double seed_size = 0.03;      ///< R_seed [input units], > 0 and >= the voxel size
+  /// A seed candidate (the node nearest the centre of its R_seed cell) is kept
+  /// when more than min_n = pi R_search^2 / (density_divisor R_voxel^2) nodes
+  /// lie within R_search = R_seed / 2 (S2 Eq. 4-6: divisor 20). > 0
+  double density_divisor = 20.0;
+  double spatial_weight = 1.0;  ///< lambda of D = sqrt(lambda Ds^2 / (3 R_seed^2) + mu Dn^2), >= 0
+  double normal_weight = 10.0;  ///< mu, Dn = 1 - |N_i . N_j|, >= 0; lambda + mu > 0 (10: measured, doc/segment.md)
+  /// Nodes farther than reach_factor x R_seed from a centre never join it
+  /// (S2: sqrt(3)). > 0
+  double reach_factor = 1.7320508075688772;
+  int max_iterations = 5;       ///< regrowths after centre updates, >= 1
+  /// Stop when no centre moved more than this share of the voxel size. >= 0
+  double centre_tolerance = 0.1;
+  void validate() const;        ///< throws svkit::InvalidArgument
+};
+
+/// Seeds (S2 Eq. 4-6): graph nodes, ascending R_seed cell order.
+[[nodiscard]] std::vector<std::uint32_t> seed_vccs(const VoxelGraph& graph, const VccsParams& params = {});
+
+/// Supervoxel adjacency (CSR, ascending, symmetric): s and t are adjacent when
+/// a node of s is a 26-neighbour of a node of t.
+struct PatchAdjacency {
+  std::vector<std::uint32_t> offsets;
+  std::vector<std::uint32_t> neighbors;
+  [[nodiscard]] std::span<const std::uint32_t> of(std::size_t s) const {
+    return {neighbors.data() + offsets[s], offsets[s + 1] - offsets[s]};
+  }
+  [[nodiscard]] std::size_t pairs() const { return neighbors.size() / 2; }
+};
+
+struct VccsSupervoxels {
+  static constexpr std::int32_t kUnassigned = -1;
+  std::vector<std::int32_t> node_labels;    ///< per graph node: supervoxel or kUnassigned
+  std::vector<Eigen::Vector3d> centres;     ///< mean member position
+  std::vector<Eigen::Vector3f> normals;     ///< normalised mean member normal (facing the viewpoint)
+  std::vector<std::uint32_t> node_counts;   ///< member nodes
+  PatchAdjacency adjacency;
+  std::size_t seeds = 0;                    ///< seeds kept (supervoxels before empty ones were dropped)
+  std::size_t unassigned = 0;               ///< nodes no supervoxel reached
+  int iterations = 0;                       ///< growths run
+  [[nodiscard]] std::size_t size() const { return centres.size(); }
+};
+
+/// Grows all seeds at once, layer by layer through the 26-adjacency: a node
+/// reached in a layer joins the reaching supervoxel of smallest D (ties:
+/// smaller id) when within reach; then centres are updated, each supervoxel
+/// reseeded at its member nearest the centre, and the growth redone, until
+/// the centres are stable or max_iterations. Supervoxels that end empty are
+/// dropped; ids follow the seed order. O(iterations x V x 26).
+[[nodiscard]] VccsSupervoxels grow_vccs(const VoxelGraph& graph, std::span<const std::uint32_t> seeds,
+                                        const VccsParams& params = {});
+
+// --------------------------------------------------------------------------
+// Refinement (S2 Eq. 10-12).
+
+struct MlsParams {
+  bool enabled = true;           ///< false: patches are the supervoxels as grown (all points kept)
+  /// Radius outlier removal inside each supervoxel: a point needs
+  /// min_neighbors other points of its supervoxel within
+  /// radius_factor x R_voxel. radius_factor > 0, min_neighbors >= 0 (0: off).
+  double radius_factor = 1.0;
+  int min_neighbors = 3;
+  /// Gaussian weight width h of the MLS fit = bandwidth_factor x R_seed, > 0.
+  double bandwidth_factor = 1.0;
+  /// A point is dropped when its distance to the fitted quadratic exceeds
+  /// max(residual_sigma x robust sigma of the patch, residual_floor x R_voxel).
+  double residual_sigma = 1.5;   ///< >= 0 (1.5: measured, doc/segment.md)
+  double residual_floor = 0.25;  ///< >= 0
+  int robust_iterations = 2;     ///< fit, drop, and refit-and-drop this many more times, >= 0
+  void validate() const;
+};
+
+/// Points -> patches: the refined supervoxels.
+struct Patches {
+  static constexpr std::int32_t kNone = -1;
+  std::vector<std::int32_t> point_patch;   ///< per input point: patch (= supervoxel id) or kNone (background, dropped)
+  std::vector<Eigen::Vector3d> centroids;  ///< per patch: mean of the kept points on the fitted surface
+  std::vector<Eigen::Vector3f> normals;    ///< per patch: surface normal at the centroid, facing the viewpoint
+  std::vector<std::uint32_t> points;       ///< kept points per patch (0: the patch is empty, it never merges)
+  PatchAdjacency adjacency;                ///< of the supervoxels
+  std::size_t input_points = 0;            ///< points in supervoxels before refinement
+  std::size_t kept_points = 0;             ///< points kept in a patch
+  std::size_t radius_outliers = 0;         ///< of the dropped, removed by the radius test
+  [[nodiscard]] double kept_fraction() const {
+    return input_points ? static_cast<double>(kept_points) / static_cast<double>(input_points) : 0.0;
+  }
+  [[nodiscard]] std::size_t size() const { return centroids.size(); }
+};
+
+/// Refines every supervoxel (parallel over supervoxels): radius outliers, then
+/// a weighted least-squares quadratic f(x,y) = [1 x y x^2 xy y^2] alpha in the
+/// supervoxel's PCA frame, weights exp(-d^2 / h^2) by the distance d to the
+/// centroid (S2 Eq. 10-12), refitted robustly; points off the surface are
+/// dropped, the kept ones projected onto it for the centroid, and the normal
+/// taken at the centroid. `points` are the cloud's positions, `point_voxel`
+/// their grid voxel (Voxels::point_to_voxel). With params.enabled false the
+/// patches are the supervoxels as they are (centroid = mean point, normal =
+/// the supervoxel's normal). `viewpoint` orients the normals.
+[[nodiscard]] Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std::uint32_t> point_voxel,
+                                 const VoxelGraph& graph, const VccsSupervoxels& supervoxels,
+                                 const Eigen::Vector3d& viewpoint, const VccsParams& vccs, const MlsParams& params = {});
+
+// --------------------------------------------------------------------------
+// Merging (S2 Eq. 13-20) and the baselines.
+
+enum class MergeMethod : std::uint8_t {
+  Fused,      ///< S2: delta = (1 - lambda) delta_G + lambda delta_D < threshold, convex pairs halved
+  Lccp,       ///< LCCP: merge convex-connected patches (convexity + sanity criterion)
+  Euclidean,  ///< connected components of the plane-free voxels (no supervoxels; the pipeline handles it)
+};
+[[nodiscard]] std::string_view to_string(MergeMethod method);        ///< "fused", "lccp", "euclidean"
+[[nodiscard]] MergeMethod parse_merge_method(std::string_view name);  ///< throws InvalidArgument
+
+struct MergeParams {
+  MergeMethod method = MergeMethod::Fused;
+  double threshold = 0.35;           ///< merge when delta < threshold (S2: 0.25-0.35; 0.35 measured), > 0
+  /// LCCP: a concave pair still counts as convex when its normals differ by
+  /// less than this [deg], [0, 90] (LCCP default 10).
+  double concavity_tolerance_deg = 10.0;
+  bool sanity_criterion = true;      ///< LCCP's sanity test (singular connections are not convex)
+  void validate() const;
+};
+
+/// Is the connection of patches s -> t convex (LCCP convexity test, plus the
+/// sanity criterion when asked)? Positions and unit normals facing the viewer.
+[[nodiscard]] bool is_convex(const Eigen::Vector3d& xs, const Eigen::Vector3f& ns, const Eigen::Vector3d& xt,
+                             const Eigen::Vector3f& nt, double concavity_tolerance_deg, bool sanity_criterion);
+
+struct MergeResult {
+  std::vector<std::int32_t> patch_instance;  ///< per patch: instance 0..n-1, or -1 for empty patches
+  std::size_t instances = 0;
+  std::size_t pairs = 0;          ///< adjacent pairs of non-empty patches
+  std::size_t merged_pairs = 0;   ///< pairs below the threshold / convex
+  std::size_t convex_pairs = 0;
+  double lambda = 0.0;            ///< the adaptive weight of Eq. 20 (fused)
+};
+
+/// Merges adjacent patches into instances, each a connected set of patches.
+/// delta_D is measured in units of R_seed (`seed_size`), so the threshold does
+/// not depend on the input's units. Instance ids follow the lowest patch id.
+/// MergeMethod::Euclidean is an InvalidArgument here. O(P log P).
+[[nodiscard]] MergeResult merge_patches(const Patches& patches, double seed_size, const MergeParams& params = {});
+
+// --------------------------------------------------------------------------
+// The pipeline.
+
+struct SegmentParams {
+  /// R_voxel [input units], >= 0; 0 = 5 x the median point spacing.
+  double voxel_size = 0.0;
+  /// R_seed [input units], >= 0; 0 = 4 x the voxel size. Must be >= the voxel size.
+  double seed_size = 0.0;
+  /// RANSAC plane inlier distance [x R_voxel], > 0 (S2: 2 mm at 2 mm voxels).
+  double plane_threshold = 1.0;
+  int plane_iterations = 1000;        ///< >= 1
+  /// The plane is removed only when it holds at least this share of the voxels, [0, 1].
+  double plane_min_fraction = 0.05;
+  std::uint64_t plane_seed = 1;       ///< RANSAC random seed
+  int outlier_k = 6;                  ///< statistical outliers k (S2 Eq. 3); 0 = off
+  double outlier_std_mul = 1.0;       ///< >= 0
+  int normal_k = 8;                   ///< PCA normal neighbours over voxel centroids, >= 3
+  double normal_radius = 1.5;         ///< neighbour cap [x R_voxel], > 0
+  /// Normals face this point. The default, the origin, is the camera of a
+  /// depth image in its own frame; when the origin lies within one seed size
+  /// of the removed plane (a scene in table coordinates, e.g. `svkit synth
+  /// bin`), a point high above the plane on the objects' side is used instead.
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();
+  VccsParams vccs;                    ///< seed_size is overwritten by seed_size above
+  MlsParams mls;
+  MergeParams merge;
+  void validate() const;              ///< throws svkit::InvalidArgument
+};
+
+struct SegmentTiming {
+  double voxel = 0, plane = 0, outliers = 0, normals = 0, supervoxels = 0, refine = 0, merge = 0, labels = 0, total = 0;
+};
+
+struct SegmentResult {
+  std::vector<std::int32_t> labels;  ///< per point of the input cloud, 0 = background
+  std::size_t instances = 0;
+  std::size_t points = 0;
+  std::size_t voxels = 0;
+  std::size_t plane_voxels = 0;      ///< removed as the plane
+  std::size_t outlier_voxels = 0;    ///< removed by the statistical test
+  std::size_t foreground_voxels = 0;
+  std::size_t seeds = 0;
+  std::size_t supervoxels = 0;
+  std::size_t supervoxel_points = 0; ///< points in supervoxels (before refinement)
+  std::size_t kept_points = 0;       ///< after the refinement
+  std::size_t labelled_points = 0;   ///< points with a label >= 1
+  bool plane_found = false;
+  Eigen::Vector4d plane = Eigen::Vector4d::Zero();  ///< a x + b y + c z + d = 0, unit normal towards the objects
+  double voxel_size = 0.0;           ///< as used (derived or given)
+  double seed_size = 0.0;
+  MergeResult merge;
+  SegmentTiming timing_ms;
+  [[nodiscard]] double kept_fraction() const {
+    return supervoxel_points ? static_cast<double>(kept_points) / static_cast<double>(supervoxel_points) : 0.0;
+  }
+};
+
+/// The whole method on `cloud`. O(N log N).
+[[nodiscard]] SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& params = {});
+
+}  // namespace svkit

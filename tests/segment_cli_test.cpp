@@ -1,0 +1,142 @@
+// `svkit segment` end to end: the acceptance checks of issue 4 on the real
+// mOSD scenes of data/tabletop (only --voxel 0.0075 --seed 0.03 given, scored
+// with score_segmentation against the files' own ground-truth labels), the
+// written files (PLY with labels, label file in file order, report), the
+// baselines and the exit codes.
+#include <filesystem>
+#include <set>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "svkit/eval.h"
+#include "svkit/io.h"
+#include "test_support.h"
+
+namespace svkit {
+namespace {
+
+namespace fs = std::filesystem;
+using test::run_svkit;
+
+std::string q(const fs::path& p) {
+  std::string s(1, '\'');
+  s += p.string();
+  s += '\'';
+  return s;
+}
+
+// Issue 4 acceptance on mOSD: precision >= 0.97, recognition with the recall
+// condition >= 0.90.
+constexpr double kMinPrecision = 0.97;
+constexpr double kMinRecognition = 0.90;
+
+struct Scored {
+  SegmentationScore score;
+  std::vector<std::int32_t> labels;
+  nlohmann::json report;
+};
+
+Scored segment_scene(const std::string& scene, const std::string& extra, const test::TempDir& dir) {
+  const fs::path in = test::data_path("tabletop/" + scene + ".pcd");
+  const auto r = run_svkit("segment " + q(in) + " -o " + q(dir / (scene + ".ply")) + " --labels " +
+                           q(dir / (scene + ".txt")) + " --report " + q(dir / (scene + ".json")) +
+                           " --voxel 0.0075 --seed 0.03 --quiet " + extra);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  Scored s;
+  s.labels = read_labels(dir / (scene + ".txt"));
+  const PointCloud gt = read_point_cloud(in);
+  const std::vector<std::int32_t> truth = to_file_order<std::int32_t>(gt, gt.labels, 0);
+  EXPECT_EQ(s.labels.size(), truth.size());
+  SegmentationScoreParams sp;
+  sp.background_below = 10;
+  if (s.labels.size() == truth.size()) s.score = score_segmentation(truth, s.labels, sp);
+  s.report = nlohmann::json::parse(test::read_file(dir / (scene + ".json")));
+  return s;
+}
+
+class SegmentMosd : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(SegmentMosd, MeetsTheIssueAccuracy) {
+  const test::TempDir dir;
+  const Scored s = segment_scene(GetParam(), "", dir);
+  EXPECT_GE(s.score.mean_precision, kMinPrecision);
+  EXPECT_GE(s.score.recognition_rate_with_recall, kMinRecognition);
+  // Invalid points (NaN in the file) are background.
+  const PointCloud in = read_point_cloud(test::data_path(std::string("tabletop/") + GetParam() + ".pcd"));
+  std::vector<char> valid(in.file_points(), 0);
+  for (std::size_t i = 0; i < in.size(); ++i) valid[in.index_in_file(i)] = 1;
+  for (std::size_t i = 0; i < s.labels.size(); ++i)
+    if (!valid[i]) {
+      ASSERT_EQ(s.labels[i], 0) << "invalid point " << i;
+    }
+  // Labels 0..n, renumbered by first point.
+  std::int32_t next = 1;
+  std::set<std::int32_t> seen;
+  for (const std::int32_t l : s.labels) {
+    ASSERT_GE(l, 0);
+    if (l > 0 && seen.insert(l).second) {
+      ASSERT_EQ(l, next++);
+    }
+  }
+  EXPECT_EQ(seen.size(), s.report["instances"].get<std::size_t>());
+  // The PLY: the valid points in file order, with the same labels.
+  const PointCloud ply = read_point_cloud(dir / (std::string(GetParam()) + ".ply"));
+  ASSERT_EQ(ply.size(), in.size());
+  ASSERT_TRUE(ply.has_labels());
+  ASSERT_TRUE(ply.has_colors());
+  for (std::size_t i = 0; i < ply.size(); ++i) {
+    ASSERT_EQ(ply.labels[i], s.labels[in.index_in_file(i)]) << i;
+    ASSERT_LT((ply.positions[i] - in.positions[i]).norm(), 1e-6);
+  }
+  // Report: counts and ms per stage.
+  for (const char* key : {"points", "voxels", "plane_voxels", "foreground_voxels", "supervoxels", "supervoxel_points",
+                          "kept_points", "kept_fraction", "instances", "timing_ms"})
+    EXPECT_TRUE(s.report.contains(key)) << key;
+  for (const char* key : {"voxel", "plane", "outliers", "normals", "supervoxels", "refine", "merge", "segment"})
+    EXPECT_TRUE(s.report["timing_ms"].contains(key)) << key;
+  EXPECT_EQ(s.report["points"].get<std::size_t>(), in.size());
+  EXPECT_GT(s.report["kept_fraction"].get<double>(), 0.5);
+  EXPECT_LE(s.report["kept_points"].get<std::size_t>(), s.report["supervoxel_points"].get<std::size_t>());
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, SegmentMosd, ::testing::Values("test16", "test34", "test57"));
+
+TEST(SegmentCli, EuclideanBaselineMergesTouchingObjects) {
+  // test57's sixteen objects touch: Euclidean clustering of the plane-free
+  // cloud cannot separate them, the full method does (the point of S2).
+  const test::TempDir dir;
+  const Scored e = segment_scene("test57", "--merge euclidean", dir);
+  EXPECT_LT(e.score.recognition_rate_with_recall, 0.6);
+  const Scored n = segment_scene("test57", "--refine none --merge lccp --threads 1", dir);
+  EXPECT_EQ(n.report["kept_fraction"].get<double>(), 1.0);
+}
+
+TEST(SegmentCli, ThreadCountDoesNotChangeTheLabels) {
+  const test::TempDir dir;
+  const fs::path in = test::data_path("tabletop/test34.pcd");
+  for (const char* t : {"1", "2"}) {
+    const auto r = run_svkit("segment " + q(in) + " -o " + q(dir / (std::string(t) + ".ply")) + " --labels " +
+                             q(dir / (std::string(t) + ".txt")) + " --voxel 0.0075 --seed 0.03 --quiet --threads " + t);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  EXPECT_EQ(read_labels(dir / "1.txt"), read_labels(dir / "2.txt"));
+}
+
+TEST(SegmentCli, BadArgumentsExitWithUsageOrIoErrors) {
+  const test::TempDir dir;
+  const std::string in = q(test::data_path("tabletop/test16.pcd"));
+  const std::string out = " -o " + q(dir / "o.ply") + " --quiet";
+  EXPECT_EQ(run_svkit("segment " + in + out + " --voxel -1").exit_code, 1);
+  EXPECT_EQ(run_svkit("segment " + in + out + " --voxel 0.03 --seed 0.01").exit_code, 1);
+  EXPECT_EQ(run_svkit("segment " + in + out + " --refine smooth").exit_code, 1);
+  EXPECT_EQ(run_svkit("segment " + in + out + " --merge watershed").exit_code, 1);
+  EXPECT_EQ(run_svkit("segment " + in + out + " --merge-threshold 0").exit_code, 1);
+  EXPECT_EQ(run_svkit("segment " + in + out + " --plane-threshold -2").exit_code, 1);
+  EXPECT_EQ(run_svkit("segment " + q(dir / "missing.pcd") + out).exit_code, 2);
+  EXPECT_FALSE(fs::exists(dir / "o.ply"));
+}
+
+}  // namespace
+}  // namespace svkit

@@ -1,0 +1,487 @@
+// S2 segmentation: invariants of the stages (voxel graph, seeds, growth,
+// refinement, merging) and of the pipeline, on small synthetic scenes whose
+// answers are known (separated boxes, touching cylinders on a table), plus
+// rescaling, offset and thread-count invariance and parameter errors.
+#include "svkit/segment.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "svkit/error.h"
+#include "svkit/neighbors.h"
+#include "svkit/normals.h"
+#include "svkit/parallel.h"
+#include "svkit/voxel_grid.h"
+
+namespace svkit {
+namespace {
+
+// Deterministic jitter in [-a, a] (a hash of the index).
+double jitter(std::size_t i, double a) {
+  std::uint64_t h = (i + 1) * 0x9E3779B97F4A7C15ull;
+  h ^= h >> 31;
+  h *= 0xBF58476D1CE4E5B9ull;
+  h ^= h >> 29;
+  return a * (double(h % 2001) / 1000.0 - 1.0);
+}
+
+// A scene in camera coordinates (camera at the origin, table the plane
+// z = -1, objects between), metres, with the ground-truth object of each point
+// (0 = table). Only surfaces facing the camera are sampled.
+struct Scene {
+  PointCloud cloud;
+  std::vector<int> truth;
+  void add(const Eigen::Vector3d& p, int label) {
+    const std::size_t i = cloud.positions.size();
+    // Jitter below the sensor noise of a Kinect at 1 m, and no sample exactly
+    // on a voxel boundary.
+    cloud.positions.push_back(p + Eigen::Vector3d(jitter(3 * i, 0.0008), jitter(3 * i + 1, 0.0008), jitter(3 * i + 2, 0.0008)));
+    truth.push_back(label);
+  }
+};
+
+constexpr double kStep = 0.004;  // sample spacing [m]
+constexpr double kTable = -1.0;  // table height [m]
+
+void add_table(Scene& s, double half = 0.4) {
+  for (double y = -half; y < half; y += kStep)
+    for (double x = -half; x < half; x += kStep) s.add({x, y, kTable}, 0);
+}
+
+// An axis-aligned box standing on the table: top and the sides facing the camera.
+void add_box(Scene& s, const Eigen::Vector3d& centre, const Eigen::Vector3d& size, int label) {
+  const Eigen::Vector3d lo(centre.x() - size.x() / 2, centre.y() - size.y() / 2, kTable);
+  const Eigen::Vector3d hi(centre.x() + size.x() / 2, centre.y() + size.y() / 2, kTable + size.z());
+  // The table under the box is hidden.
+  std::vector<std::uint32_t> keep;
+  for (std::size_t i = 0; i < s.cloud.positions.size(); ++i) {
+    const auto& p = s.cloud.positions[i];
+    const bool under = s.truth[i] == 0 && p.x() > lo.x() && p.x() < hi.x() && p.y() > lo.y() && p.y() < hi.y();
+    if (!under) keep.push_back(static_cast<std::uint32_t>(i));
+  }
+  Scene t;
+  for (const auto i : keep) {
+    t.cloud.positions.push_back(s.cloud.positions[i]);
+    t.truth.push_back(s.truth[i]);
+  }
+  s = std::move(t);
+  for (double y = lo.y(); y <= hi.y(); y += kStep)
+    for (double x = lo.x(); x <= hi.x(); x += kStep) s.add({x, y, hi.z()}, label);
+  const Eigen::Vector3d cam = Eigen::Vector3d::Zero();
+  for (double z = lo.z() + kStep; z < hi.z(); z += kStep) {
+    for (double y = lo.y(); y <= hi.y(); y += kStep) {
+      if (cam.x() < lo.x()) s.add({lo.x(), y, z}, label);
+      if (cam.x() > hi.x()) s.add({hi.x(), y, z}, label);
+    }
+    for (double x = lo.x(); x <= hi.x(); x += kStep) {
+      if (cam.y() < lo.y()) s.add({x, lo.y(), z}, label);
+      if (cam.y() > hi.y()) s.add({x, hi.y(), z}, label);
+    }
+  }
+}
+
+// A cylinder lying on the table along y: its upper half.
+void add_cylinder(Scene& s, double x0, double radius, double length, int label) {
+  const double zc = kTable + radius;
+  const double dtheta = kStep / radius;
+  for (double y = -length / 2; y <= length / 2; y += kStep)
+    for (double th = 0.0; th <= std::numbers::pi; th += dtheta)
+      s.add({x0 + radius * std::cos(th), y, zc + radius * std::sin(th)}, label);
+}
+
+SegmentParams scene_params() {
+  SegmentParams p;
+  p.voxel_size = 0.01;
+  p.seed_size = 0.04;
+  return p;
+}
+
+// Ground truth object -> the predicted label holding most of its points, and
+// that label's precision and the object's recall.
+struct Match {
+  int label = 0;
+  double precision = 0, recall = 0;
+};
+std::map<int, Match> match(const std::vector<int>& truth, const std::vector<std::int32_t>& pred) {
+  std::map<int, std::map<int, std::size_t>> overlap;
+  std::map<int, std::size_t> truth_size, pred_size;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    ++truth_size[truth[i]];
+    if (pred[i] > 0) {
+      ++pred_size[pred[i]];
+      ++overlap[truth[i]][pred[i]];
+    }
+  }
+  std::map<int, Match> out;
+  for (const auto& [g, m] : overlap) {
+    if (g == 0) continue;
+    auto best = std::max_element(m.begin(), m.end(), [](auto& a, auto& b) { return a.second < b.second; });
+    out[g] = {best->first, double(best->second) / double(pred_size[best->first]),
+              double(best->second) / double(truth_size[g])};
+  }
+  return out;
+}
+
+void expect_renumbered(const SegmentResult& r) {
+  // Labels 0..n, each of 1..n used, first occurrences in increasing order.
+  std::int32_t next = 1;
+  std::set<std::int32_t> seen;
+  for (const std::int32_t l : r.labels) {
+    ASSERT_GE(l, 0);
+    ASSERT_LE(l, static_cast<std::int32_t>(r.instances));
+    if (l > 0 && seen.insert(l).second) {
+      EXPECT_EQ(l, next);
+      ++next;
+    }
+  }
+  EXPECT_EQ(seen.size(), r.instances);
+}
+
+// A spherical cap (dome) of sphere radius r, height h, on the table.
+void add_dome(Scene& s, const Eigen::Vector2d& c, double r, double h, int label) {
+  const double zc = kTable + h - r;
+  const double rim = std::sqrt(r * r - (r - h) * (r - h));
+  std::vector<std::uint32_t> keep;
+  Scene t;
+  for (std::size_t i = 0; i < s.cloud.positions.size(); ++i) {
+    const auto& p = s.cloud.positions[i];
+    if (s.truth[i] == 0 && (Eigen::Vector2d(p.x(), p.y()) - c).norm() < rim) continue;  // hidden table
+    t.cloud.positions.push_back(p);
+    t.truth.push_back(s.truth[i]);
+  }
+  s = std::move(t);
+  for (double y = c.y() - rim; y <= c.y() + rim; y += kStep)
+    for (double x = c.x() - rim; x <= c.x() + rim; x += kStep) {
+      const double d2 = (x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y());
+      if (d2 >= rim * rim) continue;
+      s.add({x, y, zc + std::sqrt(r * r - d2)}, label);
+    }
+}
+
+TEST(Segment, TwoSeparatedDomesOnAPlane) {
+  Scene s;
+  add_table(s);
+  add_dome(s, {-0.15, 0.05}, 0.15, 0.06, 1);
+  add_dome(s, {0.15, -0.05}, 0.12, 0.05, 2);
+  const SegmentResult r = segment_instances(s.cloud, scene_params());
+  ASSERT_EQ(r.labels.size(), s.cloud.size());
+  expect_renumbered(r);
+  EXPECT_TRUE(r.plane_found);
+  EXPECT_EQ(r.instances, 2u);
+  const auto m = match(s.truth, r.labels);
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_NE(m.at(1).label, m.at(2).label);
+  // Recall: the band within one voxel of the table is removed with it, and
+  // the refinement drops the noisiest points.
+  for (const auto& [g, mm] : m) {
+    EXPECT_GT(mm.precision, 0.99) << "object " << g;
+    EXPECT_GT(mm.recall, 0.6) << "object " << g;
+  }
+  // The plane is background.
+  std::size_t table = 0, table_labelled = 0;
+  for (std::size_t i = 0; i < s.truth.size(); ++i)
+    if (s.truth[i] == 0) {
+      ++table;
+      table_labelled += r.labels[i] > 0;
+    }
+  EXPECT_LT(double(table_labelled), 0.001 * double(table));
+}
+
+TEST(Segment, TwoSeparatedBoxesAreNeverMixed) {
+  // Fused merging (S2) keeps sharp 90-degree convex edges apart (delta about
+  // 0.5 > 0.35), so a box may come out as faces; but no instance holds
+  // points of both boxes, and the top face holds most of each box.
+  Scene s;
+  add_table(s);
+  add_box(s, {-0.15, 0.05, 0}, {0.12, 0.14, 0.04}, 1);
+  add_box(s, {0.15, -0.05, 0}, {0.14, 0.12, 0.05}, 2);
+  const SegmentResult r = segment_instances(s.cloud, scene_params());
+  expect_renumbered(r);
+  std::map<std::int32_t, std::set<int>> objects;
+  for (std::size_t i = 0; i < s.truth.size(); ++i)
+    if (r.labels[i] > 0 && s.truth[i] > 0) objects[r.labels[i]].insert(s.truth[i]);
+  for (const auto& [l, o] : objects) EXPECT_EQ(o.size(), 1u) << "instance " << l;
+  const auto m = match(s.truth, r.labels);
+  ASSERT_EQ(m.size(), 2u);
+  for (const auto& [g, mm] : m) {
+    EXPECT_GT(mm.precision, 0.99) << "object " << g;
+    EXPECT_GT(mm.recall, 0.5) << "object " << g;
+  }
+}
+
+TEST(Segment, TwoTouchingCylindersAreSplitAtTheConcaveSeam) {
+  Scene s;
+  add_table(s);
+  add_cylinder(s, -0.08, 0.08, 0.3, 1);
+  add_cylinder(s, 0.08, 0.08, 0.3, 2);
+  const SegmentResult r = segment_instances(s.cloud, scene_params());
+  expect_renumbered(r);
+  const auto m = match(s.truth, r.labels);
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_NE(m.at(1).label, m.at(2).label);
+  // The voxels along the seam hold points of both cylinders (1 cm voxels
+  // on a line contact), so a few percent leak across.
+  for (const auto& [g, mm] : m) {
+    EXPECT_GT(mm.precision, 0.85) << "object " << g;
+    EXPECT_GT(mm.recall, 0.5) << "object " << g;
+  }
+}
+
+TEST(Segment, EmptyAndPlaneOnlyCloudsGiveZeroInstances) {
+  const SegmentResult empty = segment_instances(PointCloud{}, scene_params());
+  EXPECT_EQ(empty.instances, 0u);
+  EXPECT_TRUE(empty.labels.empty());
+  Scene s;
+  add_table(s);
+  const SegmentResult plane = segment_instances(s.cloud, scene_params());
+  EXPECT_EQ(plane.labels.size(), s.cloud.size());
+  EXPECT_TRUE(plane.plane_found);
+  // A noisy plane leaves at most a few outlier voxels, never an instance of size.
+  std::size_t labelled = 0;
+  for (const auto l : plane.labels) labelled += l > 0;
+  EXPECT_LT(double(labelled), 0.001 * double(s.cloud.size()));
+  // Derived voxel and seed sizes work on it too.
+  const SegmentResult derived = segment_instances(s.cloud, SegmentParams{});
+  const double spacing = median_spacing(NeighborIndex(s.cloud.positions));
+  EXPECT_NEAR(derived.voxel_size, 5.0 * spacing, 1e-9 * spacing);
+  EXPECT_DOUBLE_EQ(derived.seed_size, 4.0 * derived.voxel_size);
+}
+
+TEST(Segment, BadParametersThrow) {
+  Scene s;
+  add_table(s, 0.05);
+  auto bad = [&](auto change) {
+    SegmentParams p = scene_params();
+    change(p);
+    EXPECT_THROW((void)segment_instances(s.cloud, p), InvalidArgument);
+  };
+  bad([](SegmentParams& p) { p.voxel_size = -1; });
+  bad([](SegmentParams& p) { p.voxel_size = std::nan(""); });
+  bad([](SegmentParams& p) { p.seed_size = 0.005; });  // below the voxel
+  bad([](SegmentParams& p) { p.plane_threshold = 0; });
+  bad([](SegmentParams& p) { p.merge.threshold = 0; });
+  bad([](SegmentParams& p) { p.merge.concavity_tolerance_deg = 95; });
+  bad([](SegmentParams& p) { p.vccs.max_iterations = 0; });
+  bad([](SegmentParams& p) { p.vccs.spatial_weight = 0, p.vccs.normal_weight = 0; });
+  bad([](SegmentParams& p) { p.mls.residual_sigma = -1; });
+  bad([](SegmentParams& p) { p.normal_k = 2; });
+  EXPECT_THROW((void)parse_merge_method("watershed"), InvalidArgument);
+  EXPECT_EQ(parse_merge_method(to_string(MergeMethod::Lccp)), MergeMethod::Lccp);
+}
+
+Scene pile_scene() {
+  Scene s;
+  add_table(s, 0.3);
+  add_dome(s, {-0.14, 0.0}, 0.1, 0.05, 1);
+  add_dome(s, {0.03, 0.0}, 0.1, 0.05, 2);  // touches dome 1
+  add_cylinder(s, 0.21, 0.06, 0.2, 3);
+  return s;
+}
+
+TEST(Segment, SameLabelsForAnyThreadCount) {
+  const Scene s = pile_scene();
+  for (const MergeMethod m : {MergeMethod::Fused, MergeMethod::Lccp, MergeMethod::Euclidean}) {
+    SegmentParams p = scene_params();
+    p.merge.method = m;
+    SegmentResult one, many;
+    {
+      const ThreadLimit t(1);
+      one = segment_instances(s.cloud, p);
+    }
+    {
+      const ThreadLimit t(4);
+      many = segment_instances(s.cloud, p);
+    }
+    EXPECT_EQ(one.labels, many.labels) << to_string(m);
+    EXPECT_EQ(one.kept_points, many.kept_points);
+  }
+}
+
+TEST(Segment, RescaledAndOffsetInputGivesTheSameLabels) {
+  const Scene s = pile_scene();
+  const SegmentResult ref = segment_instances(s.cloud, scene_params());
+  ASSERT_GE(ref.instances, 2u);
+  // Millimetres: every length x 1000.
+  PointCloud mm = s.cloud;
+  for (auto& p : mm.positions) p *= 1000.0;
+  SegmentParams pm = scene_params();
+  pm.voxel_size *= 1000.0;
+  pm.seed_size *= 1000.0;
+  const SegmentResult rm = segment_instances(mm, pm);
+  EXPECT_EQ(rm.instances, ref.instances);
+  // Far from the origin (camera moved along): labels agree on all but a few
+  // points (voxel boundaries move by rounding).
+  PointCloud far = s.cloud;
+  const Eigen::Vector3d offset(4.0e5, -3.0e5, 1.0e3);
+  for (auto& p : far.positions) p += offset;
+  SegmentParams pf = scene_params();
+  pf.viewpoint = offset;
+  const SegmentResult rf = segment_instances(far, pf);
+  EXPECT_EQ(rf.instances, ref.instances);
+  for (const SegmentResult* r : {&rm, &rf}) {
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < ref.labels.size(); ++i) differ += r->labels[i] != ref.labels[i];
+    EXPECT_LT(double(differ), 0.01 * double(ref.labels.size()));
+  }
+}
+
+// The stages by hand on the pile: partition, connectivity, symmetry.
+TEST(Segment, StagesPartitionAndConnectivity) {
+  const Scene s = pile_scene();
+  const SegmentParams p = scene_params();
+  const Voxels vox = voxel_grid(s.cloud.positions, VoxelGridParams{p.voxel_size});
+  std::vector<std::uint32_t> all(vox.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<std::uint32_t>(i);
+  NormalParams np;
+  np.k = 10;
+  const auto normals = estimate_normals(vox.centroids, np);
+  const VoxelGraph g = voxel_graph(vox, all, normals);
+  // 26-adjacency symmetric, checked against the coordinates.
+  for (std::size_t i = 0; i < g.size(); ++i)
+    for (const auto j : g.of(i)) {
+      EXPECT_LE((g.coords[i] - g.coords[j]).cwiseAbs().maxCoeff(), 1);
+      const auto back = g.of(j);
+      EXPECT_TRUE(std::binary_search(back.begin(), back.end(), static_cast<std::uint32_t>(i)));
+    }
+  VccsParams vp;
+  vp.seed_size = p.seed_size;
+  const auto seeds = seed_vccs(g, vp);
+  ASSERT_GT(seeds.size(), 10u);
+  const VccsSupervoxels sv = grow_vccs(g, seeds, vp);
+  ASSERT_EQ(sv.size(), seeds.size());
+  // Every node in at most one supervoxel; counts add up; every supervoxel is
+  // connected in the voxel graph and within reach of its centre.
+  std::vector<std::uint32_t> count(sv.size(), 0);
+  std::size_t unassigned = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    if (sv.node_labels[i] < 0) {
+      ++unassigned;
+      continue;
+    }
+    const auto l = static_cast<std::size_t>(sv.node_labels[i]);
+    ++count[l];
+    EXPECT_LE((g.centroids[i] - sv.centres[l]).norm(), 2.0 * vp.reach_factor * vp.seed_size);
+  }
+  EXPECT_EQ(unassigned, sv.unassigned);
+  EXPECT_EQ(count, sv.node_counts);
+  for (std::size_t l = 0; l < sv.size(); ++l) {
+    std::vector<char> seen(g.size(), 0);
+    std::vector<std::uint32_t> stack;
+    std::size_t start = 0;
+    while (sv.node_labels[start] != static_cast<std::int32_t>(l)) ++start;
+    stack.push_back(static_cast<std::uint32_t>(start));
+    seen[start] = 1;
+    std::size_t reached = 0;
+    while (!stack.empty()) {
+      const auto v = stack.back();
+      stack.pop_back();
+      ++reached;
+      for (const auto u : g.of(v))
+        if (!seen[u] && sv.node_labels[u] == static_cast<std::int32_t>(l)) {
+          seen[u] = 1;
+          stack.push_back(u);
+        }
+    }
+    EXPECT_EQ(reached, sv.node_counts[l]) << "supervoxel " << l << " is not connected";
+  }
+  // Adjacency symmetric and only between touching supervoxels.
+  for (std::size_t a = 0; a < sv.size(); ++a)
+    for (const auto b : sv.adjacency.of(a)) {
+      EXPECT_NE(a, b);
+      const auto back = sv.adjacency.of(b);
+      EXPECT_TRUE(std::binary_search(back.begin(), back.end(), static_cast<std::uint32_t>(a)));
+    }
+  // Refinement keeps a subset of the supervoxel points; patches and merge.
+  const Patches patches = refine_mls(s.cloud.positions, vox.point_to_voxel, g, sv, Eigen::Vector3d::Zero(), vp);
+  EXPECT_EQ(patches.input_points, s.cloud.size() - [&] {
+    std::size_t out = 0;
+    for (std::size_t i = 0; i < s.cloud.size(); ++i) {
+      const auto node = std::lower_bound(g.voxel.begin(), g.voxel.end(), vox.point_to_voxel[i]) - g.voxel.begin();
+      out += sv.node_labels[static_cast<std::size_t>(node)] < 0;
+    }
+    return out;
+  }());
+  EXPECT_GT(patches.kept_fraction(), 0.8);
+  EXPECT_LE(patches.kept_points, patches.input_points);
+  for (std::size_t s2 = 0; s2 < patches.size(); ++s2) EXPECT_NEAR(patches.normals[s2].norm(), 1.0f, 1e-5f);
+  const MergeResult m = merge_patches(patches, vp.seed_size);
+  // Each instance is a connected set of patches in the patch adjacency.
+  for (std::size_t inst = 0; inst < m.instances; ++inst) {
+    std::vector<std::uint32_t> members;
+    for (std::size_t q = 0; q < patches.size(); ++q)
+      if (m.patch_instance[q] == static_cast<std::int32_t>(inst)) members.push_back(static_cast<std::uint32_t>(q));
+    ASSERT_FALSE(members.empty());
+    std::set<std::uint32_t> reached{members[0]};
+    std::vector<std::uint32_t> stack{members[0]};
+    while (!stack.empty()) {
+      const auto v = stack.back();
+      stack.pop_back();
+      for (const auto u : patches.adjacency.of(v))
+        if (m.patch_instance[u] == static_cast<std::int32_t>(inst) && reached.insert(u).second) stack.push_back(u);
+    }
+    EXPECT_EQ(reached.size(), members.size()) << "instance " << inst << " is not connected";
+  }
+}
+
+TEST(Segment, RefinementDropsPointsOffThePatchSurface) {
+  // One flat patch with a few points floating 3 voxels above it (adhesion).
+  PointCloud c;
+  std::size_t i = 0;
+  for (double y = 0; y < 0.04; y += 0.002)
+    for (double x = 0; x < 0.04; x += 0.002) c.positions.emplace_back(x, y, -1.0 + jitter(i++, 0.0003));
+  const std::size_t surface = c.size();
+  for (int k = 0; k < 6; ++k) c.positions.emplace_back(0.01 + 0.004 * k, 0.02, -1.0 + 0.03);
+  const Voxels vox = voxel_grid(c.positions, VoxelGridParams{0.01});
+  std::vector<std::uint32_t> all(vox.size());
+  for (std::size_t j = 0; j < all.size(); ++j) all[j] = static_cast<std::uint32_t>(j);
+  std::vector<Eigen::Vector3f> up(vox.size(), Eigen::Vector3f::UnitZ());
+  const VoxelGraph g = voxel_graph(vox, all, up);
+  VccsSupervoxels sv;
+  sv.node_labels.assign(g.size(), 0);  // everything one supervoxel
+  sv.centres = {Eigen::Vector3d(0.02, 0.02, -1.0)};
+  sv.normals = {Eigen::Vector3f::UnitZ()};
+  sv.node_counts = {static_cast<std::uint32_t>(g.size())};
+  sv.adjacency.offsets = {0, 0};
+  VccsParams vp;
+  vp.seed_size = 0.04;
+  MlsParams mp;
+  mp.min_neighbors = 0;  // the fit alone must drop them
+  const Patches p = refine_mls(c.positions, vox.point_to_voxel, g, sv, Eigen::Vector3d::Zero(), vp, mp);
+  for (std::size_t j = surface; j < c.size(); ++j) EXPECT_EQ(p.point_patch[j], Patches::kNone) << j;
+  std::size_t kept_surface = 0;
+  for (std::size_t j = 0; j < surface; ++j) kept_surface += p.point_patch[j] == 0;
+  EXPECT_GT(double(kept_surface), 0.95 * double(surface));
+  EXPECT_NEAR(p.normals[0].z(), 1.0f, 1e-3f);
+  EXPECT_NEAR(p.centroids[0].z(), -1.0, 1e-3);
+  // Without refinement every point stays.
+  mp.enabled = false;
+  const Patches none = refine_mls(c.positions, vox.point_to_voxel, g, sv, Eigen::Vector3d::Zero(), vp, mp);
+  EXPECT_EQ(none.kept_points, c.size());
+}
+
+TEST(Segment, ConvexityTest) {
+  // Box edge seen from above: top patch and side patch -> convex.
+  const Eigen::Vector3d top(-0.02, 0, 0), side(0, 0, -0.02);
+  const Eigen::Vector3f up = Eigen::Vector3f::UnitZ(), out = Eigen::Vector3f::UnitX();
+  EXPECT_TRUE(is_convex(top, up, side, out, 10.0, true));
+  EXPECT_TRUE(is_convex(side, out, top, up, 10.0, true));  // symmetric
+  // Box side standing on a table patch -> concave.
+  const Eigen::Vector3d table(0.02, 0, 0), wall(0, 0, 0.02);
+  EXPECT_FALSE(is_convex(table, up, wall, out, 10.0, true));
+  EXPECT_FALSE(is_convex(wall, out, table, up, 10.0, true));
+  // Slightly concave but within the tolerance -> convex.
+  const Eigen::Vector3f tilted = Eigen::Vector3f(std::sin(0.05f), 0, std::cos(0.05f));
+  EXPECT_TRUE(is_convex(Eigen::Vector3d(-0.02, 0, 0), tilted, Eigen::Vector3d(0.02, 0, 0), up, 10.0, true) ||
+              is_convex(Eigen::Vector3d(0.02, 0, 0), tilted, Eigen::Vector3d(-0.02, 0, 0), up, 10.0, true));
+  // Sanity criterion: a connection along the planes' intersection line.
+  const Eigen::Vector3f a = Eigen::Vector3f(1, 0, 1).normalized(), b = Eigen::Vector3f(-1, 0, 1).normalized();
+  EXPECT_FALSE(is_convex(Eigen::Vector3d(0, 0, 0), a, Eigen::Vector3d(0, 0.03, 0), b, 10.0, true));
+}
+
+}  // namespace
+}  // namespace svkit
