@@ -1,8 +1,12 @@
 // svkit synth lidar: a synthetic Velodyne HDL-32E revolution over a seeded
 // random scene (ground, walls, boxes, poles, people) with exact per-point
 // ground truth. The library side is svkit/synth.h.
+// svkit synth bin: a pile of tee pipes or elbows on a table seen by a
+// structured-light depth camera, with labels, poses and the part template.
+// The library side is svkit/synth_bin.h.
 #include <array>
 #include <chrono>
+#include <cstdio>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -13,6 +17,7 @@
 #include "svkit/io.h"
 #include "svkit/parallel.h"
 #include "svkit/synth.h"
+#include "svkit/synth_bin.h"
 
 namespace svkit::cli {
 namespace {
@@ -82,6 +87,57 @@ void run_synth_lidar(SynthLidarOptions o) {
   }
 }
 
+struct SynthBinOptions {
+  CommonOptions common;
+  std::string part = "tee";
+  std::string output;
+  std::string labels;
+  std::string poses;
+  std::string template_mesh;
+  std::string template_cloud;
+  SynthBinParams params;
+};
+
+void run_synth_bin(SynthBinOptions o) {
+  const auto start = std::chrono::steady_clock::now();
+  o.params.part = parse_bin_part(o.part);
+  o.params.validate();
+  const FileFormat out_format = resolve_format(o.common.output_format, o.output);
+  ThreadLimit threads(o.common.threads);
+
+  const SynthBinScene scene = synth_bin(o.params);
+  write_point_cloud(o.output, scene.cloud, write_options(o.common));
+  if (!o.labels.empty()) {
+    // One label per point of the written file: PCD keeps the organised
+    // layout (lost pixels are NaN points, label 0), other formats store the
+    // returns only.
+    if (out_format == FileFormat::Pcd)
+      write_labels(o.labels, to_file_order<std::int32_t>(scene.cloud, scene.cloud.labels, 0));
+    else
+      write_labels(o.labels, scene.cloud.labels);
+  }
+  if (!o.poses.empty()) write_bin_poses(o.poses, scene);
+  if (!o.template_mesh.empty()) write_mesh(o.template_mesh, scene.part_template.mesh);
+  if (!o.template_cloud.empty()) write_point_cloud(o.template_cloud, scene.part_template.cloud);
+  if (!o.common.quiet) {
+    std::cout << "wrote " << scene.cloud.size() << " points (" << o.params.image_width << " x " << o.params.image_height
+              << " depth image) of a pile of " << scene.poses.size() << " " << to_string(o.params.part) << "s to "
+              << o.output << " (" << to_string(out_format) << ") in " << static_cast<long>(ms_since(start))
+              << " ms (placement " << static_cast<long>(scene.placement_ms) << " ms, depth image "
+              << static_cast<long>(scene.camera_ms) << " ms)\n";
+    std::size_t on_parts = 0;
+    for (auto n : scene.part_points) on_parts += n;
+    std::cout << "  " << on_parts << " points on parts, " << scene.adhesion_points << " adhesion and "
+              << scene.flying_points << " flying points (label 0)\n";
+    for (std::size_t k = 0; k < scene.poses.size(); ++k) {
+      char buf[128];
+      std::snprintf(buf, sizeof buf, "  part %2zu: %6zu points, %4.1f%% of its surface visible, top at z = %.1f mm\n",
+                    k + 1, scene.part_points[k], 100.0 * scene.visible_fraction[k], scene.poses[k](2, 3));
+      std::cout << buf;
+    }
+  }
+}
+
 }  // namespace
 
 void add_synth_command(CLI::App& app) {
@@ -127,6 +183,41 @@ void add_synth_command(CLI::App& app) {
   add_threads_option(*cmd, o->common);
   add_quiet_flag(*cmd, o->common);
   cmd->callback([o] { run_synth_lidar(*o); });
+
+  auto b = std::make_shared<SynthBinOptions>();
+  CLI::App* bin = synth->add_subcommand(
+      "bin",
+      "A pile of tee pipes (reducing tee 42.4 x 33.7 mm, 130 mm run) or 90 degree elbows (OD 33.7 mm, bend radius "
+      "50 mm) dropped onto a table (z = 0, millimetres) and seen from above by a structured-light depth camera "
+      "(organised image, depth noise growing with depth, lost pixels at grazing angles and in the projector's "
+      "shadow), with adhesion points bridging touching parts. The cloud's label is the part (1..K, placement "
+      "order), 0 for table, adhesion and flying pixels. --labels writes one label per point of the written file "
+      "(PCD: organised, lost pixels 0), --poses the template-to-scene pose of every part, --template the part mesh "
+      "(PLY with vertex normals, template frame).");
+  bin->add_option("--part", b->part, "tee or elbow")->capture_default_str();
+  bin->add_option("--seed", b->params.seed, "Seed of the pile and of the sensor noise")->capture_default_str();
+  bin->add_option("--parts", b->params.parts, "Parts in the pile, >= 1 (S2: 8-14)")->capture_default_str();
+  bin->add_option("-o,--output", b->output, "Output cloud; format by extension")->required();
+  bin->add_option("--labels", b->labels, "Ground-truth label file: one integer per point of the written file");
+  bin->add_option("--poses", b->poses, "Ground-truth poses (JSON)");
+  bin->add_option("--template", b->template_mesh, "Template mesh of the part (.ply/.off/.obj)");
+  bin->add_option("--template-cloud", b->template_cloud, "Dense template surface sample with normals");
+  bin->add_option("--camera-height", b->params.camera_height, "Camera above the table [mm], > 0")
+      ->capture_default_str();
+  bin->add_option("--width", b->params.image_width, "Depth image width [pixels]")->capture_default_str();
+  bin->add_option("--height", b->params.image_height, "Depth image height [pixels]")->capture_default_str();
+  bin->add_option("--fov", b->params.fov_deg, "Horizontal field of view [deg]")->capture_default_str();
+  bin->add_option("--noise", b->params.depth_noise, "Depth noise sigma at the table [mm], grows with depth squared")
+      ->capture_default_str();
+  bin->add_option("--adhesion", b->params.adhesion, "Adhesion scale, [0, 10]; 0 = none")->capture_default_str();
+  bin->add_option("--flying-pixels", b->params.flying_pixels, "Flying-pixel probability at part edges, [0, 1]")
+      ->capture_default_str();
+  bin->add_option("--density", b->params.pile_density, "Pile density (higher = smaller area, more stacking)")
+      ->capture_default_str();
+  add_output_options(*bin, b->common);
+  add_threads_option(*bin, b->common);
+  add_quiet_flag(*bin, b->common);
+  bin->callback([b] { run_synth_bin(*b); });
 }
 
 }  // namespace svkit::cli
