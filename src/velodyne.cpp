@@ -309,7 +309,17 @@ struct VelodyneFrameReader::Impl {
                                "): " + what;
   }
 
+  std::size_t last_points = 0;  // of the previous frame: the next one's capacity
+
+  void reserve(PointCloud& c) const {
+    const std::size_t n = last_points + last_points / 8;
+    c.positions.reserve(n);
+    c.intensity.reserve(n);
+    c.ring.reserve(n);
+  }
+
   void close(bool ended_at_cut) {
+    last_points = std::max(last_points, current.cloud.size());
     // A whole turn: began at the cut and ended at the next one (or, at the
     // end of the capture, within 1 degree before it).
     current.complete = started_at_cut && (ended_at_cut || prev_rel >= kAzimuthUnits - 100);
@@ -370,7 +380,10 @@ struct VelodyneFrameReader::Impl {
         return;
       }
     }
-    if (!open) current.cloud = PointCloud{};
+    if (!open) {
+      current.cloud = PointCloud{};
+      reserve(current.cloud);
+    }
     if (!decoder->decode(d.payload, current.cloud, info)) {
       bad(d, "no block with the 0xEEFF flag and an azimuth below 36000");
       return;
@@ -388,6 +401,7 @@ struct VelodyneFrameReader::Impl {
         rebase = f.first_point;
         close(true);
         current.cloud = std::move(tail);
+        reserve(current.cloud);
         started_at_cut = true;
         counted = false;
       }

@@ -2,10 +2,18 @@
 // supervoxels -> dual Delaunay surface mesh with sharp supervoxels
 // (reconstruct_lidar_frame, lidar_mesh.h). One input file: OUT is the mesh
 // file. Several inputs or a folder: OUT is a folder with one mesh per input
-// (named after the input's stem), frames processed in parallel.
+// (named after the input's stem), frames processed in parallel. A Velodyne
+// capture (.pcap/.pcapng): OUT is a folder with one mesh per frame, named by
+// frame index, frames streamed from the capture through a bounded window and
+// meshed in parallel, written in frame order.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <map>
+#include <mutex>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -17,6 +25,8 @@
 #include <thread>
 #include <vector>
 
+#include <unistd.h>
+
 #include "cli_common.h"
 #include "commands.h"
 #include "svkit/error.h"
@@ -24,6 +34,8 @@
 #include "svkit/lidar_mesh.h"
 #include "svkit/metrics.h"
 #include "svkit/parallel.h"
+#include "svkit/pcap.h"
+#include "svkit/velodyne.h"
 
 namespace svkit::cli {
 namespace {
@@ -40,6 +52,14 @@ struct MeshOptions {
   std::string sensor = "0,0,0";
   std::string projection = "spherical";
   LidarMeshParams params;
+  // Captures (.pcap / .pcapng).
+  std::string frames;
+  std::size_t every = 1;
+  std::uint16_t port = kVelodyneDataPort;
+  std::string calibration;
+  std::string model = "auto";
+  double cut_angle = 0.0;
+  bool complete_only = false;
 };
 
 // "x.pcd.bin" -> "x", "x.pcd" -> "x".
@@ -164,28 +184,31 @@ struct FrameJob {
   Json report;
 };
 
-// One frame: read, reconstruct, write the mesh (and labels), fill the report.
-void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
-               bool want_report, const ProgressCallback& progress) {
-  const PointCloud cloud = read_point_cloud(job.input, ropt);
-  const LidarMeshResult r = reconstruct_lidar_frame(cloud, o.params, progress);
-  write_mesh(job.mesh, r.mesh, wopt);
-  if (!job.labels.empty()) {
+// What one frame gives: the mesh, the per-point labels text and the report.
+struct FrameOutput {
+  TriangleMesh mesh;
+  std::string labels;  // empty unless asked for
+  Json report;
+};
+
+// Reconstructs one loaded frame; nothing is written.
+FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool want_labels, bool want_report,
+                          const ProgressCallback& progress) {
+  FrameOutput out;
+  LidarMeshResult r = reconstruct_lidar_frame(cloud, o.params, progress);
+  if (want_labels) {
     // One line per point of the file: "supervoxel_id sharp" (-1 0 for
     // invalid points and points in no supervoxel).
     const std::vector<std::int32_t> ids =
         to_file_order<std::int32_t>(cloud, std::span<const std::int32_t>(r.point_supervoxel), -1);
     const std::vector<std::uint8_t> sharp =
         to_file_order<std::uint8_t>(cloud, std::span<const std::uint8_t>(r.point_sharp), 0);
-    write_atomically(job.labels, [&](std::ostream& os) {
-      std::string buf;
-      buf.reserve(ids.size() * 8);
-      for (std::size_t i = 0; i < ids.size(); ++i) {
-        buf += std::to_string(ids[i]);
-        buf += ids[i] >= 0 && sharp[i] ? " 1\n" : " 0\n";
-      }
-      os << buf;
-    });
+    std::string& buf = out.labels;
+    buf.reserve(ids.size() * 8);
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      buf += std::to_string(ids[i]);
+      buf += ids[i] >= 0 && sharp[i] ? " 1\n" : " 0\n";
+    }
   }
   if (want_report) {
     CoverageParams cp;
@@ -201,14 +224,274 @@ void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, con
     // Distances once, for both coverage figures.
     const std::vector<double> dist = distances_to_mesh(r.mesh, valid);
     const MeshCoverage cov = mesh_coverage(valid, dist, cp);
-    job.report = frame_report(r, &cov, cp);
+    out.report = frame_report(r, &cov, cp);
     // The figure: points within 12 m of the sensor within 0.2 m of the mesh.
     CoverageParams near = cp;
     near.max_range = 12.0;
     const MeshCoverage c12 = mesh_coverage(valid, dist, near);
-    job.report["coverage"]["within_12m"] = Json{{"points", c12.points}, {"covered", c12.covered}, {"share", c12.share()}};
+    out.report["coverage"]["within_12m"] = Json{{"points", c12.points}, {"covered", c12.covered}, {"share", c12.share()}};
+  }
+  out.mesh = std::move(r.mesh);
+  return out;
+}
+
+void write_frame(const FrameJob& job, const FrameOutput& out, const WriteOptions& wopt) {
+  write_mesh(job.mesh, out.mesh, wopt);
+  if (!job.labels.empty()) write_atomically(job.labels, [&](std::ostream& os) { os << out.labels; });
+}
+
+// One frame file: read, reconstruct, write the mesh (and labels), fill the report.
+void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
+               bool want_report, const ProgressCallback& progress) {
+  const PointCloud cloud = read_point_cloud(job.input, ropt);
+  FrameOutput out = compute_frame(cloud, o, !job.labels.empty(), want_report, progress);
+  write_frame(job, out, wopt);
+  if (want_report) {
+    job.report = std::move(out.report);
     job.report["input"] = job.input.string();
     job.report["output"] = job.mesh.string();
+  }
+}
+
+// The progress line of a capture: frames done, frames per second, and the
+// time left, estimated from the bytes of the capture read (or the frames
+// selected, whichever is further along). Drawn on stderr when it is a terminal.
+class FrameProgress {
+ public:
+  FrameProgress(bool quiet) : enabled_(!quiet && ::isatty(::fileno(stderr)) == 1), start_(std::chrono::steady_clock::now()) {}
+  ~FrameProgress() {
+    if (enabled_ && drawn_ && !finished_) std::fputc('\n', stderr);
+  }
+  // Called in frame order by the writer.
+  void update(std::size_t done, double fraction, bool force = false) {
+    if (!enabled_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (!force && drawn_ && now - last_ < std::chrono::milliseconds(100)) return;
+    last_ = now;
+    drawn_ = true;
+    const double s = ms_since(start_) / 1000.0;
+    const double fps = s > 0 ? double(done) / s : 0.0;
+    fraction = std::clamp(fraction, 0.0, 1.0);
+    char eta[32] = "ETA --";
+    if (force) {
+      std::snprintf(eta, sizeof eta, "done");
+    } else if (fraction > 0.01) {
+      std::snprintf(eta, sizeof eta, "ETA %.1f s", s * (1.0 - fraction) / fraction);
+    }
+    std::fprintf(stderr, "\rmesh: %zu frames, %.1f frames/s, %3d%%, %.1f s elapsed, %s\x1b[K", done, fps,
+                 static_cast<int>(fraction * 100.0), s, eta);
+    std::fflush(stderr);
+  }
+  void finish(std::size_t done) {
+    if (!enabled_) return;
+    update(done, 1.0, true);
+    std::fputc('\n', stderr);
+    finished_ = true;
+  }
+
+ private:
+  bool enabled_, drawn_ = false, finished_ = false;
+  std::chrono::steady_clock::time_point start_, last_;
+};
+
+VelodyneFrameParams capture_params(const MeshOptions& o) {
+  VelodyneFrameParams p;
+  p.port = o.port;
+  p.model = parse_velodyne_model(o.model);
+  if (!o.calibration.empty()) p.calibration = read_calibration(o.calibration);
+  p.cut_angle_deg = o.cut_angle;
+  p.validate();
+  return p;
+}
+
+Json capture_report(const VelodyneFrameReader& reader) {
+  const VelodyneCaptureStats& s = reader.stats();
+  const PcapStats& p = reader.pcap().stats();
+  return Json{{"file", reader.pcap().name()},
+              {"format", std::string(to_string(reader.pcap().format()))},
+              {"sensor", std::string(to_string(s.model))},
+              {"packets", p.packets},
+              {"data_packets", s.data_packets},
+              {"position_packets", s.position_packets},
+              {"other_udp", s.other_udp},
+              {"bad_packets", s.bad_packets},
+              {"bad_blocks", s.bad_blocks},
+              {"skipped_not_udp", p.not_ipv4 + p.not_udp + p.unsupported_link},
+              {"skipped_fragments", p.fragments},
+              {"skipped_truncated_or_malformed", p.truncated + p.malformed},
+              {"truncated_records", p.truncated_records},
+              {"stop_reason", p.stop_reason},
+              {"frames_read", s.frames}};
+}
+
+// svkit mesh CAPTURE -o FOLDER: frames stream from the reader (main thread)
+// into a window of at most 2 x workers frames in flight; workers mesh them;
+// whoever finishes the oldest outstanding frame writes it and every later
+// one that is ready, so files and report entries appear in frame order.
+void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions& wopt) {
+  const FrameSelection sel = parse_frame_selection(o.frames, o.every);
+  VelodyneFrameReader reader(input, capture_params(o));
+  fs::create_directories(o.output);
+  if (!o.supervoxels.empty()) fs::create_directories(o.supervoxels);
+  std::string ext = ".ply";
+  if (o.common.output_format != "auto") {
+    const FileFormat f = parse_file_format(o.common.output_format);
+    if (f != FileFormat::Ply && f != FileFormat::Off && f != FileFormat::Obj)
+      throw InvalidArgument("mesh: --output-format must be ply, off or obj, got " + o.common.output_format);
+    ext = "." + std::string(to_string(f));
+  }
+  const bool want_report = !o.report.empty();
+  const bool want_labels = !o.supervoxels.empty();
+  const std::size_t workers =
+      static_cast<std::size_t>(std::max(1, o.common.threads > 0 ? o.common.threads : hardware_threads()));
+  const std::size_t window = 2 * workers;
+  const auto start = std::chrono::steady_clock::now();
+
+  struct Slot {
+    std::size_t seq = 0;
+    VelodyneFrame frame;
+    FrameJob job;
+    FrameOutput out;
+    std::exception_ptr error;
+  };
+  std::mutex m;
+  std::condition_variable work_cv, space_cv;
+  std::deque<std::unique_ptr<Slot>> todo;
+  std::map<std::size_t, std::unique_ptr<Slot>> finished;
+  std::size_t in_flight = 0, next_write = 0, written = 0, queued = 0;
+  double read_share = 0.0;  // of the capture's bytes, when its size is known
+  bool eof = false, writing = false;
+  std::exception_ptr first_error;
+  Json frames = Json::array();
+  std::size_t points = 0;
+  FrameProgress progress(o.common.quiet);
+  const double capture_size = static_cast<double>(reader.pcap().size());
+  const std::size_t selected = sel.count();
+
+  const auto write_ready = [&](std::unique_lock<std::mutex>& lock) {
+    if (writing) return;
+    writing = true;
+    while (true) {
+      auto it = finished.find(next_write);
+      if (it == finished.end()) break;
+      std::unique_ptr<Slot> slot = std::move(it->second);
+      finished.erase(it);
+      lock.unlock();
+      std::exception_ptr err = slot->error;
+      if (!err) {
+        try {
+          write_frame(slot->job, slot->out, wopt);
+        } catch (...) {
+          err = std::current_exception();
+        }
+      }
+      lock.lock();
+      if (err && !first_error) first_error = err;
+      if (!err && want_report) {
+        Json& r = slot->out.report;
+        r["frame"] = slot->frame.index;
+        r["timestamp"] = slot->frame.timestamp;
+        r["complete"] = slot->frame.complete;
+        r["output"] = slot->job.mesh.string();
+        frames.push_back(std::move(r));
+      }
+      ++next_write;
+      ++written;
+      --in_flight;
+      space_cv.notify_one();
+      // Frames expected: those queued so far, scaled by the share of the
+      // capture's bytes read (capped by a bounded selection).
+      double expected = read_share > 0 ? double(queued) / read_share : 0.0;
+      if (selected != SIZE_MAX) expected = expected > 0 ? std::min(expected, double(selected)) : double(selected);
+      progress.update(written, expected > 0 ? double(written) / expected : 0.0);
+    }
+    writing = false;
+  };
+
+  const auto worker = [&] {
+    std::unique_lock lock(m);
+    while (true) {
+      work_cv.wait(lock, [&] { return !todo.empty() || eof; });
+      if (todo.empty()) return;
+      std::unique_ptr<Slot> slot = std::move(todo.front());
+      todo.pop_front();
+      lock.unlock();
+      try {
+        slot->out = compute_frame(slot->frame.cloud, o, want_labels, want_report, {});
+      } catch (...) {
+        slot->error = std::current_exception();
+      }
+      slot->frame.cloud = PointCloud{};  // the points are no longer needed
+      lock.lock();
+      const std::size_t seq = slot->seq;
+      finished.emplace(seq, std::move(slot));
+      write_ready(lock);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t w = 0; w < workers; ++w) pool.emplace_back(worker);
+
+  std::exception_ptr read_error;
+  try {
+    VelodyneFrame frame;
+    std::size_t seq = 0;
+    while (reader.next(frame)) {
+      if (frame.index >= sel.end) break;
+      if (!sel.contains(frame.index) || (o.complete_only && !frame.complete)) continue;
+      auto slot = std::make_unique<Slot>();
+      slot->seq = seq++;
+      char name[32];
+      std::snprintf(name, sizeof name, "%06zu", frame.index);
+      slot->job.mesh = fs::path(o.output) / (std::string(name) + ext);
+      if (want_labels) slot->job.labels = fs::path(o.supervoxels) / (std::string(name) + ".txt");
+      points += frame.cloud.size();
+      slot->frame = std::move(frame);
+      frame = VelodyneFrame{};
+      const double share = capture_size > 0 ? double(reader.pcap().stats().bytes) / capture_size : 0.0;
+      std::unique_lock lock(m);
+      space_cv.wait(lock, [&] { return in_flight < window; });
+      ++in_flight;
+      ++queued;
+      read_share = share;
+      todo.push_back(std::move(slot));
+      work_cv.notify_one();
+    }
+  } catch (...) {
+    read_error = std::current_exception();
+  }
+  {
+    std::lock_guard lock(m);
+    eof = true;
+    read_share = 1.0;
+  }
+  work_cv.notify_all();
+  for (auto& t : pool) t.join();
+  if (read_error) std::rethrow_exception(read_error);
+  if (first_error) std::rethrow_exception(first_error);
+  progress.finish(written);
+
+  const VelodyneCaptureStats& st = reader.stats();
+  const PcapStats& ps = reader.pcap().stats();
+  if (st.data_packets == 0) throw FormatError(input.string() + ": " + capture_summary(st, ps, o.port));
+  const double wall = ms_since(start);
+  if (want_report) {
+    Json report;
+    report["capture"] = capture_report(reader);
+    report["frames"] = std::move(frames);
+    report["params"] = params_report(o.params);
+    report["threads"] = static_cast<int>(workers);
+    report["wall_ms"] = wall;
+    report["frames_per_second"] = wall > 0 ? 1000.0 * double(written) / wall : 0.0;
+    write_json(o.report, report);
+  }
+  const bool trouble = st.bad_packets || st.bad_blocks || ps.truncated_records || !ps.stop_reason.empty() || ps.truncated || ps.malformed;
+  if (trouble) std::cerr << "warning: " << input.string() << ": " << capture_summary(st, ps, o.port) << "\n";
+  if (!o.common.quiet) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "wrote %zu meshes (%zu points) to %s in %.1f s, %.1f frames/s\n", written, points,
+                  o.output.c_str(), wall / 1000.0, wall > 0 ? 1000.0 * double(written) / wall : 0.0);
+    std::cout << buf;
+    if (!trouble) std::cout << capture_summary(st, ps, o.port) << "\n";
   }
 }
 
@@ -219,6 +502,17 @@ void run_mesh(MeshOptions& o) {
   const ThreadLimit threads(o.common.threads);
   const ReadOptions ropt = read_options(o.common);
   WriteOptions wopt = write_options(o.common);
+
+  for (const auto& in : o.inputs) {
+    if (!looks_like_capture(in)) continue;
+    if (o.inputs.size() != 1)
+      throw InvalidArgument("mesh: a capture (" + in + ") must be the only input; its frames are the batch");
+    if (!fs::exists(in)) throw IoError("mesh: input " + in + " does not exist");
+    run_capture(o, in, wopt);
+    return;
+  }
+  if (!o.frames.empty() || o.every != 1 || !o.calibration.empty() || o.complete_only)
+    throw InvalidArgument("mesh: --frames, --every, --calibration and --complete-only apply to .pcap/.pcapng inputs");
 
   bool batch = false;
   const std::vector<fs::path> inputs = expand_inputs(o.inputs, batch);
@@ -313,9 +607,11 @@ void add_mesh_command(CLI::App& app) {
       "mesh",
       "Sparse LiDAR frame(s) -> variable-scale supervoxels -> dual Delaunay surface mesh with sharp (obstacle) "
       "supervoxels (Zhang & Nakamura 2015). One input: OUT is the mesh (.ply binary, .off, .obj by extension). "
-      "Several inputs or a folder: OUT is a folder with one mesh per input, named after its stem");
-  cmd->add_option("INPUT", o->inputs, "Point cloud file(s) or folder(s) of them")->required();
-  cmd->add_option("-o,--output", o->output, "Mesh file (one input) or folder (several)")->required();
+      "Several inputs or a folder: OUT is a folder with one mesh per input, named after its stem. A Velodyne "
+      "capture (.pcap/.pcapng, HDL-32E or VLP-16): OUT is a folder with one mesh per frame, NNNNNN.ply by frame "
+      "index");
+  cmd->add_option("INPUT", o->inputs, "Point cloud file(s), folder(s) of them, or one .pcap/.pcapng capture")->required();
+  cmd->add_option("-o,--output", o->output, "Mesh file (one input) or folder (several, or a capture)")->required();
   cmd->add_option("--voxel", o->params.voxel_size, "Voxel edge [m], > 0")->capture_default_str();
   cmd->add_option("--seed", o->params.seed_size, "Seed cube edge [m], >= voxel")->capture_default_str();
   cmd->add_option("--max-edge", o->params.max_edge, "Longest mesh edge [m], > 0")->capture_default_str();
@@ -338,6 +634,18 @@ void add_mesh_command(CLI::App& app) {
   cmd->add_option("--supervoxels", o->supervoxels,
                   "Per point of the input file: 'supervoxel_id sharp' (-1 0 for points in no supervoxel); a "
                   "folder of <stem>.txt for several inputs");
+  cmd->add_option("--frames", o->frames,
+                  "Capture input: frames A:B (A to B-1, from 0), A:, :B or A; default all");
+  cmd->add_option("--every", o->every, "Capture input: every Nth selected frame [count], >= 1")->capture_default_str();
+  cmd->add_option("--port", o->port, "Capture input: UDP port of the data packets")->capture_default_str();
+  cmd->add_option("--calibration", o->calibration,
+                  "Capture input: laser calibration, ROS YAML (32db.yaml) or Velodyne XML db; default built in");
+  cmd->add_option("--model", o->model, "Capture input: sensor model auto (from the packets), hdl32e or vlp16")
+      ->capture_default_str();
+  cmd->add_option("--cut-angle", o->cut_angle, "Capture input: frames start at this azimuth [deg], [0, 360)")
+      ->capture_default_str();
+  cmd->add_flag("--complete-only", o->complete_only,
+                "Capture input: skip partial frames (the first and last turn of a recording)");
   add_input_format_option(*cmd, o->common);
   add_output_options(*cmd, o->common);
   add_threads_option(*cmd, o->common);
