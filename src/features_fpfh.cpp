@@ -11,12 +11,14 @@
 #include "svkit/features.h"
 
 #include <algorithm>
-#include <Eigen/Geometry>
-#include <Eigen/LU>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <string>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 
 #include <nanoflann.hpp>
 #include <tbb/blocked_range.h>
@@ -150,6 +152,10 @@ std::vector<Fpfh> fpfh(const NeighborIndex& index, std::span<const Eigen::Vector
       slot[i] = static_cast<std::uint32_t>(needed_points.size());
       needed_points.push_back(static_cast<std::uint32_t>(i));
     }
+  // A keypoint's neighbourhood is already known: reuse it (no second search).
+  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> keypoint_of(n, kNone);
+  for (std::size_t k = 0; k < nk; ++k) keypoint_of[keypoints[k]] = static_cast<std::uint32_t>(k);
   std::vector<Histogram> spf(needed_points.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, needed_points.size(), 16),
                     [&](const tbb::blocked_range<std::size_t>& rg) {
@@ -157,8 +163,12 @@ std::vector<Fpfh> fpfh(const NeighborIndex& index, std::span<const Eigen::Vector
                       std::vector<double> d2;
                       for (std::size_t s = rg.begin(); s != rg.end(); ++s) {
                         const std::uint32_t i = needed_points[s];
-                        index.radius(pts[i], r, idx, d2);
-                        spfh(i, pts, normals, idx, spf[s]);
+                        if (keypoint_of[i] != kNone) {
+                          spfh(i, pts, normals, nbr[keypoint_of[i]], spf[s]);
+                        } else {
+                          index.radius(pts[i], r, idx, d2);
+                          spfh(i, pts, normals, idx, spf[s]);
+                        }
                       }
                     });
 

@@ -7,8 +7,6 @@
 // parallel (TBB), each writing its own slot; every instance is deterministic,
 // so the output is the same for any thread count (apart from the timings).
 #include <algorithm>
-#include <Eigen/Geometry>
-#include <Eigen/LU>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -16,6 +14,9 @@
 #include <mutex>
 #include <sstream>
 #include <string>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -149,7 +150,7 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
         if (!coarse.success) {
           out.message = "segment " + std::to_string(out.label) + ": " + coarse.message;
         } else {
-          const IcpResult fine = icp(src.points, tmpl.index, tmpl.normals, coarse.pose, ip);
+          const IcpResult fine = refine_candidates(src, src.points, tmpl.index, tmpl.normals, coarse, ip);
           const Fitness f = evaluate_fitness(seg.positions, full_template, fine.pose, corr);
           out.success = fine.inliers >= 3;
           out.pose = rigid_inverse(fine.pose);

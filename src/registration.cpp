@@ -2,13 +2,14 @@
 // (voxel grid -> normals -> keypoints -> FPFH), register_clouds (SAC-IA then
 // ICP), the automatic voxel size and the unit-mismatch check.
 #include <algorithm>
-#include <Eigen/Geometry>
-#include <Eigen/LU>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
 #include <string>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 
 #include "svkit/error.h"
 #include "svkit/metrics.h"
@@ -162,6 +163,32 @@ std::string size_mismatch_warning(std::span<const Eigen::Vector3d> a, std::span<
          num(da) + " and " + num(db) + "): mismatched units (e.g. mm and m)?";
 }
 
+IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::Vector3d> icp_source,
+                            const NeighborIndex& target, std::span<const Eigen::Vector3f> target_normals,
+                            const SacIaResult& coarse, const IcpParams& params) {
+  std::vector<Eigen::Matrix4d> starts = coarse.candidates;
+  if (starts.empty()) starts.push_back(coarse.pose);
+  if (starts.size() == 1) return icp(icp_source, target, target_normals, starts[0], params);
+  std::vector<Eigen::Vector3d> keys;
+  keys.reserve(source.keypoints.size());
+  for (const auto k : source.keypoints) keys.push_back(source.points[k]);
+  if (keys.size() < 3) keys.assign(icp_source.begin(), icp_source.end());
+  IcpParams screen = params;
+  screen.max_iterations = std::min(15, params.max_iterations);
+  std::size_t best = 0;
+  IcpResult best_fit;
+  for (std::size_t c = 0; c < starts.size(); ++c) {
+    IcpResult r = icp(keys, target, target_normals, starts[c], screen);
+    if (c == 0 || r.inliers > best_fit.inliers ||
+        (r.inliers == best_fit.inliers && r.fitness_mse < best_fit.fitness_mse)) {
+      best = c;
+      best_fit = std::move(r);
+    }
+  }
+  (void)best;
+  return icp(icp_source, target, target_normals, best_fit.pose, params);
+}
+
 RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target, const RegistrationParams& params) {
   params.validate();
   const auto start = Clock::now();
@@ -253,7 +280,8 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
   }
   IcpParams ip = params.icp;
   ip.max_correspondence_distance = res.max_correspondence_distance;
-  res.fine = icp(icp_src, *icp_tgt, icp_normals, initial, ip);
+  res.fine = need_features ? refine_candidates(src, icp_src, *icp_tgt, icp_normals, res.coarse, ip)
+                           : icp(icp_src, *icp_tgt, icp_normals, initial, ip);
   res.timing_ms.icp = ms_since(t0);
   res.pose = res.fine.pose;
   res.fitness_mse = res.fine.fitness_mse;

@@ -4,20 +4,23 @@
 //  - pre-rejection of samples whose source and target edge lengths disagree
 //    (a rigid motion keeps distances), before any scoring;
 //  - scoring that stops as soon as a hypothesis' partial error exceeds the
-//    best complete error of the previous blocks (errors only grow).
+//    worst of the kept candidates of the previous blocks (errors only grow,
+//    so such a hypothesis could not have been kept).
 // Hypotheses are drawn sequentially from a local std::mt19937_64 (svkit's own
 // integer conversion, not std::uniform_int_distribution, so the draws are the
 // same with any standard library), collected in blocks, scored in parallel,
-// and the best taken by (error, draw order): the result does not depend on
-// the thread count. The early stop is checked after each block.
+// and the best `candidates` distinct ones kept by (error, draw order): the
+// result does not depend on the thread count. The early stop is checked
+// after each block.
 #include <algorithm>
-#include <Eigen/Geometry>
-#include <Eigen/LU>
 #include <cmath>
 #include <limits>
 #include <random>
 #include <sstream>
 #include <string>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -78,6 +81,7 @@ void SacIaParams::validate() const {
     throw InvalidArgument("sac_ia: edge_similarity must be in [0, 1), got " + num(edge_similarity));
   if (!(stop_inlier_fraction > 0.0 && stop_inlier_fraction <= 1.0))
     throw InvalidArgument("sac_ia: stop_inlier_fraction must be in (0, 1], got " + num(stop_inlier_fraction));
+  if (candidates < 1) throw InvalidArgument("sac_ia: candidates must be >= 1, got " + std::to_string(candidates));
   if (max_score_points < 3)
     throw InvalidArgument("sac_ia: max_score_points must be >= 3, got " + std::to_string(max_score_points));
 }
@@ -131,9 +135,27 @@ SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, con
   const double sim = params.edge_similarity;
   const int max_it = params.max_iterations;
 
-  Hypothesis best;
-  best.error_sum = std::numeric_limits<double>::infinity();
-  bool have_best = false;
+  // The best distinct hypotheses, ascending (error, draw order).
+  const auto keep = static_cast<std::size_t>(params.candidates);
+  std::vector<Hypothesis> top;
+  const auto better = [](const Hypothesis& a, const Hypothesis& b) {
+    return a.error_sum < b.error_sum || (a.error_sum == b.error_sum && a.draw_index < b.draw_index);
+  };
+  const double same_t = 2.0 * params.max_correspondence_distance;
+  const auto offer = [&](const Hypothesis& h) {
+    for (std::size_t i = 0; i < top.size(); ++i) {
+      const PoseDifference d = pose_difference(top[i].pose, h.pose);
+      if (d.rotation_deg < 10.0 && d.translation < same_t) {  // the same pose: keep the better one
+        if (better(h, top[i])) {
+          top.erase(top.begin() + static_cast<std::ptrdiff_t>(i));
+          break;
+        }
+        return;
+      }
+    }
+    top.insert(std::upper_bound(top.begin(), top.end(), h, better), h);
+    if (top.size() > keep) top.pop_back();
+  };
   std::vector<Hypothesis> block;
   std::vector<std::size_t> pick(ns);
   std::vector<Eigen::Vector3d> ps(ns), qs(ns);
@@ -182,7 +204,8 @@ SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, con
       block.push_back(h);
     }
     if (block.empty()) continue;
-    const double bound = best.error_sum;  // snapshot: the same for every thread count
+    // Snapshot: the same for every thread count.
+    const double bound = top.size() < keep ? std::numeric_limits<double>::infinity() : top.back().error_sum;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, block.size(), 1), [&](const tbb::blocked_range<std::size_t>& rg) {
       std::vector<std::uint32_t> idx;
       std::vector<double> dd;
@@ -214,22 +237,20 @@ SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, con
     });
     res.hypotheses += static_cast<int>(block.size());
     for (const auto& h : block)
-      if (h.complete && (!have_best || h.error_sum < best.error_sum ||
-                         (h.error_sum == best.error_sum && h.draw_index < best.draw_index))) {
-        best = h;
-        have_best = true;
-      }
-    if (have_best && static_cast<double>(best.inliers) >= params.stop_inlier_fraction * static_cast<double>(score.size()))
+      if (h.complete) offer(h);
+    if (!top.empty() && static_cast<double>(top.front().inliers) >= params.stop_inlier_fraction * static_cast<double>(score.size()))
       break;
   }
   res.iterations = drawn;
-  if (!have_best) {
+  if (top.empty()) {
     res.message = "sac_ia: no hypothesis in " + std::to_string(drawn) +
                   " samples passed the edge-length pre-rejection (no consistent correspondences)";
     return res;
   }
+  const Hypothesis& best = top.front();
   res.success = true;
   res.pose = best.pose;
+  for (const auto& h : top) res.candidates.push_back(h.pose);
   res.error = best.error_sum / static_cast<double>(score.size());
   res.inliers = best.inliers;
   res.fitness_mse = best.inliers ? best.inlier_d2 / static_cast<double>(best.inliers) : 0.0;

@@ -17,6 +17,7 @@
 #include "svkit/io.h"
 #include "svkit/parallel.h"
 #include "svkit/registration.h"
+#include "svkit/synth_bin.h"
 #include "test_support.h"
 
 namespace svkit {
@@ -258,6 +259,43 @@ TEST(Localize, UnitMismatchIsWarned) {
   ASSERT_EQ(r.warnings.size(), 1u);
   EXPECT_NE(r.warnings[0].find("mismatched units"), std::string::npos);
   ASSERT_EQ(r.instances.size(), 1u);  // and no crash
+}
+
+// Synthetic piles of 10 tees with ground-truth labels as input (issue:
+// within 2 mm and 5 degrees modulo the part's symmetry for >= 90 % of the
+// parts with more than 30 % of their surface seen). The issue's settings:
+// voxel 2 mm, normals over 6 mm, FPFH over 12 mm; the camera is the
+// viewpoint of the segment normals.
+TEST(Localize, SyntheticPilesWithGroundTruthLabels) {
+  std::size_t seen = 0, good = 0;
+  std::string failures;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    SynthBinParams sp;
+    sp.seed = seed;
+    sp.parts = 10;
+    const SynthBinScene s = synth_bin(sp);
+    LocalizeParams p;
+    p.viewpoint = Eigen::Vector3d(0.0, 0.0, sp.camera_height);
+    p.registration.voxel_size = 2.0;
+    p.registration.normal_radius = 6.0;
+    p.registration.feature_radius = 12.0;
+    const LocalizeResult r = localize_instances(s.cloud, s.cloud.labels, s.part_template.cloud, p);
+    for (const auto& in : r.instances) {
+      ASSERT_GE(in.label, 1);
+      ASSERT_LE(static_cast<std::size_t>(in.label), s.poses.size());
+      const auto k = static_cast<std::size_t>(in.label - 1);
+      if (s.visible_fraction[k] <= 0.3) continue;
+      ++seen;
+      const PoseError e = pose_error(in.pose, s.poses[k], s.part_template.symmetries);
+      const bool ok = in.success && e.translation <= 2.0 && e.rotation_deg <= 5.0;
+      good += ok ? 1 : 0;
+      if (!ok)
+        failures += "seed " + std::to_string(seed) + " part " + std::to_string(in.label) + ": " +
+                    std::to_string(e.translation) + " mm, " + std::to_string(e.rotation_deg) + " deg\n";
+    }
+  }
+  ASSERT_GT(seen, 5u);
+  EXPECT_GE(static_cast<double>(good), 0.9 * static_cast<double>(seen)) << failures;
 }
 
 }  // namespace

@@ -3,8 +3,6 @@
 // SAC-IA, ICP), written as a 4x4 row-major matrix on 4 lines. A mesh input
 // (OFF, OBJ, PLY with faces) is sampled with face normals.
 #include <chrono>
-#include <Eigen/Geometry>
-#include <Eigen/LU>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +10,9 @@
 #include <memory>
 #include <sstream>
 #include <string>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 
 #include "cli_common.h"
 #include "commands.h"

@@ -117,7 +117,7 @@ struct SacIaParams {
   /// Truncated by default: with partial overlap (a model against one view)
   /// the Huber tail of the unseen points can outweigh the seen ones.
   RobustLoss loss = RobustLoss::Truncated;
-  int max_iterations = 5000;          ///< samples drawn, >= 1
+  int max_iterations = 20000;         ///< samples drawn, >= 1 (cheap: most are pre-rejected)
   /// Pre-rejection: a sample is scored only if every distance between two of
   /// its source points and the distance between their target matches agree
   /// within this ratio (shorter / longer), in [0, 1); 0 = score every sample.
@@ -125,6 +125,10 @@ struct SacIaParams {
   /// Early stop once the best hypothesis has this share of inliers, in (0, 1].
   double stop_inlier_fraction = 0.95;
   std::size_t max_score_points = 400;  ///< source points scored (evenly strided), >= 3
+  /// Distinct best hypotheses returned (poses closer than 10 degrees and 2 x
+  /// max_correspondence_distance count as one), for the pipelines to refine
+  /// each and keep the best (near-symmetric parts: tubes), >= 1.
+  int candidates = 4;
   void validate() const;               ///< throws svkit::InvalidArgument
 };
 
@@ -138,10 +142,13 @@ struct SacIaResult {
   int iterations = 0;            ///< samples drawn
   int hypotheses = 0;            ///< samples scored (passed pre-rejection)
   std::string message;           ///< why success = false
+  std::vector<Eigen::Matrix4d> candidates;  ///< distinct best poses, best (= pose) first
   [[nodiscard]] double inlier_fraction() const { return scored_points ? double(inliers) / double(scored_points) : 0.0; }
 };
 
 /// Coarse alignment of `source` into `target` (target.feature_index built).
+/// With candidates > 1 the pruning bound is the worst of the kept
+/// candidates (so they are all scored completely).
 /// Correspondences: each source keypoint with a valid descriptor and its
 /// correspondence_k nearest target descriptors. O(K log K_t + I s log N_t)
 /// for I hypotheses scored on s points; parallel and deterministic.
@@ -238,6 +245,13 @@ struct RegistrationResult {
   std::vector<std::string> warnings;  ///< e.g. sizes that suggest mismatched units
   std::string message;                ///< why success = false
 };
+
+/// ICP from each SAC-IA candidate: a short screening ICP (15 iterations on
+/// the source keypoints), the best by (inliers, fitness), then the full ICP
+/// from it. Used by register_clouds and localize_instances.
+[[nodiscard]] IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::Vector3d> icp_source,
+                                          const NeighborIndex& target, std::span<const Eigen::Vector3f> target_normals,
+                                          const SacIaResult& coarse, const IcpParams& params);
 
 /// Registers `source` into `target`'s frame.
 [[nodiscard]] RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target,
