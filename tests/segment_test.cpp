@@ -13,9 +13,11 @@
 #include <gtest/gtest.h>
 
 #include "svkit/error.h"
+#include "svkit/eval.h"
 #include "svkit/neighbors.h"
 #include "svkit/normals.h"
 #include "svkit/parallel.h"
+#include "svkit/synth_bin.h"
 #include "svkit/voxel_grid.h"
 
 namespace svkit {
@@ -481,6 +483,35 @@ TEST(Segment, ConvexityTest) {
   // Sanity criterion: a connection along the planes' intersection line.
   const Eigen::Vector3f a = Eigen::Vector3f(1, 0, 1).normalized(), b = Eigen::Vector3f(-1, 0, 1).normalized();
   EXPECT_FALSE(is_convex(Eigen::Vector3d(0, 0, 0), a, Eigen::Vector3d(0, 0.03, 0), b, 10.0, true));
+}
+
+// Issue 4 acceptance on synthetic piles (svkit synth bin, mm, --voxel 2
+// --seed 8 as in S2 Table 2): precision >= 0.98 on every pile, and S2's
+// recognition rate (precision > 0.95) >= 0.95 over the instances of all piles
+// together. (Per pile, tee seed 2 reaches 0.93: one of its 14 parts gets a
+// patch of a touching part; see doc/segment.md.)
+TEST(Segment, SyntheticPilesMeetTheIssueAccuracy) {
+  constexpr double kMinPrecision = 0.98;
+  constexpr double kMinRecognition = 0.95;
+  SegmentParams p;
+  p.voxel_size = 2.0;
+  p.seed_size = 8.0;
+  std::size_t instances = 0, recognised = 0;
+  for (const BinPart part : {BinPart::Tee, BinPart::Elbow})
+    for (const std::uint64_t seed : {1u, 2u}) {
+      SynthBinParams bp;
+      bp.part = part;
+      bp.seed = seed;
+      bp.parts = seed == 1 ? 11 : 14;
+      const SynthBinScene scene = synth_bin(bp);
+      const SegmentResult r = segment_instances(scene.cloud, p);
+      const SegmentationScore sc = score_segmentation(scene.cloud.labels, r.labels);
+      EXPECT_EQ(sc.gt_instances, static_cast<std::size_t>(bp.parts));
+      EXPECT_GE(sc.mean_precision, kMinPrecision) << to_string(part) << " seed " << seed;
+      instances += sc.gt_instances;
+      recognised += static_cast<std::size_t>(std::lround(sc.recognition_rate * double(sc.gt_instances)));
+    }
+  EXPECT_GE(double(recognised) / double(instances), kMinRecognition);
 }
 
 }  // namespace
