@@ -268,7 +268,7 @@ TEST(PcapReader, OtherTrafficIsSkippedAndCountedByReason) {
   w.write_packet(1.0, udp_frame(2368, pl, 0x0800, 17, 0x2000));      // first fragment
   w.write_packet(1.0, udp_frame(2368, pl, 0x0800, 17, 0x0010));      // later fragment
   Bytes cut = udp_frame(2368, pl);
-  cut.resize(cut.size() - 5);
+  cut.erase(cut.end() - 5, cut.end());
   w.write_packet(1.0, cut, static_cast<std::uint32_t>(cut.size() + 5));  // snap length cut
   Bytes bad_ihl = udp_frame(2368, pl);
   bad_ihl[14] = 0x43;

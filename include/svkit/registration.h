@@ -276,10 +276,11 @@ struct RegistrationResult {
 [[nodiscard]] PointCloud sample_mesh_points(const TriangleMesh& mesh, std::size_t samples, std::uint64_t seed = 1);
 
 struct LocalizeParams {
-  /// Voxel size etc. as in register_clouds, with the automatic voxel from
-  /// the template (diag / 60 when 0). Each segment is the source, the
-  /// template the target (prepared once); the pose reported is the inverse
-  /// (template -> scene).
+  /// Voxel size etc. as in register_clouds, the automatic voxel (0) taken
+  /// from the template (auto_voxel_size over its points). Each segment is
+  /// the source, the template the target (prepared once); the pose reported
+  /// is the inverse (template -> scene). Not used here: source_viewpoint
+  /// and target_viewpoint (see viewpoint), icp_voxel_size, icp_only, initial.
   RegistrationParams registration;
   Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();  ///< the scene's sensor: segment normals face it
   double high_match_mse = 1.2;        ///< fitness below this is a high match [units^2] (S2: 1.2 mm^2), > 0
