@@ -12,6 +12,7 @@ PACKAGES=(
   libnanoflann-dev liblzf-dev libpcap-dev nlohmann-json3-dev libcli11-dev
   python3 python3-meshio python3-numpy
   pcl-tools libpng-tools   # readers that are not ours, for the tests (PCL is never linked by svkit)
+  clang libclang-rt-14-dev # libFuzzer and its sanitizer runtimes for fuzz/ (scripts/fuzz.sh)
 )
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi

@@ -80,10 +80,17 @@ void fill_cloud(const PointColumns& c, std::size_t n, PointCloud& cloud) {
       cloud.normals.emplace_back(static_cast<float>(c.nx->get(i)), static_cast<float>(c.ny->get(i)),
                                  static_cast<float>(c.nz->get(i)));
     if (c.intensity) cloud.intensity.push_back(static_cast<float>(c.intensity->get(i)));
-    if (c.ring) cloud.ring.push_back(static_cast<std::uint16_t>(std::clamp(c.ring->get(i), 0.0, 65535.0)));
+    if (c.ring) {
+      // Float rings (nuScenes) may hold anything: NaN -> 0, clamped to uint16.
+      const double r = c.ring->get(i);
+      cloud.ring.push_back(std::isnan(r) ? std::uint16_t{0} : static_cast<std::uint16_t>(std::clamp(r, 0.0, 65535.0)));
+    }
     if (c.label) {
-      const double v = c.label->get(i);
-      // Labels are int32; uint32 values above INT32_MAX wrap as two's complement.
+      double v = c.label->get(i);
+      // Labels are int32; uint32 values above INT32_MAX wrap as two's
+      // complement. Float labels: NaN -> 0, others truncated and clamped to
+      // the int64 range first (a cast of an out-of-range double is UB).
+      v = std::isnan(v) ? 0.0 : std::clamp(v, -9223372036854775808.0, 9223372036854774784.0);
       cloud.labels.push_back(static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::int64_t>(v))));
     }
     if (packed) {
@@ -245,19 +252,20 @@ FileFormat resolve(const std::filesystem::path& path, FileFormat f) {
 
 // ---- reading -------------------------------------------------------------------
 
-PointCloud read_point_cloud(const std::filesystem::path& path, const ReadOptions& options, FileInfo* info) {
-  const FileFormat format = resolve(path, options.format);
+namespace detail {
+
+PointCloud read_point_cloud(const MappedFile& file, FileFormat format, FileInfo* info) {
   if (info) *info = FileInfo{};
   PointCloud cloud;
   switch (format) {
-    case FileFormat::Pcd: cloud = detail::read_pcd(path, info); break;
-    case FileFormat::Ply: cloud = detail::read_ply_cloud(path, info); break;
-    case FileFormat::Xyz: cloud = detail::read_xyz(path, info); break;
-    case FileFormat::KittiBin: cloud = detail::read_bin(path, false, info); break;
-    case FileFormat::NuscenesBin: cloud = detail::read_bin(path, true, info); break;
+    case FileFormat::Pcd: cloud = read_pcd(file, info); break;
+    case FileFormat::Ply: cloud = read_ply_cloud(file, info); break;
+    case FileFormat::Xyz: cloud = read_xyz(file, info); break;
+    case FileFormat::KittiBin: cloud = read_bin(file, false, info); break;
+    case FileFormat::NuscenesBin: cloud = read_bin(file, true, info); break;
     case FileFormat::Off:
     case FileFormat::Obj: {
-      TriangleMesh mesh = detail::read_text_mesh(path, format, info);
+      TriangleMesh mesh = read_text_mesh(file, format, info);
       // Vertices as points: invalid ones skipped like in every reader.
       const std::size_t n = mesh.vertices.size();
       for (std::size_t i = 0; i < n; ++i) {
@@ -272,26 +280,45 @@ PointCloud read_point_cloud(const std::filesystem::path& path, const ReadOptions
       if (cloud.size() == n) cloud.file_index.clear();
       break;
     }
-    case FileFormat::Auto: break;
+    case FileFormat::Auto: throw InvalidArgument("'" + file.path().string() + "': no file format given");
   }
   if (info) info->format = format;
   return cloud;
 }
 
-TriangleMesh read_mesh(const std::filesystem::path& path, const ReadOptions& options, FileInfo* info) {
-  const FileFormat format = resolve(path, options.format);
+TriangleMesh read_mesh(const MappedFile& file, FileFormat format, FileInfo* info) {
   if (info) *info = FileInfo{};
   TriangleMesh mesh;
   switch (format) {
-    case FileFormat::Ply: mesh = detail::read_ply_mesh(path, info); break;
+    case FileFormat::Ply: mesh = read_ply_mesh(file, info); break;
     case FileFormat::Off:
-    case FileFormat::Obj: mesh = detail::read_text_mesh(path, format, info); break;
+    case FileFormat::Obj: mesh = read_text_mesh(file, format, info); break;
     default:
-      throw InvalidArgument("'" + path.string() + "': read_mesh reads PLY, OFF and OBJ, not " +
+      throw InvalidArgument("'" + file.path().string() + "': read_mesh reads PLY, OFF and OBJ, not " +
                             std::string(to_string(format)));
   }
   if (info) info->format = format;
   return mesh;
+}
+
+}  // namespace detail
+
+PointCloud read_point_cloud(const std::filesystem::path& path, const ReadOptions& options, FileInfo* info) {
+  const FileFormat format = resolve(path, options.format);
+  if (info) *info = FileInfo{};
+  const detail::MappedFile file(path);
+  return detail::read_point_cloud(file, format, info);
+}
+
+TriangleMesh read_mesh(const std::filesystem::path& path, const ReadOptions& options, FileInfo* info) {
+  const FileFormat format = resolve(path, options.format);
+  if (info) *info = FileInfo{};
+  // The format is checked before the file is opened.
+  if (format != FileFormat::Ply && format != FileFormat::Off && format != FileFormat::Obj)
+    throw InvalidArgument("'" + path.string() + "': read_mesh reads PLY, OFF and OBJ, not " +
+                          std::string(to_string(format)));
+  const detail::MappedFile file(path);
+  return detail::read_mesh(file, format, info);
 }
 
 // ---- writing -------------------------------------------------------------------
@@ -430,6 +457,13 @@ void write_labels(const std::filesystem::path& path, std::span<const std::int32_
 
 std::vector<std::int32_t> read_labels(const std::filesystem::path& path) {
   const detail::MappedFile file(path);
+  return detail::read_labels(file);
+}
+
+namespace detail {
+
+std::vector<std::int32_t> read_labels(const MappedFile& file) {
+  const std::filesystem::path& path = file.path();
   const std::string_view s = file.bytes();
   std::vector<std::int32_t> labels;
   std::size_t pos = 0, line = 0;
@@ -443,12 +477,14 @@ std::vector<std::int32_t> read_labels(const std::filesystem::path& path) {
     while (!l.empty() && (l.front() == ' ' || l.front() == '\t')) l.remove_prefix(1);
     if (l.empty()) continue;
     std::int32_t v{};
-    if (!detail::parse_scalar(l, detail::Scalar::I32, reinterpret_cast<char*>(&v)))
-      detail::throw_format(path, "line " + std::to_string(line) + ": '" + std::string(l.substr(0, 40)) +
+    if (!parse_scalar(l, Scalar::I32, reinterpret_cast<char*>(&v)))
+      throw_format(path, "line " + std::to_string(line) + ": '" + std::string(l.substr(0, 40)) +
                                      "' is not a 32-bit integer label");
     labels.push_back(v);
   }
   return labels;
 }
+
+}  // namespace detail
 
 }  // namespace svkit

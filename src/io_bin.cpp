@@ -10,8 +10,8 @@
 
 namespace svkit::detail {
 
-PointCloud read_bin(const std::filesystem::path& path, bool nuscenes, FileInfo* info) {
-  const MappedFile file(path);
+PointCloud read_bin(const MappedFile& file, bool nuscenes, FileInfo* info) {
+  const std::filesystem::path& path = file.path();
   const std::string_view s = file.bytes();
   const std::size_t stride = nuscenes ? 20 : 16;
   if (s.empty()) throw_format(path, "empty file");

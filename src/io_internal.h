@@ -11,6 +11,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "svkit/error.h"
@@ -27,6 +28,12 @@ static_assert(std::endian::native == std::endian::little, "svkit's binary reader
 class MappedFile {
  public:
   explicit MappedFile(const std::filesystem::path& path);
+  /// In-memory input named `name` (for messages): `bytes` is not copied and
+  /// must outlive the object. The fuzz targets read through this, so that
+  /// AddressSanitizer sees a read past the end of the input (a mapped file is
+  /// padded to a whole page).
+  MappedFile(std::filesystem::path name, std::string_view bytes)
+      : path_(std::move(name)), data_(bytes.data()), size_(bytes.size()) {}
   ~MappedFile();
   MappedFile(const MappedFile&) = delete;
   MappedFile& operator=(const MappedFile&) = delete;
@@ -79,6 +86,21 @@ enum class Scalar : std::uint8_t { I8, U8, I16, U16, I32, U32, I64, U64, F32, F6
     case Scalar::F64: { double v; std::memcpy(&v, b, 8); return v; }
   }
   return 0.0;
+}
+
+/// `base + offset` for a column over `n` records; null when there is no
+/// record (an empty buffer may have a null base, and null + offset is UB).
+[[nodiscard]] inline const char* column_base(const char* base, std::size_t offset, std::size_t n) {
+  return n > 0 ? base + offset : nullptr;
+}
+
+/// `v` as an int64 when it is an integer in range; nullopt for NaN,
+/// infinities, fractions and values beyond +-2^63 (a plain cast is UB).
+[[nodiscard]] inline std::optional<std::int64_t> exact_int64(double v) {
+  if (!(v >= -9223372036854775808.0 && v < 9223372036854775808.0)) return std::nullopt;
+  const auto i = static_cast<std::int64_t>(v);
+  if (static_cast<double>(i) != v) return std::nullopt;
+  return i;
 }
 
 /// One scalar per point at base + i * stride.
@@ -135,12 +157,20 @@ void split_tokens(std::string_view line, std::vector<std::string_view>& out, boo
 [[nodiscard]] std::string lower(std::string_view s);
 
 // ---- formats ---------------------------------------------------------------
-PointCloud read_pcd(const std::filesystem::path& path, FileInfo* info);
+/// read_point_cloud, read_mesh and read_labels of io.h on bytes already in
+/// memory (`format` must not be Auto). The public functions map the file and
+/// call these; the fuzz targets (fuzz/) and their regression test call them
+/// directly.
+PointCloud read_point_cloud(const MappedFile& file, FileFormat format, FileInfo* info);
+TriangleMesh read_mesh(const MappedFile& file, FileFormat format, FileInfo* info);
+std::vector<std::int32_t> read_labels(const MappedFile& file);
+
+PointCloud read_pcd(const MappedFile& file, FileInfo* info);
 void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding);
 
 /// PLY: vertices (and, for meshes, the triangulated faces).
-PointCloud read_ply_cloud(const std::filesystem::path& path, FileInfo* info);
-TriangleMesh read_ply_mesh(const std::filesystem::path& path, FileInfo* info);
+PointCloud read_ply_cloud(const MappedFile& file, FileInfo* info);
+TriangleMesh read_ply_mesh(const MappedFile& file, FileInfo* info);
 
 /// What svkit writes into a PLY file (point cloud or mesh).
 struct PlyWriteData {
@@ -155,14 +185,14 @@ struct PlyWriteData {
 };
 void write_ply(std::ostream& out, const PlyWriteData& data, bool ascii);
 
-PointCloud read_xyz(const std::filesystem::path& path, FileInfo* info);
+PointCloud read_xyz(const MappedFile& file, FileInfo* info);
 void write_xyz(std::ostream& out, const PointCloud& cloud);
 
-PointCloud read_bin(const std::filesystem::path& path, bool nuscenes, FileInfo* info);
+PointCloud read_bin(const MappedFile& file, bool nuscenes, FileInfo* info);
 void write_bin(std::ostream& out, const PointCloud& cloud, bool nuscenes);
 
 /// OFF or OBJ (svkit's own text code; see io_mesh.cpp for why not OpenMesh).
-TriangleMesh read_text_mesh(const std::filesystem::path& path, FileFormat format, FileInfo* info);
+TriangleMesh read_text_mesh(const MappedFile& file, FileFormat format, FileInfo* info);
 void write_text_mesh(std::ostream& out, const TriangleMesh& mesh, FileFormat format);
 
 }  // namespace svkit::detail

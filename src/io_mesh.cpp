@@ -374,8 +374,8 @@ void write_obj(std::ostream& out, const TriangleMesh& mesh) {
 
 }  // namespace
 
-TriangleMesh read_text_mesh(const std::filesystem::path& path, FileFormat format, FileInfo* info) {
-  const MappedFile file(path);
+TriangleMesh read_text_mesh(const MappedFile& file, FileFormat format, FileInfo* info) {
+  const std::filesystem::path& path = file.path();
   TriangleMesh mesh = format == FileFormat::Off ? read_off(path, file.bytes(), info) : read_obj(path, file.bytes(), info);
   if (info) info->format = format;
   return mesh;

@@ -202,10 +202,10 @@ PointColumns make_columns(const std::filesystem::path& path, const PcdHeader& h,
     Column c;
     c.type = f.scalar;
     if (soa) {
-      c.base = data + f.offset * n;
+      c.base = column_base(data, f.offset * n, n);
       c.stride = f.bytes();
     } else {
-      c.base = data + f.offset;
+      c.base = column_base(data, f.offset, n);
       c.stride = h.stride;
     }
     return c;
@@ -306,8 +306,8 @@ std::size_t count_lines(std::string_view s, std::size_t upto) {
 
 }  // namespace
 
-PointCloud read_pcd(const std::filesystem::path& path, FileInfo* info) {
-  const MappedFile file(path);
+PointCloud read_pcd(const MappedFile& file, FileInfo* info) {
+  const std::filesystem::path& path = file.path();
   const std::string_view s = file.bytes();
   const PcdHeader h = parse_header(path, s);
   const std::size_t n = static_cast<std::size_t>(h.points);
@@ -352,7 +352,9 @@ PointCloud read_pcd(const std::filesystem::path& path, FileInfo* info) {
   } else {
     throw_format(path, "header: unknown DATA '" + h.data + "' (expected ascii, binary or binary_compressed)");
   }
-  if (h.height > 1) {
+  // Organised only with more than one row (PCL's convention) and at least one
+  // column; otherwise 0 x 0, as io.h documents, whatever the header said.
+  if (h.height > 1 && h.width > 0) {
     cloud.width = static_cast<std::uint32_t>(h.width);
     cloud.height = static_cast<std::uint32_t>(h.height);
   }

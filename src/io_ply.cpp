@@ -324,20 +324,28 @@ PlyData read_ply(const std::filesystem::path& path, const MappedFile& file) {
         const std::string what = "list '" + p.name + "' of " + e.name + " " + std::to_string(i);
         const double cnt = ascii ? text.number(p.count_type, what) : bin.scalar(p.count_type, what);
         if (cnt < 0) throw_format(path, what + ": negative list length " + std::to_string(cnt));
+        // Every entry takes at least one byte (binary) or two (ascii): a
+        // longer list than the rest of the file is truncated data.
+        if (cnt > static_cast<double>(s.size()))
+          throw_format(path, what + ": list length " + std::to_string(cnt) + " exceeds the file size");
         const std::size_t m = static_cast<std::size_t>(cnt);
         const bool keep = faces && is_face_list(e, p);
         if (keep) poly.clear();
+        auto index = [&](double v) {
+          const std::optional<std::int64_t> k = exact_int64(v);
+          if (!k) throw_format(path, what + ": vertex index " + std::to_string(v) + " is not an integer");
+          return *k;
+        };
         if (!ascii) {
           bin.need(m * scalar_size(p.type), what);
           if (keep)
             for (std::size_t k = 0; k < m; ++k)
-              poly.push_back(static_cast<std::int64_t>(
-                  load_scalar(s.data() + bin.pos + k * scalar_size(p.type), p.type, swap)));
+              poly.push_back(index(load_scalar(s.data() + bin.pos + k * scalar_size(p.type), p.type, swap)));
           bin.pos += m * scalar_size(p.type);
         } else {
           for (std::size_t k = 0; k < m; ++k) {
             const double v = text.number(p.type, what);
-            if (keep) poly.push_back(static_cast<std::int64_t>(v));
+            if (keep) poly.push_back(index(v));
           }
         }
         if (keep) add_polygon(path, d, poly, i, d.vertex != nullptr);
@@ -372,7 +380,9 @@ constexpr std::string_view kX[]{"x"}, kY[]{"y"}, kZ[]{"z"}, kNx[]{"nx", "normal_
 
 PointColumns vertex_columns(const std::filesystem::path& path, const PlyData& d) {
   const PlyElement& e = *d.vertex;
-  auto col = [&](const PlyProperty& p) { return Column{d.vbase + p.offset, d.vstride, p.type, d.vswap}; };
+  auto col = [&](const PlyProperty& p) {
+    return Column{column_base(d.vbase, p.offset, d.n_vertices), d.vstride, p.type, d.vswap};
+  };
   auto opt = [&](Names names) -> std::optional<Column> {
     const PlyProperty* p = find_prop(e, names);
     if (!p) return std::nullopt;
@@ -414,8 +424,8 @@ void fill_info(const PlyData& d, FileInfo* info) {
 
 }  // namespace
 
-PointCloud read_ply_cloud(const std::filesystem::path& path, FileInfo* info) {
-  const MappedFile file(path);
+PointCloud read_ply_cloud(const MappedFile& file, FileInfo* info) {
+  const std::filesystem::path& path = file.path();
   const PlyData d = read_ply(path, file);
   PointCloud cloud;
   fill_cloud(vertex_columns(path, d), d.n_vertices, cloud);
@@ -423,8 +433,8 @@ PointCloud read_ply_cloud(const std::filesystem::path& path, FileInfo* info) {
   return cloud;
 }
 
-TriangleMesh read_ply_mesh(const std::filesystem::path& path, FileInfo* info) {
-  const MappedFile file(path);
+TriangleMesh read_ply_mesh(const MappedFile& file, FileInfo* info) {
+  const std::filesystem::path& path = file.path();
   PlyData d = read_ply(path, file);
   const PointColumns c = vertex_columns(path, d);
   const std::size_t n = d.n_vertices;
@@ -457,7 +467,7 @@ TriangleMesh read_ply_mesh(const std::filesystem::path& path, FileInfo* info) {
     vp.name = nm;
     vp.type = scalar_is_float(p.type) ? VertexProperty::Type::Float32 : VertexProperty::Type::Int32;
     vp.values.resize(n);
-    const Column col{d.vbase + p.offset, d.vstride, p.type, d.vswap};
+    const Column col{column_base(d.vbase, p.offset, n), d.vstride, p.type, d.vswap};
     for (std::size_t i = 0; i < n; ++i) vp.values[i] = col.get(i);
     mesh.vertex_properties.push_back(std::move(vp));
   }

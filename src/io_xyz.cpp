@@ -44,8 +44,8 @@ bool are_color_columns(const std::vector<double>& v, std::size_t cols, std::size
 
 }  // namespace
 
-PointCloud read_xyz(const std::filesystem::path& path, FileInfo* info) {
-  const MappedFile file(path);
+PointCloud read_xyz(const MappedFile& file, FileInfo* info) {
+  const std::filesystem::path& path = file.path();
   const std::string_view s = file.bytes();
   std::vector<Col> named;
   std::vector<std::string> names;
@@ -139,9 +139,9 @@ PointCloud read_xyz(const std::filesystem::path& path, FileInfo* info) {
   const std::size_t n = values.size() / cols;
   const char* base = reinterpret_cast<const char*>(values.data());
   const char* base_f = reinterpret_cast<const char*>(values_f.data());
-  auto dcol = [&](std::size_t k) { return Column{base + 8 * k, 8 * cols, Scalar::F64, false}; };
+  auto dcol = [&](std::size_t k) { return Column{column_base(base, 8 * k, n), 8 * cols, Scalar::F64, false}; };
   auto fcol = [&](std::size_t k) {
-    return k < 3 ? dcol(k) : Column{base_f + 4 * k, 4 * cols, Scalar::F32, false};
+    return k < 3 ? dcol(k) : Column{column_base(base_f, 4 * k, n), 4 * cols, Scalar::F32, false};
   };
   PointColumns c;
   c.x = dcol(*where(Col::X));
@@ -166,9 +166,9 @@ PointCloud read_xyz(const std::filesystem::path& path, FileInfo* info) {
       rgb[3 * i + 2] = to_color8(values[i * cols + kb], Scalar::U8);
     }
     const char* b = reinterpret_cast<const char*>(rgb.data());
-    c.red = Column{b, 3, Scalar::U8, false};
-    c.green = Column{b + 1, 3, Scalar::U8, false};
-    c.blue = Column{b + 2, 3, Scalar::U8, false};
+    c.red = Column{column_base(b, 0, n), 3, Scalar::U8, false};
+    c.green = Column{column_base(b, 1, n), 3, Scalar::U8, false};
+    c.blue = Column{column_base(b, 2, n), 3, Scalar::U8, false};
   }
   PointCloud cloud;
   fill_cloud(c, n, cloud);

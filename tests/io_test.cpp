@@ -41,6 +41,46 @@ TEST(DataFiles, Lidar251370668Has69088PointsWithIntensity) {
   EXPECT_LT(box.min.cwiseAbs().maxCoeff(), 150.0);
 }
 
+// io.h: FileInfo::width/height are the organised size, 0 x 0 for an
+// unorganised cloud; not the raw WIDTH/HEIGHT of the header (69088 x 1).
+TEST(DataFiles, UnorganisedPcdReportsZeroByZeroNotTheHeaderWidth) {
+  FileInfo info;
+  const PointCloud c = read_point_cloud(data_path("lidar/251370668.pcd"), {}, &info);
+  EXPECT_EQ(info.width, 0u);
+  EXPECT_EQ(info.height, 0u);
+  EXPECT_EQ(c.width, 0u);
+  EXPECT_EQ(c.height, 0u);
+  TempDir tmp;
+  // HEIGHT 1 given explicitly, HEIGHT left out, and WIDTH 0 with HEIGHT 4
+  // (no point at all): all unorganised.
+  std::ofstream(tmp / "h1.pcd") << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\n"
+                                   "POINTS 2\nDATA ascii\n1 2 3\n4 5 6\n";
+  std::ofstream(tmp / "noh.pcd") << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\n"
+                                    "POINTS 2\nDATA ascii\n1 2 3\n4 5 6\n";
+  std::ofstream(tmp / "w0.pcd") << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 0\nHEIGHT 4\n"
+                                   "POINTS 0\nDATA binary\n";
+  for (const char* name : {"h1.pcd", "noh.pcd", "w0.pcd"}) {
+    SCOPED_TRACE(name);
+    FileInfo i;
+    const PointCloud u = read_point_cloud(tmp / name, {}, &i);
+    EXPECT_EQ(i.width, 0u);
+    EXPECT_EQ(i.height, 0u);
+    EXPECT_EQ(u.width, 0u);
+    EXPECT_EQ(u.height, 0u);
+    EXPECT_FALSE(u.is_organised());
+    EXPECT_EQ(i.stored_points, u.size());
+  }
+  // While WIDTH 2 HEIGHT 2 is organised.
+  std::ofstream(tmp / "org.pcd") << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 2\n"
+                                    "POINTS 4\nDATA ascii\n1 2 3\n4 5 6\nnan nan nan\n7 8 9\n";
+  FileInfo o;
+  const PointCloud org = read_point_cloud(tmp / "org.pcd", {}, &o);
+  EXPECT_EQ(o.width, 2u);
+  EXPECT_EQ(o.height, 2u);
+  EXPECT_EQ(org.size(), 3u);
+  EXPECT_EQ(org.file_points(), 4u);
+}
+
 TEST(DataFiles, Lidar251371071Has69792Points) {
   const PointCloud c = read_point_cloud(data_path("lidar/251371071.pcd"));
   EXPECT_EQ(c.size(), 69792u);
