@@ -224,6 +224,48 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
       const std::int32_t s = patches.point_patch[i];
       if (s >= 0) point_instance[i] = out.merge.patch_instance[static_cast<std::size_t>(s)];
     }
+    // Candidates (points the fit dropped near their patch's surface) rejoin
+    // their patch's instance when the kept points in their voxel and its
+    // 26-neighbours (the voxel graph) all have that instance, and there is at
+    // least one: the mixed points at a contact have kept points of the other
+    // object near them and stay out. Reads only the kept points' labels, so
+    // the candidates' order does not matter.
+    if (params.rejoin) {
+      constexpr std::int32_t kEmpty = -1, kMixed = -2;
+      std::vector<std::int32_t> voxel_node(voxels.size(), -1);
+      for (std::size_t q = 0; q < graph.size(); ++q) voxel_node[graph.voxel[q]] = static_cast<std::int32_t>(q);
+      std::vector<std::int32_t> node_inst(graph.size(), kEmpty);
+      for (std::size_t i = 0; i < n; ++i) {
+        if (point_instance[i] < 0) continue;
+        const std::int32_t q = voxel_node[voxels.point_to_voxel[i]];
+        if (q < 0) continue;
+        std::int32_t& v = node_inst[static_cast<std::size_t>(q)];
+        v = v == kEmpty || v == point_instance[i] ? point_instance[i] : kMixed;
+      }
+      std::vector<std::int32_t> rejoined(n, -1);
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::int32_t c = patches.point_candidate[i];
+        if (c < 0 || point_instance[i] >= 0) continue;
+        const std::int32_t q = voxel_node[voxels.point_to_voxel[i]];
+        if (q < 0) continue;
+        const std::int32_t inst = out.merge.patch_instance[static_cast<std::size_t>(c)];
+        bool any = false, agree = inst >= 0;
+        auto visit = [&](std::uint32_t u) {
+          const std::int32_t v = node_inst[u];
+          if (v == kEmpty) return;
+          any = true;
+          agree = agree && v == inst;
+        };
+        visit(static_cast<std::uint32_t>(q));
+        for (const std::uint32_t u : graph.of(static_cast<std::size_t>(q))) visit(u);
+        if (any && agree) rejoined[i] = inst;
+      }
+      for (std::size_t i = 0; i < n; ++i)
+        if (rejoined[i] >= 0) {
+          point_instance[i] = rejoined[i];
+          ++out.kept_points;
+        }
+    }
     out.timing_ms.merge = ms_since(t);
   }
 

@@ -87,10 +87,12 @@ inline Eigen::Matrix<double, 6, 1> monomials(double x, double y) {
   return m;
 }
 
-PatchFit fit_patch(std::vector<Eigen::Vector3d>& pts, std::vector<char>& keep, const Eigen::Vector3d& viewpoint,
-                   double voxel, double seed, const MlsParams& p) {
+PatchFit fit_patch(std::vector<Eigen::Vector3d>& pts, std::vector<char>& keep, std::vector<char>& near,
+                   const Eigen::Vector3d& viewpoint,
+                   const Eigen::Vector3d& voxel_normal, double voxel, double seed, const MlsParams& p) {
   PatchFit out;
   const std::size_t n = pts.size();
+  near.assign(n, 0);
   out.radius_removed = radius_filter(pts, p.radius_factor * voxel, p.min_neighbors, keep);
   std::size_t m = 0;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -109,9 +111,12 @@ PatchFit fit_patch(std::vector<Eigen::Vector3d>& pts, std::vector<char>& keep, c
   if (w.dot(viewpoint - mean) < 0.0) w = -w;
   Eigen::Vector3d u = es.eigenvectors().col(2);
   Eigen::Vector3d v = w.cross(u);
-  if (m < 6) {  // too few points for a quadratic: the PCA plane, all kept
+  if (m < static_cast<std::size_t>(std::max(p.min_fit_points, 6))) {
+    // Too few points for a stable quadratic (or for a PCA plane): the mean
+    // point and the mean voxel normal (estimated over the voxel neighbourhood,
+    // across supervoxels), all points kept.
     out.centroid = mean;
-    out.normal = w;
+    out.normal = voxel_normal.squaredNorm() > 0.0 ? voxel_normal.normalized() : w;
     out.kept = static_cast<std::uint32_t>(m);
     return out;
   }
@@ -125,6 +130,8 @@ PatchFit fit_patch(std::vector<Eigen::Vector3d>& pts, std::vector<char>& keep, c
   }
   Eigen::Matrix<double, 6, 1> alpha = Eigen::Matrix<double, 6, 1>::Zero();
   std::vector<double> res;
+  const std::vector<char> radius_keep = keep;  // before the residual tests
+  double sigma = 0.0;
   const double floor = p.residual_floor * voxel;
   for (int round = 0; round <= p.robust_iterations; ++round) {
     Eigen::Matrix<double, 6, 6> ata = Eigen::Matrix<double, 6, 6>::Zero();
@@ -153,7 +160,7 @@ PatchFit fit_patch(std::vector<Eigen::Vector3d>& pts, std::vector<char>& keep, c
       if (keep[i]) res.push_back(std::abs(local[i].z() - monomials(local[i].x(), local[i].y()).dot(alpha)));
     auto mid = res.begin() + static_cast<std::ptrdiff_t>(res.size() / 2);
     std::nth_element(res.begin(), mid, res.end());
-    const double sigma = 1.4826 * *mid;
+    sigma = 1.4826 * *mid;
     const double thr = std::max(p.residual_sigma * sigma, floor);
     for (std::size_t i = 0; i < n; ++i)
       if (keep[i] && std::abs(local[i].z() - monomials(local[i].x(), local[i].y()).dot(alpha)) > thr) keep[i] = 0;
@@ -169,6 +176,17 @@ PatchFit fit_patch(std::vector<Eigen::Vector3d>& pts, std::vector<char>& keep, c
       ++kept;
     }
   if (kept == 0) return out;
+  // Candidates: points the fit dropped that lie within max(member_sigma x
+  // sigma, member_floor x R_voxel) of the fitted surface. The pipeline gives
+  // them back to the patch's instance after the merging when their nearest
+  // kept point belongs to it too (segment.cpp); the far adhesion points and
+  // the mixed points nearer another object stay background.
+  const double member_thr = std::max(p.member_sigma * sigma, p.member_floor * voxel);
+  near.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    if (!keep[i] && (p.member_radius_outliers || radius_keep[i]) &&
+        std::abs(local[i].z() - monomials(local[i].x(), local[i].y()).dot(alpha)) <= member_thr)
+      near[i] = 1;
   const double cx = sx / kept, cy = sy / kept, cz = sz / kept;
   out.centroid = mean + u * (cx * h) + v * (cy * h) + w * cz;
   // Gradient of f in unscaled coordinates: df/dx = (a1 + 2 a3 x + a4 y) / h.
@@ -193,6 +211,12 @@ void MlsParams::validate() const {
     throw InvalidArgument("segment: MLS residual sigma must be finite and >= 0, got " + num(residual_sigma));
   if (!(residual_floor >= 0.0) || !std::isfinite(residual_floor))
     throw InvalidArgument("segment: MLS residual floor must be finite and >= 0, got " + num(residual_floor));
+  if (!(member_sigma >= 0.0) || !std::isfinite(member_sigma))
+    throw InvalidArgument("segment: MLS member sigma must be finite and >= 0, got " + num(member_sigma));
+  if (!(member_floor >= 0.0) || !std::isfinite(member_floor))
+    throw InvalidArgument("segment: MLS member floor must be finite and >= 0, got " + num(member_floor));
+  if (min_fit_points < 0)
+    throw InvalidArgument("segment: MLS min fit points must be >= 0, got " + std::to_string(min_fit_points));
   if (robust_iterations < 0)
     throw InvalidArgument("segment: MLS robust iterations must be >= 0, got " + std::to_string(robust_iterations));
 }
@@ -210,6 +234,7 @@ Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std:
   const std::size_t k = sv.size();
   Patches out;
   out.point_patch.assign(points.size(), Patches::kNone);
+  out.point_candidate.assign(points.size(), Patches::kNone);
   out.centroids.assign(k, Eigen::Vector3d::Zero());
   out.normals.assign(k, Eigen::Vector3f::UnitZ());
   out.points.assign(k, 0);
@@ -238,7 +263,7 @@ Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std:
   std::vector<std::uint32_t> radius_removed(k, 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, k, 8), [&](const tbb::blocked_range<std::size_t>& r) {
     std::vector<Eigen::Vector3d> pts;
-    std::vector<char> keep;
+    std::vector<char> keep, near;
     for (std::size_t s = r.begin(); s != r.end(); ++s) {
       const std::size_t b = offsets[s], e = offsets[s + 1];
       if (!params.enabled) {
@@ -252,13 +277,15 @@ Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std:
       }
       pts.resize(e - b);
       for (std::size_t j = b; j < e; ++j) pts[j - b] = points[members[j]];
-      const PatchFit fit = fit_patch(pts, keep, viewpoint, graph.voxel_size, vccs.seed_size, params);
+      const PatchFit fit = fit_patch(pts, keep, near, viewpoint, sv.normals[s].cast<double>(), graph.voxel_size, vccs.seed_size, params);
       out.centroids[s] = fit.centroid;
       out.normals[s] = fit.normal.cast<float>();
       out.points[s] = fit.kept;
       radius_removed[s] = fit.radius_removed;
-      for (std::size_t j = b; j < e; ++j)
+      for (std::size_t j = b; j < e; ++j) {
         if (keep[j - b]) out.point_patch[members[j]] = static_cast<std::int32_t>(s);
+        else if (near[j - b]) out.point_candidate[members[j]] = static_cast<std::int32_t>(s);
+      }
     }
   });
   for (std::size_t s = 0; s < k; ++s) {

@@ -4,6 +4,7 @@
 // written files (PLY with labels, label file in file order, report), the
 // baselines and the exit codes.
 #include <filesystem>
+#include <map>
 #include <set>
 #include <string>
 
@@ -111,6 +112,34 @@ TEST(SegmentCli, EuclideanBaselineMergesTouchingObjects) {
   EXPECT_LT(e.score.recognition_rate_with_recall, 0.6);
   const Scored n = segment_scene("test57", "--refine none --merge lccp --threads 1", dir);
   EXPECT_EQ(n.report["kept_fraction"].get<double>(), 1.0);
+}
+
+TEST(SegmentCli, RejoinOnlyAddsPointsToExistingInstances) {
+  // --no-rejoin keeps S2's dropping; the default gives near-surface dropped
+  // points back to an instance. Same instances either way: every point
+  // labelled without rejoin keeps its instance (up to renumbering), and
+  // the rejoined points only grow instances.
+  const test::TempDir dir;
+  const Scored with = segment_scene("test16", "", dir);
+  const Scored without = segment_scene("test16", "--no-rejoin", dir);
+  EXPECT_TRUE(with.report["params"]["rejoin"].get<bool>());
+  EXPECT_FALSE(without.report["params"]["rejoin"].get<bool>());
+  ASSERT_EQ(with.labels.size(), without.labels.size());
+  EXPECT_EQ(with.report["instances"], without.report["instances"]);
+  std::map<std::int32_t, std::int32_t> to_with;
+  std::size_t labelled_with = 0, labelled_without = 0;
+  for (std::size_t i = 0; i < with.labels.size(); ++i) {
+    labelled_with += with.labels[i] > 0 ? 1 : 0;
+    if (without.labels[i] <= 0) continue;
+    ++labelled_without;
+    EXPECT_GT(with.labels[i], 0) << i;
+    const auto it = to_with.emplace(without.labels[i], with.labels[i]).first;
+    EXPECT_EQ(it->second, with.labels[i]) << i;
+  }
+  EXPECT_GT(labelled_with, labelled_without);
+  std::set<std::int32_t> images;
+  for (const auto& [a, b] : to_with) images.insert(b);
+  EXPECT_EQ(images.size(), to_with.size());  // one-to-one
 }
 
 TEST(SegmentCli, ThreadCountDoesNotChangeTheLabels) {

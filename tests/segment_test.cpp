@@ -272,6 +272,9 @@ TEST(Segment, BadParametersThrow) {
   bad([](SegmentParams& p) { p.vccs.spatial_weight = 0, p.vccs.normal_weight = 0; });
   bad([](SegmentParams& p) { p.mls.residual_sigma = -1; });
   bad([](SegmentParams& p) { p.normal_k = 2; });
+  bad([](SegmentParams& p) { p.mls.member_sigma = -1; });
+  bad([](SegmentParams& p) { p.mls.member_floor = std::nan(""); });
+  bad([](SegmentParams& p) { p.mls.min_fit_points = -1; });
   EXPECT_THROW((void)parse_merge_method("watershed"), InvalidArgument);
   EXPECT_EQ(parse_merge_method(to_string(MergeMethod::Lccp)), MergeMethod::Lccp);
 }
@@ -512,6 +515,50 @@ TEST(Segment, SyntheticPilesMeetTheIssueAccuracy) {
       recognised += static_cast<std::size_t>(std::lround(sc.recognition_rate * double(sc.gt_instances)));
     }
   EXPECT_GE(double(recognised) / double(instances), kMinRecognition);
+}
+
+// The stricter recognition rate (precision > 0.95 AND recall > 0.5: S2's
+// rate alone rewards over-segmentation) on piles NOT used for choosing the
+// parameters (those were tee and elbow seeds 1-6). The issue's target of 0.95
+// is NOT yet met with the recall condition: measured 0.884 pooled over these
+// 8 piles (0.935 on seeds 1-6), so this checks 0.85, the level reached, and
+// that giving the refinement's near-surface points back to their instance
+// (SegmentParams::rejoin) raises it over S2's plain dropping without costing
+// precision. Some occluded parts are visible only in pieces of which none
+// holds half their points; doc/segment.md has the per-pile figures.
+TEST(Segment, SyntheticPilesStrictRecognitionHeldOutBelowTarget) {
+  constexpr double kMinPrecision = 0.98;        // issue 4, per pile
+  constexpr double kMinRecognition = 0.95;      // issue 4, S2's rate, pooled
+  constexpr double kMinStrictReached = 0.85;    // issue 4 asks 0.95: not yet met
+  SegmentParams p;
+  p.voxel_size = 2.0;
+  p.seed_size = 8.0;
+  SegmentParams dropped = p;
+  dropped.rejoin = false;
+  std::size_t instances = 0, recognised = 0, strict = 0, strict_dropped = 0;
+  for (const BinPart part : {BinPart::Tee, BinPart::Elbow})
+    for (const std::uint64_t seed : {7u, 8u, 9u, 10u}) {
+      SynthBinParams bp;
+      bp.part = part;
+      bp.seed = seed;
+      bp.parts = 8 + static_cast<int>((3 * seed) % 7);
+      const SynthBinScene scene = synth_bin(bp);
+      const SegmentationScore sc = score_segmentation(scene.cloud.labels, segment_instances(scene.cloud, p).labels);
+      const SegmentationScore sd =
+          score_segmentation(scene.cloud.labels, segment_instances(scene.cloud, dropped).labels);
+      ASSERT_EQ(sc.gt_instances, static_cast<std::size_t>(bp.parts));
+      EXPECT_GE(sc.mean_precision, kMinPrecision) << to_string(part) << " seed " << seed;
+      EXPECT_GE(sc.mean_precision, sd.mean_precision - 0.005) << to_string(part) << " seed " << seed;
+      const double n = static_cast<double>(sc.gt_instances);
+      instances += sc.gt_instances;
+      recognised += static_cast<std::size_t>(std::lround(sc.recognition_rate * n));
+      strict += static_cast<std::size_t>(std::lround(sc.recognition_rate_with_recall * n));
+      strict_dropped += static_cast<std::size_t>(std::lround(sd.recognition_rate_with_recall * n));
+    }
+  const double total = static_cast<double>(instances);
+  EXPECT_GE(static_cast<double>(recognised) / total, kMinRecognition);
+  EXPECT_GE(static_cast<double>(strict) / total, kMinStrictReached);
+  EXPECT_GT(strict, strict_dropped);
 }
 
 }  // namespace

@@ -32,6 +32,7 @@ struct SegmentOptions {
   std::string report;
   std::string refine = "mls";
   std::string merge = "fused";
+  bool no_rejoin = false;
   SegmentParams params;
 };
 
@@ -70,6 +71,7 @@ Json params_report(const SegmentOptions& o, const SegmentResult& r) {
               {"normal_weight", p.vccs.normal_weight},
               {"refine", o.refine},
               {"merge", o.merge},
+              {"rejoin", p.rejoin},
               {"merge_threshold", p.merge.threshold},
               {"concavity_tolerance_deg", p.merge.concavity_tolerance_deg}};
 }
@@ -82,6 +84,7 @@ void run_segment(SegmentOptions& o) {
   else
     throw InvalidArgument("segment: --refine must be mls or none, got " + o.refine);
   o.params.merge.method = parse_merge_method(o.merge);
+  o.params.rejoin = !o.no_rejoin;
   o.params.validate();
   const ThreadLimit threads(o.common.threads);
   const auto start = std::chrono::steady_clock::now();
@@ -174,6 +177,9 @@ void add_segment_command(CLI::App& app) {
   cmd->add_option("--merge", o->merge,
                   "Merging: fused (S2), lccp (convex-connected patches) or euclidean (connected plane-free voxels)")
       ->capture_default_str();
+  cmd->add_flag("--no-rejoin", o->no_rejoin,
+               "Keep every point the refinement dropped as background (S2); by default dropped points near their "
+               "patch's surface rejoin its instance when the kept points around them agree");
   cmd->add_option("--report", o->report, "JSON report: counts and milliseconds per stage");
   add_input_format_option(*cmd, o->common);
   add_threads_option(*cmd, o->common);

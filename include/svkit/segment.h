@@ -7,7 +7,8 @@
 ///
 ///   voxel_grid -> RANSAC plane removal -> statistical outliers (S2 Eq. 3)
 ///   -> PCA normals -> seed_vccs (Eq. 4-6) -> grow_vccs (Eq. 7-9)
-///   -> refine_mls (Eq. 10-12) -> merge_patches (Eq. 13-20) -> labels.
+///   -> refine_mls (Eq. 10-12) -> merge_patches (Eq. 13-20) -> rejoin of the
+///   refinement's near-surface points (not in S2; SegmentParams::rejoin) -> labels.
 ///
 /// Conventions
 /// - Lengths in the input's units. Every threshold except the voxel and seed
@@ -17,7 +18,7 @@
 /// - Normals face the viewpoint (see SegmentParams::viewpoint), which the
 ///   convexity test needs.
 /// - Labels: one per point of the input cloud; 0 = background (plane, outliers,
-///   points dropped by the refinement, voxels no supervoxel reached), 1..n =
+///   points dropped by the refinement and not rejoined, voxels no supervoxel reached), 1..n =
 ///   instances, numbered by their first point in cloud (= file) order.
 /// - Deterministic: the same input and parameters give the same labels for any
 ///   thread count (per-supervoxel work writes its own slots; growth and merging
@@ -136,6 +137,22 @@ struct MlsParams {
   double residual_sigma = 1.5;   ///< >= 0 (1.5: measured, doc/segment.md)
   double residual_floor = 0.25;  ///< >= 0
   int robust_iterations = 2;     ///< fit, drop, and refit-and-drop this many more times, >= 0
+  /// Candidates: points the fit dropped that lie within max(member_sigma x
+  /// sigma, member_floor x R_voxel) of the fitted surface (sigma of the last
+  /// fit). segment_instances gives a candidate its patch's instance when the
+  /// kept points around it agree (SegmentParams::rejoin). Both >= 0;
+  /// 0 and 0 = no candidates (S2: dropped points stay dropped).
+  double member_sigma = 5.0;
+  /// Radius outliers near the surface are candidates too (at supervoxel
+  /// borders and in sparse, grazing regions a point has few neighbours of its
+  /// own supervoxel: measured, 13-17 % of the points of the synthetic piles).
+  bool member_radius_outliers = true;
+  /// Patches with fewer points (after the radius test) are not fitted: their
+  /// centroid is the mean point, their normal the supervoxel's mean voxel
+  /// normal (a quadratic has 6 unknowns; fitted to a dozen noisy points its
+  /// gradient is arbitrary). >= 0; values below 6 mean 6.
+  int min_fit_points = 12;
+  double member_floor = 1.0;
   void validate() const;
 };
 
@@ -143,6 +160,7 @@ struct MlsParams {
 struct Patches {
   static constexpr std::int32_t kNone = -1;
   std::vector<std::int32_t> point_patch;   ///< per input point: patch (= supervoxel id) or kNone (background, dropped)
+  std::vector<std::int32_t> point_candidate;  ///< per input point: the patch of a dropped point near its surface, or kNone
   std::vector<Eigen::Vector3d> centroids;  ///< per patch: mean of the kept points on the fitted surface
   std::vector<Eigen::Vector3f> normals;    ///< per patch: surface normal at the centroid, facing the viewpoint
   std::vector<std::uint32_t> points;       ///< kept points per patch (0: the patch is empty, it never merges)
@@ -156,7 +174,9 @@ struct Patches {
   [[nodiscard]] std::size_t size() const { return centroids.size(); }
 };
 
-/// Refines every supervoxel (parallel over supervoxels): radius outliers, then
+/// Refines every supervoxel (parallel over supervoxels): radius outliers
+/// (patches with fewer than MlsParams::min_fit_points points left keep them
+/// all, with the mean point and the supervoxel normal), then
 /// a weighted least-squares quadratic f(x,y) = [1 x y x^2 xy y^2] alpha in the
 /// supervoxel's PCA frame, weights exp(-d^2 / h^2) by the distance d to the
 /// centroid (S2 Eq. 10-12), refitted robustly; points off the surface are
@@ -233,6 +253,12 @@ struct SegmentParams {
   /// of the removed plane (a scene in table coordinates, e.g. `svkit synth
   /// bin`), a point high above the plane on the objects' side is used instead.
   Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();
+  /// After the merging, a point the refinement dropped but found near its
+  /// patch's surface (MlsParams::member_sigma, member_floor) rejoins the
+  /// patch's instance when the kept points in its voxel and the voxel's
+  /// 26-neighbours all belong to that instance (and there is one). false:
+  /// dropped points stay background, as in S2. (doc/segment.md: measured.)
+  bool rejoin = true;
   VccsParams vccs;                    ///< seed_size is overwritten by seed_size above
   MlsParams mls;
   MergeParams merge;
@@ -254,7 +280,7 @@ struct SegmentResult {
   std::size_t seeds = 0;
   std::size_t supervoxels = 0;
   std::size_t supervoxel_points = 0; ///< points in supervoxels (before refinement)
-  std::size_t kept_points = 0;       ///< after the refinement
+  std::size_t kept_points = 0;       ///< after the refinement, rejoined points included
   std::size_t labelled_points = 0;   ///< points with a label >= 1
   bool plane_found = false;
   Eigen::Vector4d plane = Eigen::Vector4d::Zero();  ///< a x + b y + c z + d = 0, unit normal towards the objects
