@@ -32,6 +32,10 @@
 namespace svkit {
 namespace {
 
+// A face whose height over its longest edge is below this share of that
+// edge's length counts as degenerate (see triangulate_dual).
+constexpr double kSliver = 1e-9;
+
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 constexpr std::uint32_t kNoId = std::numeric_limits<std::uint32_t>::max();
 
@@ -238,7 +242,13 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
     const K::Point_3 p0(rel[f[0]].x(), rel[f[0]].y(), rel[f[0]].z());
     const K::Point_3 p1(rel[f[1]].x(), rel[f[1]].y(), rel[f[1]].z());
     const K::Point_3 p2(rel[f[2]].x(), rel[f[2]].y(), rel[f[2]].z());
-    if (CGAL::collinear(p0, p1, p2)) {
+    // Exactly collinear, or so nearly that the height over the longest edge
+    // is below kSliver x its length: such a face only shows rounding (e.g.
+    // three centres of a straight line of points) and would be a sliver once
+    // the corners are moved back by the recentring offset.
+    const Eigen::Vector3d e01 = rel[f[1]] - rel[f[0]], e02 = rel[f[2]] - rel[f[0]], e12 = rel[f[2]] - rel[f[1]];
+    const double longest_sq = std::max({e01.squaredNorm(), e02.squaredNorm(), e12.squaredNorm()});
+    if (CGAL::collinear(p0, p1, p2) || e01.cross(e02).norm() <= kSliver * longest_sq) {
       ++out.rejected_degenerate;
       continue;
     }

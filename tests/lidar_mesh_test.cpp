@@ -245,7 +245,16 @@ TEST(LidarMesh, BadInputGivesAnErrorOrAValidMesh) {
   EXPECT_EQ(check(three, "three points").faces, 0u);
   PointCloud line, wall, dup, nan, zeros;
   for (int i = 0; i < 3000; ++i) line.positions.emplace_back(2.0 + 0.01 * i, 1.0 + 0.005 * i, -1.0);
-  check(line, "collinear");
+  EXPECT_EQ(check(line, "collinear").faces, 0u);
+  // The collinear case of doc/robustness.md's hostile-geometry table: 2,000
+  // points on a line at steps that do not round exactly, whose supervoxel
+  // centres are collinear only up to rounding; it used to give one sliver.
+  PointCloud near_line;
+  for (int i = 0; i < 2000; ++i) {
+    const double t = 10.0 * i / 1999.0;
+    near_line.positions.emplace_back(3.0 + t, 1.0 + 0.5 * t, -1.5);
+  }
+  EXPECT_EQ(check(near_line, "collinear up to rounding").faces, 0u);
   for (int i = 0; i < 60; ++i)
     for (int j = 0; j < 40; ++j) wall.positions.emplace_back(3.0 + 0.05 * i, 0.0, -1.0 + 0.05 * j);
   EXPECT_EQ(check(wall, "coplanar vertical, through the sensor").faces, 0u);

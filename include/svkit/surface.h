@@ -70,7 +70,7 @@ struct DualTriangulation {
   std::size_t delaunay_faces = 0;         ///< faces of the Delaunay triangulation (solid ones)
   std::size_t rejected_not_adjacent = 0;  ///< Delaunay faces with an edge that is no adjacent pair
   std::size_t rejected_long_edge = 0;     ///< ... with all edges adjacent but one longer than max_edge
-  std::size_t rejected_degenerate = 0;    ///< ... kept so far but collinear in 3D
+  std::size_t rejected_degenerate = 0;    ///< ... kept so far but collinear in 3D (or nearly: height over the longest edge < 1e-9 x its length)
   std::size_t rejected_normal = 0;        ///< ... kept so far but deviating from a corner's normal
   std::size_t merged_centres = 0;         ///< centres that coincide in the domain with an earlier one
   std::size_t centres_at_sensor = 0;      ///< centres at the sensor position
