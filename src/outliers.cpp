@@ -98,16 +98,15 @@ FilterResult remove_radius_outliers(std::span<const Eigen::Vector3d> points, con
 FilterResult remove_radius_outliers(const NeighborIndex& index, const RadiusOutlierParams& params) {
   params.validate();
   const std::size_t n = index.size();
-  const auto pts = index.points();
   std::vector<char> keep(n, 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
-    std::vector<std::uint32_t> idx;
-    std::vector<double> d2;
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      index.radius(pts[i], params.radius, idx, d2);
-      // idx contains i itself (distance 0 <= radius).
-      keep[i] = idx.size() >= static_cast<std::size_t>(params.min_neighbors) + 1;
-    }
+  // "At least m other points within r" is "the (m + 1)-th nearest point,
+  // the point itself included, is within r": a capped k-nearest search gives
+  // the same decision as counting the whole ball (same squared distances,
+  // same <= r^2 test), without visiting every point of a dense ball.
+  const auto k = static_cast<std::size_t>(params.min_neighbors) + 1;
+  const double r_sq = params.radius * params.radius;
+  index.knn_all(k, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double> d2) {
+    keep[i] = idx.size() >= k && d2[k - 1] <= r_sq;
   });
   return split(keep);
 }
