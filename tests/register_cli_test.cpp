@@ -17,6 +17,7 @@
 
 #include "svkit/io.h"
 #include "svkit/registration.h"
+#include "svkit/synth_bin.h"
 #include "test_support.h"
 
 namespace svkit {
@@ -183,6 +184,53 @@ TEST(LocalizeCli, WritesTheIssuesJson) {
                              q(test::data_path("registration/chef.pcd")) + " -o " + q(dir / "p2.json") + " --quiet");
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_NE(bad.err.find("labels"), std::string::npos) << bad.err;
+}
+
+
+TEST(LocalizeCli, SegmentInsideThenLocalize) {
+  // svkit localize --segment: the scene is segmented by segment_instances
+  // (as svkit segment would) and every instance registered to the template.
+  const test::TempDir dir;
+  const auto g = run_svkit("synth bin --part tee --seed 3 --parts 8 -o " + q(dir / "pile.ply") + " --poses " +
+                           q(dir / "poses.json") + " --template " + q(dir / "tee.ply") + " --quiet");
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  const auto r = run_svkit("localize " + q(dir / "pile.ply") + " --segment --segment-voxel 2 --segment-seed 8" +
+                           " --template " + q(dir / "tee.ply") + " --voxel 2 --normal-radius 6 --feature-radius 12" +
+                           " --max-distance 4 --viewpoint 0,0,700 -o " + q(dir / "found.json") + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(test::read_file(dir / "found.json"));
+  ASSERT_TRUE(j.contains("segment_instances") && j.contains("segment_ms"));
+  const auto found = j["segment_instances"].get<std::size_t>();
+  EXPECT_GE(found, 4u);
+  EXPECT_EQ(j["instances"].size(), found) << "one entry per segmented instance";
+  // At least half of the well-visible parts are matched by some instance
+  // within 2 mm / 5 degrees, modulo the tee's symmetry.
+  const BinPoses truth = read_bin_poses(dir / "poses.json");
+  const auto symmetries = synth_bin_template(BinPart::Tee).symmetries;
+  std::size_t visible = 0, matched = 0;
+  for (std::size_t k = 0; k < truth.poses.size(); ++k) {
+    if (truth.visible_fraction[k] <= 0.3) continue;
+    ++visible;
+    for (const auto& in : j["instances"]) {
+      if (!in["success"].get<bool>()) continue;
+      Eigen::Matrix4d est;
+      for (int row = 0; row < 4; ++row)
+        for (int c = 0; c < 4; ++c)
+          est(row, c) = in["pose"][static_cast<std::size_t>(row)][static_cast<std::size_t>(c)].get<double>();
+      const PoseError e = pose_error(est, truth.poses[k], symmetries);
+      if (e.translation <= 2.0 && e.rotation_deg <= 5.0) {
+        ++matched;
+        break;
+      }
+    }
+  }
+  ASSERT_GT(visible, 0u);
+  EXPECT_GE(2 * matched, visible) << matched << " of " << visible << " parts with > 30 % seen";
+  // --labels and --segment exclude each other; one of them is needed.
+  EXPECT_EQ(run_svkit("localize " + q(dir / "pile.ply") + " --segment --labels x.txt --template " + q(dir / "tee.ply") +
+                      " -o " + q(dir / "x.json")).exit_code, 1);
+  EXPECT_EQ(run_svkit("localize " + q(dir / "pile.ply") + " --template " + q(dir / "tee.ply") + " -o " +
+                      q(dir / "x.json")).exit_code, 1);
 }
 
 }  // namespace

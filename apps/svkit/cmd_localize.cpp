@@ -16,6 +16,7 @@
 #include "svkit/io.h"
 #include "svkit/parallel.h"
 #include "svkit/registration.h"
+#include "svkit/segment.h"
 
 namespace svkit::cli {
 
@@ -33,6 +34,8 @@ struct LocalizeOptions {
   std::string viewpoint = "0,0,0";
   std::size_t mesh_samples = 50000;
   LocalizeParams params;
+  bool segment = false;        ///< --segment: labels from segment_instances instead of --labels
+  SegmentParams segment_params;
 };
 
 Json pose_json(const Eigen::Matrix4d& m) {
@@ -42,6 +45,9 @@ Json pose_json(const Eigen::Matrix4d& m) {
 }
 
 void run_localize(LocalizeOptions& o) {
+  if (!o.segment && o.labels.empty())
+    throw InvalidArgument("localize: give --labels L.txt (per-point instance labels) or --segment");
+  if (o.segment) o.segment_params.validate();
   o.params.viewpoint = parse_vector3(o.viewpoint, "--viewpoint");
   if (o.mesh_samples < 1) throw InvalidArgument("localize: --mesh-samples must be >= 1");
   o.params.validate();
@@ -49,15 +55,25 @@ void run_localize(LocalizeOptions& o) {
   const ReadOptions ropt = read_options(o.common);
   const auto start = std::chrono::steady_clock::now();
   const PointCloud scene = read_point_cloud(o.scene, ropt);
-  const std::vector<std::int32_t> file_labels = read_labels(o.labels);
-  if (file_labels.size() != scene.file_points() && file_labels.size() != scene.size())
-    throw InvalidArgument("localize: " + o.labels + " has " + std::to_string(file_labels.size()) + " labels but " +
-                          o.scene + " has " + std::to_string(scene.file_points()) +
-                          " points (one label per point of the file is needed)");
   // One label per stored point (invalid points of the file are not stored).
   std::vector<std::int32_t> labels(scene.size());
-  const bool per_file_point = file_labels.size() == scene.file_points();
-  for (std::size_t i = 0; i < scene.size(); ++i) labels[i] = file_labels[per_file_point ? scene.index_in_file(i) : i];
+  double segment_ms = 0.0;
+  std::size_t segment_instances_found = 0;
+  if (o.segment) {
+    const auto seg_start = std::chrono::steady_clock::now();
+    SegmentResult seg = segment_instances(scene, o.segment_params);
+    segment_ms = ms_since(seg_start);
+    segment_instances_found = seg.instances;
+    labels = std::move(seg.labels);
+  } else {
+    const std::vector<std::int32_t> file_labels = read_labels(o.labels);
+    if (file_labels.size() != scene.file_points() && file_labels.size() != scene.size())
+      throw InvalidArgument("localize: " + o.labels + " has " + std::to_string(file_labels.size()) + " labels but " +
+                            o.scene + " has " + std::to_string(scene.file_points()) +
+                            " points (one label per point of the file is needed)");
+    const bool per_file_point = file_labels.size() == scene.file_points();
+    for (std::size_t i = 0; i < scene.size(); ++i) labels[i] = file_labels[per_file_point ? scene.index_in_file(i) : i];
+  }
   const PointCloud part = read_cloud_or_mesh(o.part, ropt, o.mesh_samples);
   if (part.size() < 3)
     throw InvalidArgument("localize: the template " + o.part + " has " + std::to_string(part.size()) +
@@ -93,6 +109,10 @@ void run_localize(LocalizeOptions& o) {
   rep["high_registration_rate"] = r.high_registration_rate;
   rep["total_ms"] = ms_since(start);
   rep["voxel"] = r.voxel_size;
+  if (o.segment) {
+    rep["segment_ms"] = segment_ms;
+    rep["segment_instances"] = segment_instances_found;
+  }
   if (!r.warnings.empty()) rep["warnings"] = r.warnings;
   write_json(o.output, rep);
   if (!o.common.quiet) {
@@ -116,7 +136,18 @@ void add_localize_command(CLI::App& app) {
       "Pose of every labelled segment of SCENE against a template (FPFH, SAC-IA, ICP per instance, in parallel). "
       "Writes poses.json: per instance the 4x4 template -> scene pose, fitness_mse, inlier_fraction, high_match");
   cmd->add_option("SCENE", o->scene, "Scene point cloud")->required();
-  cmd->add_option("--labels", o->labels, "One integer label per point of SCENE (<= 0 = background)")->required();
+  auto* labels_opt =
+      cmd->add_option("--labels", o->labels, "One integer label per point of SCENE (<= 0 = background)");
+  auto* segment_flag = cmd->add_flag(
+      "--segment", o->segment,
+      "Segment SCENE first with svkit segment's method (segment_instances) instead of reading --labels");
+  labels_opt->excludes(segment_flag);
+  cmd->add_option("--segment-voxel", o->segment_params.voxel_size,
+                  "With --segment: R_voxel [units]; 0 = 5 x the median spacing")
+      ->capture_default_str();
+  cmd->add_option("--segment-seed", o->segment_params.seed_size,
+                  "With --segment: R_seed [units]; 0 = 4 x the voxel")
+      ->capture_default_str();
   cmd->add_option("--template", o->part, "Template cloud or mesh (a mesh is sampled)")->required();
   cmd->add_option("-o,--output", o->output, "poses.json")->required();
   cmd->add_option("--voxel", rp.voxel_size, "Voxel edge [units]; 0 = automatic from the template")
