@@ -44,14 +44,7 @@ svkit::test::CommandResult run_svkit(const std::string& args) {
 // plus the 1e-4 absolute slack of the reference values' printout.
 constexpr double kBoxTolerance = 1e-4;
 
-// Shell-quoted path. (Built by appending: GCC 12 warns falsely, -Wrestrict, on
-// "'" + std::string&&.)
-std::string q(const fs::path& p) {
-  std::string s(1, '\'');
-  s += p.string();
-  s += '\'';
-  return s;
-}
+using svkit::test::q;
 
 nlohmann::json info_json(const fs::path& file, const std::string& extra = "") {
   const auto r = run_svkit("info " + q(file) + " --json " + extra);

@@ -26,12 +26,7 @@ using svkit::test::TempDir;
 const fs::path kFrame = svkit::test::data_path("lidar/251370668.pcd");
 const fs::path kBunny = svkit::test::data_path("registration/bun0.pcd");
 
-std::string q(const fs::path& p) {
-  std::string s(1, '\'');
-  s += p.string();
-  s += '\'';
-  return s;
-}
+using svkit::test::q;
 
 /// A JSON report without what may differ between runs: timings ("ms",
 /// "*_ms", "timing_ms") and the thread count it echoes.

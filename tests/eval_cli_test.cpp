@@ -22,12 +22,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::run_svkit;
 
-std::string q(const fs::path& p) {
-  std::string s(1, '\'');
-  s += p.string();
-  s += '\'';
-  return s;
-}
+using svkit::test::q;
 
 const fs::path kTest16 = test::data_path("tabletop/test16.pcd");
 

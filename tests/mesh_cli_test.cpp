@@ -18,12 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::run_svkit;
 
-std::string q(const fs::path& p) {
-  std::string s(1, '\'');  // (not "'" + ...: GCC 12 warns falsely, -Wrestrict)
-  s += p.string();
-  s += '\'';
-  return s;
-}
+using svkit::test::q;
 
 const fs::path kFrameA = test::data_path("lidar/251370668.pcd");
 const fs::path kFrameB = test::data_path("lidar/251371071.pcd");

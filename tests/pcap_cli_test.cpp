@@ -24,12 +24,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::run_svkit;
 
-std::string q(const fs::path& p) {
-  std::string s(1, '\'');
-  s += p.string();
-  s += '\'';
-  return s;
-}
+using svkit::test::q;
 
 const PointCloud& frame(int which) {
   static const PointCloud a = read_point_cloud(test::data_path("lidar/251370668.pcd"));

@@ -26,12 +26,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::run_svkit;
 
-std::string q(const fs::path& p) {
-  std::string s(1, '\'');
-  s += p.string();
-  s += '\'';
-  return s;
-}
+using svkit::test::q;
 
 // A pose file: exactly 4 lines of 4 numbers.
 Eigen::Matrix4d read_pose_file(const fs::path& path) {

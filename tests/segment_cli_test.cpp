@@ -21,12 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::run_svkit;
 
-std::string q(const fs::path& p) {
-  std::string s(1, '\'');
-  s += p.string();
-  s += '\'';
-  return s;
-}
+using svkit::test::q;
 
 // Issue 4 acceptance on mOSD: precision >= 0.97, recognition with the recall
 // condition >= 0.90.

@@ -37,12 +37,7 @@ constexpr double kPenetration = 0.3;    // [mm] deeper than this inside another 
 constexpr double kContact = 0.6;        // [mm] closer than this = touching
 constexpr double kNear = 2.5;           // [mm] nearest-sample radius for the plane test
 
-std::string q(const fs::path& p) {
-  std::string s(1, '\'');
-  s += p.string();
-  s += '\'';
-  return s;
-}
+using svkit::test::q;
 
 /// Signed distance proxy to a template surface: the distance to the tangent
 /// plane (negative inside) of the one among the nearest template samples

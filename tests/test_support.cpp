@@ -52,4 +52,11 @@ CommandResult run_svkit(const std::string& args) {
   return r;
 }
 
+std::string q(const std::filesystem::path& p) {
+  std::string s(1, '\'');  // (not "'" + ...: GCC 12 warns falsely, -Wrestrict)
+  s += p.string();
+  s += '\'';
+  return s;
+}
+
 }  // namespace svkit::test

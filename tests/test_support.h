@@ -34,4 +34,7 @@ struct CommandResult {
 /// Whole file as a string (binary).
 [[nodiscard]] std::string read_file(const std::filesystem::path& path);
 
+/// `p` in single quotes, for the shell command line of run_svkit.
+[[nodiscard]] std::string q(const std::filesystem::path& p);
+
 }  // namespace svkit::test
