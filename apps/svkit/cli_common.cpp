@@ -230,4 +230,31 @@ nlohmann::ordered_json to_json(const Eigen::Vector3d& v) {
   return nlohmann::ordered_json::array({v.x(), v.y(), v.z()});
 }
 
+void add_capture_options(CLI::App& cmd, CaptureOptions& o, bool frame_selection) {
+  if (frame_selection) {
+    cmd.add_option("--frames", o.frames, "Capture: frames A:B (A to B-1, from 0), A:, :B or A; default all");
+    cmd.add_option("--every", o.every, "Capture: every Nth selected frame [count], >= 1")->capture_default_str();
+  }
+  cmd.add_option("--port", o.port, "Capture: UDP port of the data packets")->capture_default_str();
+  cmd.add_option("--calibration", o.calibration,
+                 "Capture: laser calibration, ROS YAML (32db.yaml) or Velodyne XML db; default built in");
+  cmd.add_option("--model", o.model, "Capture: sensor model auto (from the packets), hdl32e or vlp16")
+      ->capture_default_str();
+  cmd.add_option("--cut-angle", o.cut_angle, "Capture: frames start at this azimuth [deg], [0, 360)")
+      ->capture_default_str();
+  if (frame_selection)
+    cmd.add_flag("--complete-only", o.complete_only,
+                 "Capture: skip partial frames (the first and last turn of a recording)");
+}
+
+svkit::VelodyneFrameParams capture_params(const CaptureOptions& o) {
+  svkit::VelodyneFrameParams p;
+  p.port = o.port;
+  p.model = svkit::parse_velodyne_model(o.model);
+  if (!o.calibration.empty()) p.calibration = svkit::read_calibration(o.calibration);
+  p.cut_angle_deg = o.cut_angle;
+  p.validate();
+  return p;
+}
+
 }  // namespace svkit::cli

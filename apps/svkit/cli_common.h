@@ -15,6 +15,7 @@
 
 #include "svkit/io.h"
 #include "svkit/progress.h"
+#include "svkit/velodyne.h"
 
 namespace svkit::cli {
 
@@ -47,6 +48,23 @@ void add_threads_option(CLI::App& cmd, CommonOptions& o);
 void add_input_format_option(CLI::App& cmd, CommonOptions& o);
 /// --output-format and --encoding.
 void add_output_options(CLI::App& cmd, CommonOptions& o);
+
+/// The options of a Velodyne capture input (info, convert, mesh).
+struct CaptureOptions {
+  std::uint16_t port = kVelodyneDataPort;  ///< --port
+  std::string calibration;                 ///< --calibration, empty = built in
+  std::string model = "auto";              ///< --model
+  double cut_angle = 0.0;                  ///< --cut-angle [deg]
+  // Frame selection (convert, mesh).
+  std::string frames;                      ///< --frames A:B
+  std::size_t every = 1;                   ///< --every
+  bool complete_only = false;              ///< --complete-only
+};
+/// --port, --calibration, --model, --cut-angle; with `frame_selection` also
+/// --frames, --every and --complete-only.
+void add_capture_options(CLI::App& cmd, CaptureOptions& o, bool frame_selection);
+/// The frame reader's parameters (calibration file read), validated.
+[[nodiscard]] svkit::VelodyneFrameParams capture_params(const CaptureOptions& o);
 
 /// ReadOptions / WriteOptions from the parsed strings (InvalidArgument on an
 /// unknown format name).

@@ -26,13 +26,7 @@ struct ConvertOptions {
   std::string output_flag;  // -o
   // Captures.
   std::string format;
-  std::string frames;
-  std::size_t every = 1;
-  std::uint16_t port = kVelodyneDataPort;
-  std::string calibration;
-  std::string model = "auto";
-  double cut_angle = 0.0;
-  bool complete_only = false;
+  CaptureOptions capture;
   std::string report;
 };
 
@@ -51,13 +45,8 @@ void run_capture_convert(const ConvertOptions& o, const std::string& out_dir) {
   WriteOptions wopt = write_options(o.common);
   wopt.format = f;
   const std::string ext = f == FileFormat::NuscenesBin ? ".pcd.bin" : f == FileFormat::KittiBin ? ".bin" : "." + std::string(to_string(f));
-  const FrameSelection sel = parse_frame_selection(o.frames, o.every);
-  VelodyneFrameParams p;
-  p.port = o.port;
-  p.model = parse_velodyne_model(o.model);
-  if (!o.calibration.empty()) p.calibration = read_calibration(o.calibration);
-  p.cut_angle_deg = o.cut_angle;
-  p.validate();
+  const FrameSelection sel = parse_frame_selection(o.capture.frames, o.capture.every);
+  const VelodyneFrameParams p = capture_params(o.capture);
   VelodyneFrameReader reader(o.input, p);
   fs::create_directories(out_dir);
   const auto start = std::chrono::steady_clock::now();
@@ -68,7 +57,7 @@ void run_capture_convert(const ConvertOptions& o, const std::string& out_dir) {
   VelodyneFrame frame;
   while (reader.next(frame)) {
     if (frame.index >= sel.end) break;
-    if (!sel.contains(frame.index) || (o.complete_only && !frame.complete)) continue;
+    if (!sel.contains(frame.index) || (o.capture.complete_only && !frame.complete)) continue;
     char name[32];
     std::snprintf(name, sizeof name, "%06zu", frame.index);
     const fs::path path = fs::path(out_dir) / (std::string(name) + ext);
@@ -87,7 +76,7 @@ void run_capture_convert(const ConvertOptions& o, const std::string& out_dir) {
   bar.finish();
   const VelodyneCaptureStats& st = reader.stats();
   const PcapStats& ps = reader.pcap().stats();
-  const std::string summary = capture_summary(st, ps, o.port);
+  const std::string summary = capture_summary(st, ps, o.capture.port);
   if (st.data_packets == 0) throw FormatError(o.input + ": " + summary);
   if (!o.report.empty()) {
     nlohmann::ordered_json j;
@@ -116,7 +105,7 @@ void run_convert(const ConvertOptions& o) {
     run_capture_convert(o, out);
     return;
   }
-  if (!o.format.empty() || !o.frames.empty() || o.every != 1 || !o.calibration.empty() || o.complete_only ||
+  if (!o.format.empty() || !o.capture.frames.empty() || o.capture.every != 1 || !o.capture.calibration.empty() || o.capture.complete_only ||
       !o.report.empty())
     throw InvalidArgument("convert: --format, --frames, --every, --calibration, --complete-only and --report apply "
                           "to .pcap/.pcapng inputs (use --output-format for files)");
@@ -165,16 +154,7 @@ void add_convert_command(CLI::App& app) {
   cmd->add_option("OUT", o->output, "Output file (written to a temporary name, then renamed); for a capture, a folder");
   cmd->add_option("-o,--output", o->output_flag, "The output, as OUT");
   cmd->add_option("--format", o->format, "Capture: format of the frame files, pcd (default), ply, xyz, kitti, ...");
-  cmd->add_option("--frames", o->frames, "Capture: frames A:B (A to B-1, from 0), A:, :B or A; default all");
-  cmd->add_option("--every", o->every, "Capture: every Nth selected frame [count], >= 1")->capture_default_str();
-  cmd->add_option("--port", o->port, "Capture: UDP port of the data packets")->capture_default_str();
-  cmd->add_option("--calibration", o->calibration,
-                  "Capture: laser calibration, ROS YAML (32db.yaml) or Velodyne XML db; default built in");
-  cmd->add_option("--model", o->model, "Capture: sensor model auto (from the packets), hdl32e or vlp16")
-      ->capture_default_str();
-  cmd->add_option("--cut-angle", o->cut_angle, "Capture: frames start at this azimuth [deg], [0, 360)")
-      ->capture_default_str();
-  cmd->add_flag("--complete-only", o->complete_only, "Capture: skip partial frames (first and last turn)");
+  add_capture_options(*cmd, o->capture, true);
   cmd->add_option("--report", o->report, "Capture: JSON list of the frames written (index, timestamp, points, file)");
   add_input_format_option(*cmd, o->common);
   add_output_options(*cmd, o->common);

@@ -26,10 +26,7 @@ struct InfoOptions {
   std::string input;
   bool json = false;
   // Captures.
-  std::uint16_t port = kVelodyneDataPort;
-  std::string calibration;
-  std::string model = "auto";
-  double cut_angle = 0.0;
+  CaptureOptions capture;
 };
 
 bool is_mesh_format(FileFormat f) { return f == FileFormat::Ply || f == FileFormat::Off || f == FileFormat::Obj; }
@@ -80,12 +77,7 @@ std::string utc(double t) {
 
 // Streams the whole capture once: frames are decoded, described and dropped.
 void run_capture_info(const InfoOptions& o) {
-  VelodyneFrameParams p;
-  p.port = o.port;
-  p.model = parse_velodyne_model(o.model);
-  if (!o.calibration.empty()) p.calibration = read_calibration(o.calibration);
-  p.cut_angle_deg = o.cut_angle;
-  p.validate();
+  const VelodyneFrameParams p = capture_params(o.capture);
   VelodyneFrameReader reader(o.input, p);
   struct Row {
     std::size_t index, packets, points;
@@ -109,8 +101,8 @@ void run_capture_info(const InfoOptions& o) {
   std::snprintf(product, sizeof product, "0x%02x", st.product_id);
   char mode[8];
   std::snprintf(mode, sizeof mode, "0x%02x", st.return_mode);
-  const std::string calibration = o.calibration.empty() ? "built-in" : o.calibration;
-  const std::string summary = capture_summary(st, ps, o.port);
+  const std::string calibration = o.capture.calibration.empty() ? "built-in" : o.capture.calibration;
+  const std::string summary = capture_summary(st, ps, o.capture.port);
 
   if (o.json) {
     nlohmann::ordered_json j;
@@ -124,8 +116,8 @@ void run_capture_info(const InfoOptions& o) {
     j["product_id"] = st.product_id;
     j["return_mode"] = st.return_mode;
     j["calibration"] = calibration;
-    j["port"] = o.port;
-    j["cut_angle_deg"] = o.cut_angle;
+    j["port"] = o.capture.port;
+    j["cut_angle_deg"] = o.capture.cut_angle;
     j["packets"] = {{"total", ps.packets},
                     {"udp", ps.udp},
                     {"data", st.data_packets},
@@ -167,10 +159,10 @@ void run_capture_info(const InfoOptions& o) {
       << "), " << ps.bytes << " bytes\n"
       << "sensor          " << (st.data_packets ? std::string(to_string(st.model)) : std::string("none found"))
       << " (product id " << product << ", return mode " << mode << "), calibration " << calibration << "\n"
-      << "packets         " << ps.packets << " (" << st.data_packets << " data on port " << o.port << ", "
+      << "packets         " << ps.packets << " (" << st.data_packets << " data on port " << o.capture.port << ", "
       << st.position_packets << " position, " << (ps.packets - st.data_packets - st.position_packets - st.bad_packets)
       << " other, " << st.bad_packets << " bad)\n"
-      << "frames          " << rows.size() << " (" << complete << " complete turns), cut at " << o.cut_angle
+      << "frames          " << rows.size() << " (" << complete << " complete turns), cut at " << o.capture.cut_angle
       << " deg\n"
       << "points          " << st.points << " (" << st.zero_returns << " no-returns dropped)\n";
   char buf[96];
@@ -267,13 +259,7 @@ void add_info_command(CLI::App& app) {
   cmd->add_option("FILE", o->input, "Input point cloud, mesh, or Velodyne capture (.pcap/.pcapng)")->required();
   add_input_format_option(*cmd, o->common);
   cmd->add_flag("--json", o->json, "Print the description as JSON on stdout");
-  cmd->add_option("--port", o->port, "Capture: UDP port of the data packets")->capture_default_str();
-  cmd->add_option("--calibration", o->calibration,
-                  "Capture: laser calibration, ROS YAML (32db.yaml) or Velodyne XML db; default built in");
-  cmd->add_option("--model", o->model, "Capture: sensor model auto (from the packets), hdl32e or vlp16")
-      ->capture_default_str();
-  cmd->add_option("--cut-angle", o->cut_angle, "Capture: frames start at this azimuth [deg], [0, 360)")
-      ->capture_default_str();
+  add_capture_options(*cmd, o->capture, false);
   cmd->callback([o] { run_info(*o); });
 }
 

@@ -53,13 +53,7 @@ struct MeshOptions {
   std::string projection = "spherical";
   LidarMeshParams params;
   // Captures (.pcap / .pcapng).
-  std::string frames;
-  std::size_t every = 1;
-  std::uint16_t port = kVelodyneDataPort;
-  std::string calibration;
-  std::string model = "auto";
-  double cut_angle = 0.0;
-  bool complete_only = false;
+  CaptureOptions capture;
 };
 
 // "x.pcd.bin" -> "x", "x.pcd" -> "x".
@@ -294,16 +288,6 @@ class FrameProgress {
   std::chrono::steady_clock::time_point start_, last_;
 };
 
-VelodyneFrameParams capture_params(const MeshOptions& o) {
-  VelodyneFrameParams p;
-  p.port = o.port;
-  p.model = parse_velodyne_model(o.model);
-  if (!o.calibration.empty()) p.calibration = read_calibration(o.calibration);
-  p.cut_angle_deg = o.cut_angle;
-  p.validate();
-  return p;
-}
-
 Json capture_report(const VelodyneFrameReader& reader) {
   const VelodyneCaptureStats& s = reader.stats();
   const PcapStats& p = reader.pcap().stats();
@@ -329,8 +313,8 @@ Json capture_report(const VelodyneFrameReader& reader) {
 // whoever finishes the oldest outstanding frame writes it and every later
 // one that is ready, so files and report entries appear in frame order.
 void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions& wopt) {
-  const FrameSelection sel = parse_frame_selection(o.frames, o.every);
-  VelodyneFrameReader reader(input, capture_params(o));
+  const FrameSelection sel = parse_frame_selection(o.capture.frames, o.capture.every);
+  VelodyneFrameReader reader(input, capture_params(o.capture));
   fs::create_directories(o.output);
   if (!o.supervoxels.empty()) fs::create_directories(o.supervoxels);
   std::string ext = ".ply";
@@ -437,7 +421,7 @@ void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions
     std::size_t seq = 0;
     while (reader.next(frame)) {
       if (frame.index >= sel.end) break;
-      if (!sel.contains(frame.index) || (o.complete_only && !frame.complete)) continue;
+      if (!sel.contains(frame.index) || (o.capture.complete_only && !frame.complete)) continue;
       auto slot = std::make_unique<Slot>();
       slot->seq = seq++;
       char name[32];
@@ -472,7 +456,7 @@ void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions
 
   const VelodyneCaptureStats& st = reader.stats();
   const PcapStats& ps = reader.pcap().stats();
-  if (st.data_packets == 0) throw FormatError(input.string() + ": " + capture_summary(st, ps, o.port));
+  if (st.data_packets == 0) throw FormatError(input.string() + ": " + capture_summary(st, ps, o.capture.port));
   const double wall = ms_since(start);
   if (want_report) {
     Json report;
@@ -485,13 +469,13 @@ void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions
     write_json(o.report, report);
   }
   const bool trouble = st.bad_packets || st.bad_blocks || ps.truncated_records || !ps.stop_reason.empty() || ps.truncated || ps.malformed;
-  if (trouble) std::cerr << "warning: " << input.string() << ": " << capture_summary(st, ps, o.port) << "\n";
+  if (trouble) std::cerr << "warning: " << input.string() << ": " << capture_summary(st, ps, o.capture.port) << "\n";
   if (!o.common.quiet) {
     char buf[160];
     std::snprintf(buf, sizeof buf, "wrote %zu meshes (%zu points) to %s in %.1f s, %.1f frames/s\n", written, points,
                   o.output.c_str(), wall / 1000.0, wall > 0 ? 1000.0 * double(written) / wall : 0.0);
     std::cout << buf;
-    if (!trouble) std::cout << capture_summary(st, ps, o.port) << "\n";
+    if (!trouble) std::cout << capture_summary(st, ps, o.capture.port) << "\n";
   }
 }
 
@@ -511,7 +495,7 @@ void run_mesh(MeshOptions& o) {
     run_capture(o, in, wopt);
     return;
   }
-  if (!o.frames.empty() || o.every != 1 || !o.calibration.empty() || o.complete_only)
+  if (!o.capture.frames.empty() || o.capture.every != 1 || !o.capture.calibration.empty() || o.capture.complete_only)
     throw InvalidArgument("mesh: --frames, --every, --calibration and --complete-only apply to .pcap/.pcapng inputs");
 
   bool batch = false;
@@ -634,18 +618,7 @@ void add_mesh_command(CLI::App& app) {
   cmd->add_option("--supervoxels", o->supervoxels,
                   "Per point of the input file: 'supervoxel_id sharp' (-1 0 for points in no supervoxel); a "
                   "folder of <stem>.txt for several inputs");
-  cmd->add_option("--frames", o->frames,
-                  "Capture input: frames A:B (A to B-1, from 0), A:, :B or A; default all");
-  cmd->add_option("--every", o->every, "Capture input: every Nth selected frame [count], >= 1")->capture_default_str();
-  cmd->add_option("--port", o->port, "Capture input: UDP port of the data packets")->capture_default_str();
-  cmd->add_option("--calibration", o->calibration,
-                  "Capture input: laser calibration, ROS YAML (32db.yaml) or Velodyne XML db; default built in");
-  cmd->add_option("--model", o->model, "Capture input: sensor model auto (from the packets), hdl32e or vlp16")
-      ->capture_default_str();
-  cmd->add_option("--cut-angle", o->cut_angle, "Capture input: frames start at this azimuth [deg], [0, 360)")
-      ->capture_default_str();
-  cmd->add_flag("--complete-only", o->complete_only,
-                "Capture input: skip partial frames (the first and last turn of a recording)");
+  add_capture_options(*cmd, o->capture, true);
   add_input_format_option(*cmd, o->common);
   add_output_options(*cmd, o->common);
   add_threads_option(*cmd, o->common);
