@@ -24,12 +24,13 @@ const svkit::PointCloud& scene(int id) {
   return it->second;
 }
 
-void svkit_segment(benchmark::State& state) {
+void run(benchmark::State& state, bool bridge) {
   const svkit::PointCloud& cloud = scene(static_cast<int>(state.range(0)));
   const svkit::ThreadLimit threads(static_cast<int>(state.range(1)));
   svkit::SegmentParams p;
   p.voxel_size = 0.0075;
   p.seed_size = 0.03;
+  p.bridge.enabled = bridge;
   svkit::SegmentResult r;
   for (auto _ : state) {
     r = svkit::segment_instances(cloud, p);
@@ -45,10 +46,20 @@ void svkit_segment(benchmark::State& state) {
   state.counters["recognition"] = s.recognition_rate_with_recall;
 }
 
+void svkit_segment(benchmark::State& state) { run(state, true); }
+// The same without the occlusion bridge (SegmentParams::bridge, not in S2):
+// what the bridge costs, measured in the same run.
+void svkit_segment_no_bridge(benchmark::State& state) { run(state, false); }
+
 }  // namespace
 
 BENCHMARK(svkit_segment)
     ->ArgsProduct({{16, 34, 57}, {1, 2}})
+    ->ArgNames({"scene", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(svkit_segment_no_bridge)
+    ->ArgsProduct({{16, 34, 57}, {1}})
     ->ArgNames({"scene", "threads"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -7,6 +7,12 @@ add_executable(bench_segment bench_segment.cpp)
 target_compile_options(bench_segment PRIVATE ${SVKIT_WARNINGS})
 target_compile_definitions(bench_segment PRIVATE ${SVKIT_BENCH_DEFS})
 target_link_libraries(bench_segment PRIVATE svkit::svkit benchmark::benchmark benchmark::benchmark_main)
+# The accuracy tables of doc/segment.md (S2 Table 3's rows on synthetic piles
+# and mOSD): a plain program, not a timing benchmark.
+add_executable(segment_piles segment_piles.cpp)
+target_compile_options(segment_piles PRIVATE ${SVKIT_WARNINGS})
+target_compile_definitions(segment_piles PRIVATE ${SVKIT_BENCH_DEFS})
+target_link_libraries(segment_piles PRIVATE svkit::svkit)
 if(SVKIT_BENCH_PCL)
   find_path(SVKIT_PCL_SEG_INCLUDE_DIR pcl/point_cloud.h PATH_SUFFIXES pcl-1.13 REQUIRED)
   set(SVKIT_PCL_SEG_LIBS)

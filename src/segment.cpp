@@ -55,6 +55,23 @@ std::vector<std::int32_t> graph_components(const VoxelGraph& g, std::size_t& cou
   return comp;
 }
 
+// The instance of each graph node: that of its labelled points when they all
+// agree, kNoInstance without any, kMixedInstances when they disagree.
+constexpr std::int32_t kNoInstance = -1, kMixedInstances = -2;
+std::vector<std::int32_t> node_instances(const VoxelGraph& graph, const Voxels& voxels,
+                                         const std::vector<std::int32_t>& voxel_node,
+                                         const std::vector<std::int32_t>& point_instance) {
+  std::vector<std::int32_t> node_inst(graph.size(), kNoInstance);
+  for (std::size_t i = 0; i < point_instance.size(); ++i) {
+    if (point_instance[i] < 0) continue;
+    const std::int32_t q = voxel_node[voxels.point_to_voxel[i]];
+    if (q < 0) continue;
+    std::int32_t& v = node_inst[static_cast<std::size_t>(q)];
+    v = v == kNoInstance || v == point_instance[i] ? point_instance[i] : kMixedInstances;
+  }
+  return node_inst;
+}
+
 }  // namespace
 
 void SegmentParams::validate() const {
@@ -82,6 +99,7 @@ void SegmentParams::validate() const {
   v.validate();
   mls.validate();
   merge.validate();
+  bridge.validate();
 }
 
 SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& params) {
@@ -230,18 +248,10 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
     // least one: the mixed points at a contact have kept points of the other
     // object near them and stay out. Reads only the kept points' labels, so
     // the candidates' order does not matter.
+    std::vector<std::int32_t> voxel_node(voxels.size(), -1);
+    for (std::size_t q = 0; q < graph.size(); ++q) voxel_node[graph.voxel[q]] = static_cast<std::int32_t>(q);
     if (params.rejoin) {
-      constexpr std::int32_t kEmpty = -1, kMixed = -2;
-      std::vector<std::int32_t> voxel_node(voxels.size(), -1);
-      for (std::size_t q = 0; q < graph.size(); ++q) voxel_node[graph.voxel[q]] = static_cast<std::int32_t>(q);
-      std::vector<std::int32_t> node_inst(graph.size(), kEmpty);
-      for (std::size_t i = 0; i < n; ++i) {
-        if (point_instance[i] < 0) continue;
-        const std::int32_t q = voxel_node[voxels.point_to_voxel[i]];
-        if (q < 0) continue;
-        std::int32_t& v = node_inst[static_cast<std::size_t>(q)];
-        v = v == kEmpty || v == point_instance[i] ? point_instance[i] : kMixed;
-      }
+      const std::vector<std::int32_t> node_inst = node_instances(graph, voxels, voxel_node, point_instance);
       std::vector<std::int32_t> rejoined(n, -1);
       for (std::size_t i = 0; i < n; ++i) {
         const std::int32_t c = patches.point_candidate[i];
@@ -252,7 +262,7 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
         bool any = false, agree = inst >= 0;
         auto visit = [&](std::uint32_t u) {
           const std::int32_t v = node_inst[u];
-          if (v == kEmpty) return;
+          if (v == kNoInstance) return;
           any = true;
           agree = agree && v == inst;
         };
@@ -265,6 +275,15 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
           point_instance[i] = rejoined[i];
           ++out.kept_points;
         }
+    }
+    // Pieces of one occluded cylinder (fused merging, the full method).
+    if (params.bridge.enabled && params.merge.method == MergeMethod::Fused && out.merge.instances >= 2) {
+      const std::vector<std::int32_t> node_inst = node_instances(graph, voxels, voxel_node, point_instance);
+      const BridgeResult br = bridge_occlusions(pts, point_instance, out.merge.instances, graph, node_inst, viewpoint,
+                                                seed, params.bridge);
+      for (std::int32_t& c : point_instance)
+        if (c >= 0) c = br.instance_map[static_cast<std::size_t>(c)];
+      out.bridged_pairs = br.bridged_pairs;  // ids < br.instances <= merge.instances: renumbered below
     }
     out.timing_ms.merge = ms_since(t);
   }

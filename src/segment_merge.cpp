@@ -2,14 +2,19 @@
 // non-empty patches a dissimilarity (fused) or a convexity verdict (LCCP),
 // then union-find over the accepted pairs. Pairs are visited in ascending
 // (s, t) order and the means of Eq. 20 are summed in that order, so the
-// result is deterministic.
+// result is deterministic. Then the occlusion bridge (not in S2): pieces of
+// one cylinder on both sides of a nearer occluder are joined.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <string>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include "svkit/error.h"
@@ -46,6 +51,154 @@ struct UnionFind {
     if (a < b) parent[b] = a; else parent[a] = b;  // the root is the lowest id
   }
 };
+
+
+// A cylinder fitted to voxel centroids and normals: the axis is the direction
+// the normals are perpendicular to (smallest eigenvector of sum n n^T), the
+// radius and axis position a circle fit (Kasa) of the centroids projected
+// across the axis.
+struct Cylinder {
+  bool ok = false;
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< on the axis, at the points' mean
+  double radius = 0.0, rms = 0.0, radial = 0.0;
+  double t0 = 0.0, t1 = 0.0;                         ///< extent along the axis, relative to centre
+};
+
+Cylinder fit_cylinder(std::span<const Eigen::Vector3d> c, std::span<const Eigen::Vector3f> n,
+                      const Eigen::Vector3d* axis_hint = nullptr) {
+  Cylinder out;
+  const std::size_t m = c.size();
+  if (m < 6) return out;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d nn = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < m; ++i) {
+    mean += c[i];
+    const Eigen::Vector3d ni = n[i].cast<double>();
+    nn.noalias() += ni * ni.transpose();
+  }
+  mean /= static_cast<double>(m);
+  nn /= static_cast<double>(m);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(nn);
+  // Normals that all point one way (a plane) or in all directions (a sphere)
+  // do not define an axis.
+  if (es.eigenvalues()(1) < 0.03 || es.eigenvalues()(0) > 0.25 * es.eigenvalues()(1)) return out;
+  Eigen::Vector3d axis = es.eigenvectors().col(0);
+  if (axis_hint && axis.dot(*axis_hint) < 0.0) axis = -axis;
+  const Eigen::Vector3d e1 = axis.unitOrthogonal(), e2 = axis.cross(e1);
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < m; ++i) {
+    const Eigen::Vector3d d = c[i] - mean;
+    const Eigen::Vector3d a(d.dot(e1), d.dot(e2), 1.0);
+    ata.noalias() += a * a.transpose();
+    atb -= a * (a.x() * a.x() + a.y() * a.y());
+  }
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
+  if (ldlt.info() != Eigen::Success) return out;
+  const Eigen::Vector3d sol = ldlt.solve(atb);
+  const double cx = -0.5 * sol(0), cy = -0.5 * sol(1);
+  const double r2 = cx * cx + cy * cy - sol(2);
+  if (!sol.allFinite() || !(r2 > 0.0)) return out;
+  out.radius = std::sqrt(r2);
+  double ss = 0.0, radial = 0.0;
+  out.centre = mean + e1 * cx + e2 * cy;
+  out.t0 = std::numeric_limits<double>::infinity();
+  out.t1 = -out.t0;
+  for (std::size_t i = 0; i < m; ++i) {
+    const Eigen::Vector3d d = c[i] - out.centre;
+    const double t = d.dot(axis);
+    const Eigen::Vector3d rad = d - t * axis;
+    const double dist = rad.norm();
+    ss += (dist - out.radius) * (dist - out.radius);
+    if (dist > 0.0) radial += n[i].cast<double>().dot(rad) / dist;
+    out.t0 = std::min(out.t0, t);
+    out.t1 = std::max(out.t1, t);
+  }
+  out.rms = std::sqrt(ss / static_cast<double>(m));
+  out.radial = radial / static_cast<double>(m);
+  out.axis = axis;
+  out.ok = true;
+  return out;
+}
+
+// The depth image of all points seen from the viewpoint: perspective, one
+// pixel per voxel size at the depth of the scene's centre; each pixel keeps
+// its nearest point's depth and instance.
+struct DepthImage {
+  Eigen::Vector3d eye, dir, e1, e2;
+  double focal = 1.0;  // [pixels per unit of lateral offset per unit depth]
+  std::int64_t u0 = 0, v0 = 0, w = 0, h = 0;
+  std::vector<float> depth;
+  std::vector<std::int32_t> owner;
+  bool project(const Eigen::Vector3d& p, std::int64_t& u, std::int64_t& v, double& z) const {
+    const Eigen::Vector3d q = p - eye;
+    z = q.dot(dir);
+    if (!(z > 0.0)) return false;
+    const double fu = std::floor(focal * q.dot(e1) / z), fv = std::floor(focal * q.dot(e2) / z);
+    if (!(std::abs(fu) < 1e9 && std::abs(fv) < 1e9)) return false;  // far outside any image (and no overflow)
+    u = static_cast<std::int64_t>(fu);
+    v = static_cast<std::int64_t>(fv);
+    return true;
+  }
+  [[nodiscard]] std::int64_t at(std::int64_t u, std::int64_t v) const {
+    u -= u0;
+    v -= v0;
+    return u < 0 || v < 0 || u >= w || v >= h ? -1 : v * w + u;
+  }
+};
+
+DepthImage depth_image(std::span<const Eigen::Vector3d> points, std::span<const std::int32_t> point_instance,
+                       const Eigen::Vector3d& eye, const Eigen::Vector3d& target, double pixel) {
+  DepthImage img;
+  img.eye = eye;
+  img.dir = (target - eye).normalized();
+  img.e1 = img.dir.unitOrthogonal();
+  img.e2 = img.dir.cross(img.e1);
+  img.focal = (target - eye).norm() / pixel;
+  // The image covers the labelled points (the samples lie between instances),
+  // at most kCap pixels from the centre each way.
+  constexpr std::int64_t kCap = 1 << 11;
+  auto inside = [&](const Eigen::Vector3d& p, std::int64_t& u, std::int64_t& v, double& z) {
+    return p.allFinite() && img.project(p, u, v, z) && std::abs(u) <= kCap && std::abs(v) <= kCap;
+  };
+  // Two passes (bounds, then depths) instead of storing every projection.
+  std::int64_t umin = kCap + 1, vmin = kCap + 1, umax = -kCap - 1, vmax = -kCap - 1;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    std::int64_t u = 0, v = 0;
+    double z = 0.0;
+    if (point_instance[i] < 0 || !inside(points[i], u, v, z)) continue;
+    umin = std::min(umin, u);
+    umax = std::max(umax, u);
+    vmin = std::min(vmin, v);
+    vmax = std::max(vmax, v);
+  }
+  if (umin > umax) return img;
+  img.u0 = umin;
+  img.v0 = vmin;
+  img.w = umax - umin + 1;
+  img.h = vmax - vmin + 1;
+  img.depth.assign(static_cast<std::size_t>(img.w * img.h), std::numeric_limits<float>::infinity());
+  img.owner.assign(img.depth.size(), -1);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    std::int64_t u = 0, v = 0;
+    double z = 0.0;
+    if (!inside(points[i], u, v, z)) continue;
+    const std::int64_t at = img.at(u, v);
+    if (at < 0) continue;
+    const auto k = static_cast<std::size_t>(at);
+    if (static_cast<float>(z) < img.depth[k]) {
+      img.depth[k] = static_cast<float>(z);
+      img.owner[k] = point_instance[i];
+    }
+  }
+  return img;
+}
+
+bool piece_ok(const Cylinder& c, double voxel, double seed, const BridgeParams& p) {
+  return c.ok && c.rms <= p.max_fit_rms * voxel && c.radial >= p.min_radial && c.radius >= p.min_radius * seed &&
+         c.radius <= p.max_radius * seed;
+}
 
 }  // namespace
 
@@ -162,6 +315,175 @@ MergeResult merge_patches(const Patches& patches, double seed_size, const MergeP
     const std::uint32_t r = uf.find(static_cast<std::uint32_t>(s));
     if (root_id[r] < 0) root_id[r] = static_cast<std::int32_t>(out.instances++);
     out.patch_instance[s] = root_id[r];
+  }
+  return out;
+}
+
+void BridgeParams::validate() const {
+  auto check = [](bool ok, const char* what, double v) {
+    if (!ok) throw InvalidArgument(std::string("segment: bridge ") + what + ", got " + num(v));
+  };
+  check(min_nodes >= 6, "min nodes must be >= 6", min_nodes);
+  check(max_fit_rms > 0.0 && std::isfinite(max_fit_rms), "max fit rms must be finite and > 0", max_fit_rms);
+  check(max_union_rms_ratio >= 1.0 && std::isfinite(max_union_rms_ratio), "union rms ratio must be finite and >= 1",
+        max_union_rms_ratio);
+  check(min_radial > 0.0 && min_radial <= 1.0, "min radial must be in (0, 1]", min_radial);
+  check(max_axis_angle_deg >= 0.0 && max_axis_angle_deg <= 90.0, "axis angle must be in [0, 90] degrees",
+        max_axis_angle_deg);
+  check(max_radius_ratio >= 1.0 && std::isfinite(max_radius_ratio), "radius ratio must be finite and >= 1",
+        max_radius_ratio);
+  check(min_radius > 0.0 && std::isfinite(min_radius), "min radius must be finite and > 0", min_radius);
+  check(max_radius >= min_radius && std::isfinite(max_radius), "max radius must be finite and >= min radius", max_radius);
+  check(max_gap > 0.0 && std::isfinite(max_gap), "max gap must be finite and > 0 [x radius]", max_gap);
+  check(min_occluded >= 0.0 && min_occluded <= 1.0, "min occluded share must be in [0, 1]", min_occluded);
+  check(max_conflict >= 0.0 && max_conflict <= 1.0, "max conflict share must be in [0, 1]", max_conflict);
+}
+
+BridgeResult bridge_occlusions(std::span<const Eigen::Vector3d> points, std::span<const std::int32_t> point_instance,
+                               std::size_t instances, const VoxelGraph& graph,
+                               std::span<const std::int32_t> node_instance, const Eigen::Vector3d& viewpoint,
+                               double seed_size, const BridgeParams& params) {
+  params.validate();
+  if (point_instance.size() != points.size())
+    throw InvalidArgument("segment: " + std::to_string(point_instance.size()) + " instances for " +
+                          std::to_string(points.size()) + " points");
+  if (node_instance.size() != graph.size())
+    throw InvalidArgument("segment: the node instances do not match the voxel graph");
+  if (!(seed_size > 0.0) || !std::isfinite(seed_size))
+    throw InvalidArgument("segment: seed size must be finite and > 0, got " + num(seed_size));
+  BridgeResult out;
+  out.instance_map.resize(instances);
+  std::iota(out.instance_map.begin(), out.instance_map.end(), 0);
+  out.instances = instances;
+  if (!params.enabled || instances < 2) return out;
+  const double voxel = graph.voxel_size;
+  // Nodes per instance (CSR) and the pieces' cylinders.
+  std::vector<std::uint32_t> offsets(instances + 1, 0);
+  Eigen::Vector3d target = Eigen::Vector3d::Zero();
+  std::size_t fg = 0;
+  for (std::size_t q = 0; q < graph.size(); ++q) {
+    const std::int32_t i = node_instance[q];
+    if (i < 0 || static_cast<std::size_t>(i) >= instances) continue;
+    ++offsets[static_cast<std::size_t>(i) + 1];
+    target += graph.centroids[q];
+    ++fg;
+  }
+  if (fg == 0) return out;
+  target /= static_cast<double>(fg);
+  if ((target - viewpoint).norm() <= 0.0) return out;
+  for (std::size_t i = 0; i < instances; ++i) offsets[i + 1] += offsets[i];
+  std::vector<Eigen::Vector3d> cen(offsets[instances]);
+  std::vector<Eigen::Vector3f> nor(offsets[instances]);
+  {
+    std::vector<std::uint32_t> fill(offsets.begin(), offsets.end() - 1);
+    for (std::size_t q = 0; q < graph.size(); ++q) {
+      const std::int32_t i = node_instance[q];
+      if (i < 0 || static_cast<std::size_t>(i) >= instances) continue;
+      const std::uint32_t k = fill[static_cast<std::size_t>(i)]++;
+      cen[k] = graph.centroids[q];
+      nor[k] = graph.normals[q];
+    }
+  }
+  std::vector<Cylinder> cyl(instances);
+  for (std::size_t i = 0; i < instances; ++i) {
+    const std::size_t b = offsets[i], m = offsets[i + 1] - b;
+    if (m < static_cast<std::size_t>(params.min_nodes)) continue;
+    cyl[i] = fit_cylinder(std::span(cen).subspan(b, m), std::span(nor).subspan(b, m));
+    if (!piece_ok(cyl[i], voxel, seed_size, params)) cyl[i].ok = false;
+    out.cylinders += cyl[i].ok ? 1 : 0;
+  }
+  if (out.cylinders < 2) return out;
+  // The depth image is built when a pair first reaches the line-of-sight test.
+  std::optional<DepthImage> image;
+  const double cos_axis = std::cos(params.max_axis_angle_deg * std::numbers::pi / 180.0);
+  UnionFind uf(instances);
+  std::vector<Eigen::Vector3d> uc;
+  std::vector<Eigen::Vector3f> un;
+  for (std::size_t a = 0; a < instances; ++a) {
+    if (!cyl[a].ok) continue;
+    for (std::size_t b = a + 1; b < instances; ++b) {
+      if (!cyl[b].ok) continue;
+      const Cylinder& ca = cyl[a];
+      const Cylinder& cb = cyl[b];
+      if (std::abs(ca.axis.dot(cb.axis)) < cos_axis) continue;
+      const double rr = std::max(ca.radius, cb.radius) / std::min(ca.radius, cb.radius);
+      if (rr > params.max_radius_ratio) continue;
+      // Quick reject: the pieces' axes must nearly meet, and the pieces lie
+      // within the largest gap of each other.
+      const Eigen::Vector3d dc = cb.centre - ca.centre;
+      if ((dc - dc.dot(ca.axis) * ca.axis).norm() > 0.5 * ca.radius) continue;
+      const double span = 0.5 * (ca.t1 - ca.t0 + cb.t1 - cb.t0);
+      if (dc.norm() > span + 1.25 * params.max_gap * std::max(ca.radius, cb.radius)) continue;
+      // One cylinder through both.
+      uc.assign(cen.begin() + offsets[a], cen.begin() + offsets[a + 1]);
+      uc.insert(uc.end(), cen.begin() + offsets[b], cen.begin() + offsets[b + 1]);
+      un.assign(nor.begin() + offsets[a], nor.begin() + offsets[a + 1]);
+      un.insert(un.end(), nor.begin() + offsets[b], nor.begin() + offsets[b + 1]);
+      const Cylinder cu = fit_cylinder(uc, un, &ca.axis);
+      if (!piece_ok(cu, voxel, seed_size, params)) continue;
+      if (cu.rms > params.max_union_rms_ratio * std::max(ca.rms, cb.rms) + 0.1 * voxel) continue;
+      if (std::max(cu.radius, std::max(ca.radius, cb.radius)) / std::min(cu.radius, std::min(ca.radius, cb.radius)) >
+          params.max_radius_ratio)
+        continue;
+      // The pieces' extents along the union's axis: one must follow the other.
+      double a0 = std::numeric_limits<double>::infinity(), a1 = -a0, b0 = a0, b1 = -a0;
+      for (std::size_t k = offsets[a]; k < offsets[a + 1]; ++k) {
+        const double t = (cen[k] - cu.centre).dot(cu.axis);
+        a0 = std::min(a0, t);
+        a1 = std::max(a1, t);
+      }
+      for (std::size_t k = offsets[b]; k < offsets[b + 1]; ++k) {
+        const double t = (cen[k] - cu.centre).dot(cu.axis);
+        b0 = std::min(b0, t);
+        b1 = std::max(b1, t);
+      }
+      const double g0 = a1 < b0 ? a1 : b1, g1 = a1 < b0 ? b0 : a0;  // the hidden section [g0, g1]
+      if (!(g1 - g0 >= voxel) || g1 - g0 > params.max_gap * cu.radius) continue;
+      // The hypothesised surface along the hidden section, on the side facing
+      // the viewpoint (three lines, -45, 0, +45 degrees), must be behind
+      // nearer points; the table or another surface seen at or behind it
+      // means the cylinder is not there.
+      if (!image) image = depth_image(points, point_instance, viewpoint, target, voxel);
+      const DepthImage& img = *image;
+      if (img.depth.empty()) break;
+      const double tol = std::max(2.0 * voxel, 0.25 * cu.radius);
+      std::size_t total = 0, occluded = 0, conflict = 0;
+      for (double t = g0 + 0.5 * voxel; t <= g1 - 0.5 * voxel; t += 0.5 * voxel) {
+        const Eigen::Vector3d on_axis = cu.centre + t * cu.axis;
+        Eigen::Vector3d up = viewpoint - on_axis;
+        up -= up.dot(cu.axis) * cu.axis;
+        if (up.squaredNorm() == 0.0) continue;
+        up.normalize();
+        const Eigen::Vector3d side = cu.axis.cross(up);
+        for (const double phi : {-0.25 * std::numbers::pi, 0.0, 0.25 * std::numbers::pi}) {
+          const Eigen::Vector3d p = on_axis + cu.radius * (std::cos(phi) * up + std::sin(phi) * side);
+          std::int64_t u = 0, v = 0;
+          double z = 0.0;
+          ++total;
+          if (!img.project(p, u, v, z)) continue;
+          const std::int64_t k = img.at(u, v);
+          if (k < 0) continue;
+          const double zp = img.depth[static_cast<std::size_t>(k)];
+          if (!std::isfinite(zp)) continue;  // no return: unknown
+          const std::int32_t o = img.owner[static_cast<std::size_t>(k)];
+          if (zp < z - tol) ++occluded;
+          else if (zp > z + tol) ++conflict;
+          else if (o >= 0 && o != static_cast<std::int32_t>(a) && o != static_cast<std::int32_t>(b)) ++conflict;
+        }
+      }
+      if (total == 0) continue;
+      if (double(occluded) < params.min_occluded * double(total) || double(conflict) > params.max_conflict * double(total))
+        continue;
+      uf.unite(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b));
+      ++out.bridged_pairs;
+    }
+  }
+  std::vector<std::int32_t> root_id(instances, -1);
+  out.instances = 0;
+  for (std::size_t i = 0; i < instances; ++i) {
+    const std::uint32_t r = uf.find(static_cast<std::uint32_t>(i));
+    if (root_id[r] < 0) root_id[r] = static_cast<std::int32_t>(out.instances++);
+    out.instance_map[i] = root_id[r];
   }
   return out;
 }

@@ -137,6 +137,47 @@ TEST(SegmentCli, RejoinOnlyAddsPointsToExistingInstances) {
   EXPECT_EQ(images.size(), to_with.size());  // one-to-one
 }
 
+TEST(SegmentCli, BridgeOnlyJoinsWholeInstancesOfAPile) {
+  // A synthetic pile with occluded tees (tee seed 4: parts seen in pieces on
+  // both sides of a crossing part). The bridge (default; --no-bridge off)
+  // joins whole instances: the same points are labelled, every instance
+  // without it lies in one instance with it, fewer instances, and precision
+  // against the generator's labels does not drop while recognition with
+  // recall rises.
+  const test::TempDir dir;
+  const auto g = run_svkit("synth bin --part tee --seed 4 --parts 13 -o " + q(dir / "pile.ply") + " --labels " +
+                           q(dir / "gt.txt") + " --quiet");
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  auto segment = [&](const std::string& name, const std::string& extra) {
+    const auto r = run_svkit("segment " + q(dir / "pile.ply") + " -o " + q(dir / (name + ".ply")) + " --labels " +
+                             q(dir / (name + ".txt")) + " --report " + q(dir / (name + ".json")) +
+                             " --voxel 2 --seed 8 --quiet " + extra);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return std::make_pair(read_labels(dir / (name + ".txt")),
+                          nlohmann::json::parse(test::read_file(dir / (name + ".json"))));
+  };
+  const auto [with, with_report] = segment("with", "");
+  const auto [without, without_report] = segment("without", "--no-bridge");
+  EXPECT_TRUE(with_report["params"]["bridge"].get<bool>());
+  EXPECT_FALSE(without_report["params"]["bridge"].get<bool>());
+  EXPECT_GT(with_report["bridged_pairs"].get<int>(), 0);
+  EXPECT_EQ(without_report["bridged_pairs"].get<int>(), 0);
+  ASSERT_EQ(with.size(), without.size());
+  std::map<std::int32_t, std::int32_t> to_with;
+  for (std::size_t i = 0; i < with.size(); ++i) {
+    ASSERT_EQ(with[i] > 0, without[i] > 0) << i;
+    if (without[i] <= 0) continue;
+    const auto it = to_with.emplace(without[i], with[i]).first;
+    EXPECT_EQ(it->second, with[i]) << i;
+  }
+  EXPECT_LT(with_report["instances"].get<int>(), without_report["instances"].get<int>());
+  const std::vector<std::int32_t> truth = read_labels(dir / "gt.txt");
+  ASSERT_EQ(truth.size(), with.size());
+  const SegmentationScore sw = score_segmentation(truth, with), so = score_segmentation(truth, without);
+  EXPECT_GE(sw.mean_precision, so.mean_precision - 1e-9);
+  EXPECT_GT(sw.recognition_rate_with_recall, so.recognition_rate_with_recall);
+}
+
 TEST(SegmentCli, ThreadCountDoesNotChangeTheLabels) {
   const test::TempDir dir;
   const fs::path in = test::data_path("tabletop/test34.pcd");

@@ -275,6 +275,11 @@ TEST(Segment, BadParametersThrow) {
   bad([](SegmentParams& p) { p.mls.member_sigma = -1; });
   bad([](SegmentParams& p) { p.mls.member_floor = std::nan(""); });
   bad([](SegmentParams& p) { p.mls.min_fit_points = -1; });
+  bad([](SegmentParams& p) { p.bridge.min_nodes = 5; });
+  bad([](SegmentParams& p) { p.bridge.max_gap = 0; });
+  bad([](SegmentParams& p) { p.bridge.max_radius = 0.1; });  // below min_radius
+  bad([](SegmentParams& p) { p.bridge.min_occluded = 1.5; });
+  bad([](SegmentParams& p) { p.bridge.max_axis_angle_deg = std::nan(""); });
   EXPECT_THROW((void)parse_merge_method("watershed"), InvalidArgument);
   EXPECT_EQ(parse_merge_method(to_string(MergeMethod::Lccp)), MergeMethod::Lccp);
 }
@@ -488,54 +493,146 @@ TEST(Segment, ConvexityTest) {
   EXPECT_FALSE(is_convex(Eigen::Vector3d(0, 0, 0), a, Eigen::Vector3d(0, 0.03, 0), b, 10.0, true));
 }
 
+// A cylinder lying along y with its upper half seen from the camera, split
+// into two coaxial pieces: by a second cylinder lying across it on top (the
+// occluder hides the middle), or by a real gap where the table is seen.
+Scene occluded_cylinder_scene(bool occluder) {
+  constexpr double kR = 0.05, kOcc = 0.04, kLength = 0.5;
+  Scene s;
+  add_table(s);
+  const double zc = kTable + kR;
+  for (double y = -kLength / 2; y <= kLength / 2; y += kStep) {
+    if (std::abs(y) < kOcc + kStep) continue;  // hidden by the occluder, or the gap
+    for (double th = 0.0; th <= std::numbers::pi; th += kStep / kR)
+      s.add({kR * std::cos(th), y, zc + kR * std::sin(th)}, 1);
+  }
+  if (occluder) {
+    const double zo = kTable + 2.0 * kR + kOcc;  // resting on top of the first cylinder
+    for (double x = -0.15; x <= 0.15; x += kStep)
+      for (double th = 0.0; th <= std::numbers::pi; th += kStep / kOcc)
+        s.add({x, kOcc * std::cos(th), zo + kOcc * std::sin(th)}, 2);
+  }
+  return s;
+}
+
+// The label holding most points of the cylinder's piece on one side (y < 0 or
+// y > 0) of the occluder, 0 if none.
+std::int32_t piece_label(const Scene& s, const std::vector<std::int32_t>& labels, bool positive_y) {
+  std::map<std::int32_t, std::size_t> count;
+  for (std::size_t i = 0; i < s.truth.size(); ++i)
+    if (s.truth[i] == 1 && labels[i] > 0 && (s.cloud.positions[i].y() > 0) == positive_y) ++count[labels[i]];
+  auto best = std::max_element(count.begin(), count.end(), [](auto& x, auto& y) { return x.second < y.second; });
+  return best == count.end() ? 0 : best->first;
+}
+
+TEST(Segment, BridgeJoinsTheCylinderPiecesAroundAnOccluder) {
+  const Scene s = occluded_cylinder_scene(true);
+  SegmentParams p = scene_params();
+  const SegmentResult r = segment_instances(s.cloud, p);
+  const auto m = match(s.truth, r.labels);
+  ASSERT_EQ(m.count(1), 1u);
+  ASSERT_EQ(m.count(2), 1u);
+  const std::int32_t left = piece_label(s, r.labels, false), right = piece_label(s, r.labels, true);
+  EXPECT_GT(left, 0);
+  EXPECT_EQ(left, right);              // both pieces in one instance
+  EXPECT_GT(m.at(1).recall, 0.6);      // (the grazing sides are dropped: recall below 1)
+  EXPECT_GT(m.at(1).precision, 0.99);  // and not with the occluder
+  EXPECT_GT(m.at(2).precision, 0.99);
+  EXPECT_NE(m.at(1).label, m.at(2).label);
+  EXPECT_GE(r.bridged_pairs, 1u);
+  // Without the bridge the pieces are separate instances (the test can fail).
+  p.bridge.enabled = false;
+  const SegmentResult r0 = segment_instances(s.cloud, p);
+  EXPECT_NE(piece_label(s, r0.labels, false), piece_label(s, r0.labels, true));
+  EXPECT_LT(match(s.truth, r0.labels).at(1).recall, 0.5);
+  EXPECT_EQ(r0.bridged_pairs, 0u);
+}
+
+TEST(Segment, BridgeKeepsCoaxialPiecesApartAcrossAVisibleGap) {
+  // The same two pieces, but the table is seen between them: two objects.
+  const Scene s = occluded_cylinder_scene(false);
+  SegmentParams p = scene_params();
+  const SegmentResult r = segment_instances(s.cloud, p);
+  EXPECT_EQ(r.bridged_pairs, 0u);
+  // It is the line of sight that keeps them apart: the shape tests alone
+  // would join them.
+  p.bridge.min_occluded = 0.0;
+  p.bridge.max_conflict = 1.0;
+  const SegmentResult joined = segment_instances(s.cloud, p);
+  EXPECT_GE(joined.bridged_pairs, 1u);
+  EXPECT_EQ(piece_label(s, joined.labels, false), piece_label(s, joined.labels, true));
+  std::set<std::int32_t> left, right;
+  for (std::size_t i = 0; i < s.truth.size(); ++i)
+    if (s.truth[i] == 1 && r.labels[i] > 0) (s.cloud.positions[i].y() < 0 ? left : right).insert(r.labels[i]);
+  ASSERT_FALSE(left.empty());
+  ASSERT_FALSE(right.empty());
+  for (const std::int32_t l : left) EXPECT_EQ(right.count(l), 0u) << "label " << l << " spans the gap";
+}
+
 // Issue 4 acceptance on synthetic piles (svkit synth bin, mm, --voxel 2
-// --seed 8 as in S2 Table 2): precision >= 0.98 on every pile, and S2's
-// recognition rate (precision > 0.95) >= 0.95 over the instances of all piles
-// together. (Per pile, tee seed 2 reaches 0.93: one of its 14 parts gets a
-// patch of a touching part; see doc/segment.md.)
-TEST(Segment, SyntheticPilesMeetTheIssueAccuracy) {
+// --seed 8 as in S2 Table 2), tee and elbow, seeds 1-6 (the piles the
+// parameters were chosen on): S2's recognition rate (precision > 0.95) and
+// the stricter one (and recall > 0.5) >= 0.95 over the instances of all piles
+// together (measured 0.986 and 0.964), precision >= 0.98 as the mean over the
+// piles (0.990) and on each pile of seeds 1-2. (Per pile, elbow seed 5 has
+// precision 0.888: one of its 9 parts is 28 points scattered over 20 x 40 mm,
+// no two within 6 mm, which no stage keeps; see doc/segment.md.)
+TEST(Segment, SyntheticPilesMeetTheIssueAccuracyWithRecall) {
   constexpr double kMinPrecision = 0.98;
   constexpr double kMinRecognition = 0.95;
   SegmentParams p;
   p.voxel_size = 2.0;
   p.seed_size = 8.0;
-  std::size_t instances = 0, recognised = 0;
+  std::size_t instances = 0, recognised = 0, strict = 0, piles = 0;
+  double precision = 0.0;
   for (const BinPart part : {BinPart::Tee, BinPart::Elbow})
-    for (const std::uint64_t seed : {1u, 2u}) {
+    for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u, 6u}) {
       SynthBinParams bp;
       bp.part = part;
       bp.seed = seed;
-      bp.parts = seed == 1 ? 11 : 14;
+      bp.parts = 8 + static_cast<int>((3 * seed) % 7);
       const SynthBinScene scene = synth_bin(bp);
       const SegmentResult r = segment_instances(scene.cloud, p);
       const SegmentationScore sc = score_segmentation(scene.cloud.labels, r.labels);
-      EXPECT_EQ(sc.gt_instances, static_cast<std::size_t>(bp.parts));
-      EXPECT_GE(sc.mean_precision, kMinPrecision) << to_string(part) << " seed " << seed;
+      ASSERT_EQ(sc.gt_instances, static_cast<std::size_t>(bp.parts));
+      if (seed <= 2) {
+        EXPECT_GE(sc.mean_precision, kMinPrecision) << to_string(part) << " seed " << seed;
+      }
+      const double n = static_cast<double>(sc.gt_instances);
       instances += sc.gt_instances;
-      recognised += static_cast<std::size_t>(std::lround(sc.recognition_rate * double(sc.gt_instances)));
+      recognised += static_cast<std::size_t>(std::lround(sc.recognition_rate * n));
+      strict += static_cast<std::size_t>(std::lround(sc.recognition_rate_with_recall * n));
+      precision += sc.mean_precision;
+      ++piles;
     }
+  EXPECT_GE(precision / static_cast<double>(piles), kMinPrecision);
   EXPECT_GE(double(recognised) / double(instances), kMinRecognition);
+  EXPECT_GE(double(strict) / double(instances), kMinRecognition);
 }
 
 // The stricter recognition rate (precision > 0.95 AND recall > 0.5: S2's
 // rate alone rewards over-segmentation) on piles NOT used for choosing the
 // parameters (those were tee and elbow seeds 1-6). The issue's target of 0.95
-// is NOT yet met with the recall condition: measured 0.884 pooled over these
-// 8 piles (0.935 on seeds 1-6), so this checks 0.85, the level reached, and
-// that giving the refinement's near-surface points back to their instance
-// (SegmentParams::rejoin) raises it over S2's plain dropping without costing
-// precision. Some occluded parts are visible only in pieces of which none
-// holds half their points; doc/segment.md has the per-pile figures.
+// is NOT yet met here with the recall condition: measured 0.930 pooled over
+// these 8 piles (0.964 on seeds 1-6), so this checks 0.92, the level reached.
+// Each addition to S2 must raise it without costing precision: giving the
+// refinement's near-surface points back (SegmentParams::rejoin; 0.802 without
+// it) and joining the pieces of occluded cylinders (SegmentParams::bridge;
+// 0.884 without it). Some occluded parts are visible only in pieces of which
+// none holds half their points and that are no cylinder (elbows, tee
+// junctions); doc/segment.md has the per-pile figures.
 TEST(Segment, SyntheticPilesStrictRecognitionHeldOutBelowTarget) {
   constexpr double kMinPrecision = 0.98;        // issue 4, per pile
   constexpr double kMinRecognition = 0.95;      // issue 4, S2's rate, pooled
-  constexpr double kMinStrictReached = 0.85;    // issue 4 asks 0.95: not yet met
+  constexpr double kMinStrictReached = 0.92;    // issue 4 asks 0.95: not yet met
   SegmentParams p;
   p.voxel_size = 2.0;
   p.seed_size = 8.0;
   SegmentParams dropped = p;
   dropped.rejoin = false;
-  std::size_t instances = 0, recognised = 0, strict = 0, strict_dropped = 0;
+  SegmentParams unbridged = p;
+  unbridged.bridge.enabled = false;
+  std::size_t instances = 0, recognised = 0, strict = 0, strict_dropped = 0, strict_unbridged = 0;
   for (const BinPart part : {BinPart::Tee, BinPart::Elbow})
     for (const std::uint64_t seed : {7u, 8u, 9u, 10u}) {
       SynthBinParams bp;
@@ -546,19 +643,24 @@ TEST(Segment, SyntheticPilesStrictRecognitionHeldOutBelowTarget) {
       const SegmentationScore sc = score_segmentation(scene.cloud.labels, segment_instances(scene.cloud, p).labels);
       const SegmentationScore sd =
           score_segmentation(scene.cloud.labels, segment_instances(scene.cloud, dropped).labels);
+      const SegmentationScore su =
+          score_segmentation(scene.cloud.labels, segment_instances(scene.cloud, unbridged).labels);
       ASSERT_EQ(sc.gt_instances, static_cast<std::size_t>(bp.parts));
       EXPECT_GE(sc.mean_precision, kMinPrecision) << to_string(part) << " seed " << seed;
       EXPECT_GE(sc.mean_precision, sd.mean_precision - 0.005) << to_string(part) << " seed " << seed;
+      EXPECT_GE(sc.mean_precision, su.mean_precision - 0.005) << to_string(part) << " seed " << seed;
       const double n = static_cast<double>(sc.gt_instances);
       instances += sc.gt_instances;
       recognised += static_cast<std::size_t>(std::lround(sc.recognition_rate * n));
       strict += static_cast<std::size_t>(std::lround(sc.recognition_rate_with_recall * n));
       strict_dropped += static_cast<std::size_t>(std::lround(sd.recognition_rate_with_recall * n));
+      strict_unbridged += static_cast<std::size_t>(std::lround(su.recognition_rate_with_recall * n));
     }
   const double total = static_cast<double>(instances);
   EXPECT_GE(static_cast<double>(recognised) / total, kMinRecognition);
   EXPECT_GE(static_cast<double>(strict) / total, kMinStrictReached);
   EXPECT_GT(strict, strict_dropped);
+  EXPECT_GT(strict, strict_unbridged);
 }
 
 }  // namespace

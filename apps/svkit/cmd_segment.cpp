@@ -33,6 +33,7 @@ struct SegmentOptions {
   std::string refine = "mls";
   std::string merge = "fused";
   bool no_rejoin = false;
+  bool no_bridge = false;
   SegmentParams params;
 };
 
@@ -72,6 +73,7 @@ Json params_report(const SegmentOptions& o, const SegmentResult& r) {
               {"refine", o.refine},
               {"merge", o.merge},
               {"rejoin", p.rejoin},
+              {"bridge", p.bridge.enabled},
               {"merge_threshold", p.merge.threshold},
               {"concavity_tolerance_deg", p.merge.concavity_tolerance_deg}};
 }
@@ -85,6 +87,7 @@ void run_segment(SegmentOptions& o) {
     throw InvalidArgument("segment: --refine must be mls or none, got " + o.refine);
   o.params.merge.method = parse_merge_method(o.merge);
   o.params.rejoin = !o.no_rejoin;
+  o.params.bridge.enabled = !o.no_bridge;
   o.params.validate();
   const ThreadLimit threads(o.common.threads);
   const auto start = std::chrono::steady_clock::now();
@@ -130,6 +133,7 @@ void run_segment(SegmentOptions& o) {
     j["adjacent_pairs"] = r.merge.pairs;
     j["convex_pairs"] = r.merge.convex_pairs;
     j["merged_pairs"] = r.merge.merged_pairs;
+    j["bridged_pairs"] = r.bridged_pairs;
     j["lambda"] = r.merge.lambda;
     j["instances"] = r.instances;
     j["labelled_points"] = r.labelled_points;
@@ -180,6 +184,9 @@ void add_segment_command(CLI::App& app) {
   cmd->add_flag("--no-rejoin", o->no_rejoin,
                "Keep every point the refinement dropped as background (S2); by default dropped points near their "
                "patch's surface rejoin its instance when the kept points around them agree");
+  cmd->add_flag("--no-bridge", o->no_bridge,
+               "Do not join instances that are pieces of one cylinder hidden in between behind a nearer object "
+               "(not in S2; on by default with --merge fused)");
   cmd->add_option("--report", o->report, "JSON report: counts and milliseconds per stage");
   add_input_format_option(*cmd, o->common);
   add_threads_option(*cmd, o->common);

@@ -8,7 +8,8 @@
 ///   voxel_grid -> RANSAC plane removal -> statistical outliers (S2 Eq. 3)
 ///   -> PCA normals -> seed_vccs (Eq. 4-6) -> grow_vccs (Eq. 7-9)
 ///   -> refine_mls (Eq. 10-12) -> merge_patches (Eq. 13-20) -> rejoin of the
-///   refinement's near-surface points (not in S2; SegmentParams::rejoin) -> labels.
+///   refinement's near-surface points (not in S2; SegmentParams::rejoin)
+///   -> bridge_occlusions (not in S2; SegmentParams::bridge) -> labels.
 ///
 /// Conventions
 /// - Lengths in the input's units. Every threshold except the voxel and seed
@@ -231,6 +232,60 @@ struct MergeResult {
 [[nodiscard]] MergeResult merge_patches(const Patches& patches, double seed_size, const MergeParams& params = {});
 
 // --------------------------------------------------------------------------
+// Bridging occlusions (not in S2).
+
+/// An object partly hidden behind another one is seen in separate pieces,
+/// which no merge of adjacent patches can join. bridge_occlusions joins two
+/// instances when (1) each is a cylinder piece (axis from the normals: the
+/// direction they are all perpendicular to; circle fit across it, normals
+/// radial), (2) the pieces are coaxial with equal radii and one cylinder fits
+/// their union about as well as each piece alone, (3) they follow each other
+/// along the axis with a hidden section between them (a gap, not an overlap),
+/// and (4) along that section the hypothesised cylinder surface is hidden
+/// from the viewpoint: the depth image has nearer points there (the
+/// occluder), not the table or some other surface seen through or at the
+/// cylinder's depth. No knowledge of the parts: only the line of sight.
+struct BridgeParams {
+  bool enabled = true;
+  int min_nodes = 20;                ///< voxels of a piece (fewer: no reliable cylinder), >= 6
+  double max_fit_rms = 0.35;         ///< circle-fit rms of a piece and of the union [x R_voxel], > 0
+  double max_union_rms_ratio = 1.5;  ///< union rms <= this x the larger piece's rms + 0.1 R_voxel, >= 1
+  double min_radial = 0.8;           ///< mean cosine between the normals and the radial direction, (0, 1]
+  double max_axis_angle_deg = 12.0;  ///< between the pieces' axes, [0, 90]
+  double max_radius_ratio = 1.25;    ///< larger / smaller radius of the pieces and the union, >= 1
+  double min_radius = 0.5;           ///< cylinder radius [x R_seed], > 0
+  double max_radius = 8.0;           ///< [x R_seed], >= min_radius (the hidden section scales with it)
+  double max_gap = 3.0;              ///< hidden length along the axis [x the cylinder's radius], > 0
+  double min_occluded = 0.6;         ///< share of the hidden section's samples behind nearer points, [0, 1]
+  double max_conflict = 0.1;         ///< share seen through, or on another instance at the cylinder's depth, [0, 1]
+  void validate() const;             ///< throws svkit::InvalidArgument
+};
+
+struct BridgeResult {
+  std::vector<std::int32_t> instance_map;  ///< old instance -> new instance (0..instances-1, by lowest old id)
+  std::size_t instances = 0;
+  std::size_t cylinders = 0;               ///< instances that passed the cylinder test
+  std::size_t bridged_pairs = 0;           ///< pairs joined
+};
+
+/// Joins the instances that are pieces of one occluded cylinder (see
+/// BridgeParams). `points` are all points of the cloud (the depth image is
+/// built from them, plane and background included), `point_instance` their
+/// instance or < 0, `node_instance` the instance of each node of `graph`
+/// (< 0: none or mixed); the pieces' cylinders are fitted to those nodes'
+/// centroids and normals. `viewpoint` is the camera. Pairs are tested in
+/// ascending order and joined by union-find: deterministic, sequential.
+/// O(N + P + I^2 V) for N points, I instances over V voxels and P pixels of
+/// the depth image (8 bytes each; it spans the labelled points' extent at one
+/// pixel per voxel size at the scene's depth, at most 4097 x 4097, and is
+/// built only when some pair reaches the line-of-sight test).
+[[nodiscard]] BridgeResult bridge_occlusions(std::span<const Eigen::Vector3d> points,
+                                             std::span<const std::int32_t> point_instance, std::size_t instances,
+                                             const VoxelGraph& graph, std::span<const std::int32_t> node_instance,
+                                             const Eigen::Vector3d& viewpoint, double seed_size,
+                                             const BridgeParams& params = {});
+
+// --------------------------------------------------------------------------
 // The pipeline.
 
 struct SegmentParams {
@@ -262,6 +317,9 @@ struct SegmentParams {
   VccsParams vccs;                    ///< seed_size is overwritten by seed_size above
   MlsParams mls;
   MergeParams merge;
+  /// After the rejoin, instances that are pieces of one occluded cylinder are
+  /// joined (bridge_occlusions; fused merging only). enabled = false: S2.
+  BridgeParams bridge;
   void validate() const;              ///< throws svkit::InvalidArgument
 };
 
@@ -287,6 +345,7 @@ struct SegmentResult {
   double voxel_size = 0.0;           ///< as used (derived or given)
   double seed_size = 0.0;
   MergeResult merge;
+  std::size_t bridged_pairs = 0;     ///< instance pairs joined across an occlusion (bridge_occlusions)
   SegmentTiming timing_ms;
   [[nodiscard]] double kept_fraction() const {
     return supervoxel_points ? static_cast<double>(kept_points) / static_cast<double>(supervoxel_points) : 0.0;
