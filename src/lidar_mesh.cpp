@@ -3,7 +3,8 @@
 // One NeighborIndex over the voxel centroids serves the whole pipeline: its
 // k-nearest lists are computed once (in parallel) and feed both the normals
 // (PCA over the first normal_k - 1 neighbours plus the voxel) and the growth
-// (incremental K up to k_max), so the frame is searched once. Everything else
+// (incremental K up to k_max), so the frame is searched once; each normal is
+// computed right after its list is filled. Everything else
 // is sequential over small arrays or writes per-index slots: identical
 // results for any thread count.
 #include "svkit/lidar_mesh.h"
@@ -16,8 +17,6 @@
 #include <string>
 
 #include <Eigen/Eigenvalues>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
@@ -53,52 +52,41 @@ struct VoxelNormals {
   std::vector<std::uint8_t> planar;  // 1 = the neighbourhood spans a surface (not a line)
 };
 
-// PCA normal of each point over itself and the first k - 1 entries of its
-// neighbour list, oriented towards `viewpoint`; degenerate neighbourhoods get
-// the direction towards the viewpoint (as estimate_normals does).
-VoxelNormals pca_normals(std::span<const Eigen::Vector3d> pts, const NeighborLists& lists, std::size_t k,
-                         const Eigen::Vector3d& viewpoint) {
-  const std::size_t n = pts.size();
-  VoxelNormals result;
-  result.normals.resize(n);
-  result.planar.assign(n, 0);
-  std::vector<Eigen::Vector3f>& out = result.normals;
-  const std::size_t others = std::min(k - 1, lists.k);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 512), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      const Eigen::Vector3d& p = pts[i];
-      const Eigen::Vector3d to_view = viewpoint - p;
-      Eigen::Vector3d nrm = to_view.squaredNorm() > 0.0 ? Eigen::Vector3d(to_view.normalized()) : Eigen::Vector3d::UnitZ();
-      const auto row = lists.row(i);
-      // Local coordinates relative to the point (precision far from the origin).
-      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-      std::size_t count = 1;
-      for (std::size_t j = 0; j < others; ++j) {
-        if (row[j] == i) break;  // padding: no more neighbours
-        mean += pts[row[j]] - p;
-        ++count;
-      }
-      if (count >= 3) {
-        mean /= double(count);
-        Eigen::Matrix3d cov = mean * mean.transpose();  // the point itself, at local 0
-        for (std::size_t j = 0; j + 1 < count; ++j) {
-          const Eigen::Vector3d q = pts[row[j]] - p - mean;
-          cov.noalias() += q * q.transpose();
-        }
-        cov /= double(count);
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-        es.computeDirect(cov);
-        const Eigen::Vector3d ev = es.eigenvalues();
-        if (ev(2) > 0.0 && ev(1) > kDegenerate * ev(2)) {
-          const Eigen::Vector3d e = es.eigenvectors().col(0).normalized();
-          if (e.allFinite()) nrm = e.dot(to_view) < 0.0 ? Eigen::Vector3d(-e) : e;
-          result.planar[i] = ev(1) >= kLinear * ev(2);
-        }
-      }
-      out[i] = nrm.cast<float>();
+// PCA normal of point i over itself and the first `others` entries of its
+// neighbour row, oriented towards `viewpoint`; degenerate neighbourhoods get
+// the direction towards the viewpoint (as estimate_normals does). Writes
+// slot i of `out` only.
+void pca_normal(std::size_t i, std::span<const Eigen::Vector3d> pts, std::span<const std::uint32_t> row,
+                std::size_t others, const Eigen::Vector3d& viewpoint, VoxelNormals& out) {
+  const Eigen::Vector3d& p = pts[i];
+  const Eigen::Vector3d to_view = viewpoint - p;
+  Eigen::Vector3d nrm = to_view.squaredNorm() > 0.0 ? Eigen::Vector3d(to_view.normalized()) : Eigen::Vector3d::UnitZ();
+  // Local coordinates relative to the point (precision far from the origin).
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  std::size_t count = 1;
+  for (std::size_t j = 0; j < others; ++j) {
+    if (row[j] == i) break;  // padding: no more neighbours
+    mean += pts[row[j]] - p;
+    ++count;
+  }
+  if (count >= 3) {
+    mean /= double(count);
+    Eigen::Matrix3d cov = mean * mean.transpose();  // the point itself, at local 0
+    for (std::size_t j = 0; j + 1 < count; ++j) {
+      const Eigen::Vector3d q = pts[row[j]] - p - mean;
+      cov.noalias() += q * q.transpose();
     }
-  });
-  return result;
+    cov /= double(count);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    es.computeDirect(cov);
+    const Eigen::Vector3d ev = es.eigenvalues();
+    if (ev(2) > 0.0 && ev(1) > kDegenerate * ev(2)) {
+      const Eigen::Vector3d e = es.eigenvectors().col(0).normalized();
+      if (e.allFinite()) nrm = e.dot(to_view) < 0.0 ? Eigen::Vector3d(-e) : e;
+      out.planar[i] = ev(1) >= kLinear * ev(2);
+    }
+  }
+  out.normals[i] = nrm.cast<float>();
 }
 
 }  // namespace
@@ -215,8 +203,15 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   const NeighborIndex index(voxels.centroids);
   const std::size_t list_k = std::max<std::size_t>(static_cast<std::size_t>(params.k_max),
                                                    static_cast<std::size_t>(params.normal_k - 1));
-  const NeighborLists lists = neighbor_lists(index, list_k);
-  const VoxelNormals vn = pca_normals(voxels.centroids, lists, static_cast<std::size_t>(params.normal_k), params.sensor);
+  // Each voxel's normal is computed as soon as its row is filled, while its
+  // neighbours are still in the cache from the kNN search.
+  VoxelNormals vn;
+  vn.normals.resize(voxels.size());
+  vn.planar.assign(voxels.size(), 0);
+  const std::size_t others = std::min(static_cast<std::size_t>(params.normal_k) - 1, list_k);
+  const NeighborLists lists = neighbor_lists(index, list_k, [&](std::size_t i, std::span<const std::uint32_t> row) {
+    pca_normal(i, voxels.centroids, row, others, params.sensor, vn);
+  });
   const std::vector<Eigen::Vector3f>& normals = vn.normals;
   Clock::time_point t2 = Clock::now();
   tm.normals = ms_between(t1, t2);

@@ -56,7 +56,9 @@ std::uint64_t pack_key(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
 
 // ---------------------------------------------------------------------------
 
-NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k) {
+NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k) { return neighbor_lists(index, k, {}); }
+
+NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k, const NeighborRowVisitor& visit_row) {
   NeighborLists out;
   const std::size_t n = index.size();
   out.k = k;
@@ -70,6 +72,7 @@ NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k) {
     for (const std::uint32_t j : idx)
       if (j != i && m < k) row[m++] = j;
     for (; m < k; ++m) row[m] = static_cast<std::uint32_t>(i);
+    if (visit_row) visit_row(i, std::span<const std::uint32_t>(row, k));
   });
   return out;
 }
@@ -326,9 +329,17 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
   std::vector<Bid> bids;
   std::vector<double> best_d(n, std::numeric_limits<double>::infinity());
   std::vector<std::uint32_t> best_s(n, 0);
-  std::vector<std::uint32_t> fresh_begin(ns + 1);
-  std::vector<std::uint32_t> fresh;  // new members, grouped by supervoxel
+  std::vector<std::uint32_t> fresh;     // new members, grouped by supervoxel
+  std::vector<std::uint32_t> fresh_sv;  // the supervoxels of the groups, ascending
+  std::vector<std::uint32_t> fresh_begin;
   std::vector<std::uint32_t> still_open;
+
+  // Supervoxels with open members, ascending. One without any can never
+  // grow again (it bids only from open members), so each expansion visits
+  // only these: the work per expansion follows the frontier, not the number
+  // of supervoxels.
+  std::vector<std::uint32_t> active(ns);
+  for (std::size_t s = 0; s < ns; ++s) active[s] = static_cast<std::uint32_t>(s);
 
   int idle = 0;
   int t = 1;
@@ -336,7 +347,7 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
     const int K = std::min(params.k_max, params.k_initial + (t - 1) * params.k_step);
     const bool last_k = K == params.k_max;
     bids.clear();
-    for (std::size_t s = 0; s < ns; ++s) {
+    for (const std::uint32_t s : active) {
       still_open.clear();
       const Eigen::Vector3d& c = centre[s];
       const Eigen::Vector3d& ns_ = snormal[s];
@@ -369,22 +380,26 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
       }
     }
     fresh.clear();
-    std::fill(fresh_begin.begin(), fresh_begin.end(), 0u);
-    // Bids come in supervoxel order, so winners come grouped by supervoxel.
-    std::size_t added = 0;
+    fresh_sv.clear();
+    fresh_begin.clear();
+    // Bids come in supervoxel order, so winners come grouped by supervoxel:
+    // fresh[fresh_begin[g] .. fresh_begin[g + 1]) joined fresh_sv[g].
     for (const Bid& b : bids) {
       if (label[b.voxel] != Supervoxels::kUnassigned || best_s[b.voxel] != b.sv) continue;
       label[b.voxel] = static_cast<std::int32_t>(b.sv);
+      if (fresh_sv.empty() || fresh_sv.back() != b.sv) {
+        fresh_sv.push_back(b.sv);
+        fresh_begin.push_back(static_cast<std::uint32_t>(fresh.size()));
+      }
       fresh.push_back(b.voxel);
-      ++fresh_begin[b.sv + 1];
-      ++added;
     }
+    const std::size_t added = fresh.size();
+    fresh_begin.push_back(static_cast<std::uint32_t>(added));
     for (const Bid& b : bids) best_d[b.voxel] = std::numeric_limits<double>::infinity();
-    for (std::size_t s = 0; s < ns; ++s) fresh_begin[s + 1] += fresh_begin[s];
     // Update centres, normals, widths; new members open.
-    for (std::size_t s = 0; s < ns; ++s) {
-      const std::uint32_t b = fresh_begin[s], e = fresh_begin[s + 1];
-      if (b == e) continue;
+    for (std::size_t g = 0; g < fresh_sv.size(); ++g) {
+      const std::uint32_t s = fresh_sv[g];
+      const std::uint32_t b = fresh_begin[g], e = fresh_begin[g + 1];
       const Eigen::Vector3d& base = local[seeds.voxels[s]];
       for (std::uint32_t i = b; i < e; ++i) {
         const std::uint32_t v = fresh[i];
@@ -399,6 +414,8 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
       const double len = nsum[s].norm();
       if (len > 0.0) snormal[s] = nsum[s] / len;
     }
+    active.erase(std::remove_if(active.begin(), active.end(), [&](std::uint32_t s) { return open[s].empty(); }),
+                 active.end());
     assigned += added;
     idle = added == 0 ? idle + 1 : 0;
     if (progress && !progress(double(assigned) / double(n))) throw Cancelled();

@@ -10,6 +10,7 @@
 /// any thread count, and ids follow the seeds' cube order.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <span>
 #include <vector>
@@ -40,6 +41,14 @@ struct NeighborLists {
 
 /// One kNN query per point of `index` (parallel, deterministic). O(N k log N).
 [[nodiscard]] NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k);
+
+/// Called with each row as soon as it is filled (concurrently for different
+/// points; it must write only state of its own point i).
+using NeighborRowVisitor = std::function<void(std::size_t i, std::span<const std::uint32_t> row)>;
+/// The same lists, and visit_row(i, row) for every point: work on a point's
+/// neighbours done here finds them still in the cache (the pipeline's normals).
+[[nodiscard]] NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k,
+                                           const NeighborRowVisitor& visit_row);
 
 // --------------------------------------------------------------------------
 // Step 2: variable-scale seeding.
