@@ -108,6 +108,7 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
   tp.keypoint_spacing = 0.0;
   tp.outward_normals = true;  // used only when the template has no normals
   tp.build_feature_index = true;
+  tp.nearest_distance = corr;
   const PreparedCloud tmpl = prepare_cloud(part, tp);
   const NeighborIndex full_template(part.positions);
   res.prepare_template_ms = ms_since(t0);
@@ -145,12 +146,13 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
         sp_prep.outward_normals = false;
         sp_prep.viewpoint = params.viewpoint;
         sp_prep.build_feature_index = false;
+        sp_prep.nearest_distance = 0.0;
         const PreparedCloud src = prepare_cloud(seg, sp_prep);
         const SacIaResult coarse = sac_ia(src, tmpl, sp);
         if (!coarse.success) {
           out.message = "segment " + std::to_string(out.label) + ": " + coarse.message;
         } else {
-          const IcpResult fine = refine_candidates(src, src.points, tmpl.index, tmpl.normals, coarse, ip);
+          const IcpResult fine = refine_candidates(src, src.points, tmpl.nearest, tmpl.normals, coarse, ip);
           const Fitness f = evaluate_fitness(seg.positions, full_template, fine.pose, corr);
           out.success = fine.inliers >= 3;
           out.pose = rigid_inverse(fine.pose);

@@ -74,6 +74,7 @@ void PrepareParams::validate() const {
   if (normal_k < 3) throw InvalidArgument("registration: normal_k must be >= 3, got " + std::to_string(normal_k));
   check_length(feature_radius, "feature_radius", false);
   check_length(keypoint_spacing, "keypoint_spacing", true);
+  check_length(nearest_distance, "nearest_distance", true);
   if (!viewpoint.allFinite()) throw InvalidArgument("registration: the viewpoint is not finite");
 }
 
@@ -110,6 +111,7 @@ PreparedCloud prepare_cloud(const PointCloud& cloud, const PrepareParams& params
   pc.keypoints = pick_keypoints(pc.points, params.keypoint_spacing > params.voxel_size ? params.keypoint_spacing : 0.0);
   pc.features = fpfh(pc.index, pc.normals, pc.keypoints, FpfhParams{params.feature_radius});
   if (params.build_feature_index) pc.feature_index = FeatureIndex(pc.features);
+  if (params.nearest_distance > 0.0) pc.nearest = NearestWithin(pc.points, params.nearest_distance);
   return pc;
 }
 
@@ -133,24 +135,49 @@ void RegistrationParams::validate() const {
   i.validate();
 }
 
+namespace {
+
+constexpr std::size_t kSpacingSamples = 2000;  // median_spacing's samples for the voxel floor
+
+// True when median_spacing(points, kSpacingSamples) <= r for sure: more than
+// half of its samples (the same stride) share a cube of diagonal < r with
+// another point. One voxel grid instead of a kd-tree over all points.
+bool median_spacing_at_most(std::span<const Eigen::Vector3d> points, double r) {
+  const std::size_t n = points.size();
+  if (n < 2) return true;  // median_spacing is 0
+  const Voxels v = voxel_grid(points, VoxelGridParams{r / std::sqrt(3.0) * (1.0 - 1e-9)});
+  const std::size_t stride = (n + kSpacingSamples - 1) / kSpacingSamples;
+  const std::size_t m = (n + stride - 1) / stride;
+  std::size_t close = 0;
+  for (std::size_t s = 0; s < m; ++s) close += v.counts[v.point_to_voxel[s * stride]] >= 2 ? 1 : 0;
+  return close >= m / 2 + 1;  // then the middle sample(s) of the sorted spacings are <= r
+}
+
+}  // namespace
+
 double auto_voxel_size(std::span<const Eigen::Vector3d> points, std::size_t max_voxels) {
   const double diag = diagonal(points);
   if (!(diag > 0.0)) return 1.0;  // one distinct point: any size gives one voxel
-  // Never below twice the median point spacing: a voxel finer than the
-  // sampling leaves the radii (multiples of it) without neighbours.
-  const double floor_size = 2.0 * median_spacing(NeighborIndex(points), 2000);
   // Sizes diag/2000 * sqrt(2)^j, j = 0..22 (up to ~diag); voxel counts fall
   // as j grows: binary search for the smallest j within max_voxels.
   const auto size_at = [&](int j) { return diag / 2000.0 * std::pow(std::sqrt(2.0), j); };
   const auto fits = [&](int j) { return voxel_grid(points, VoxelGridParams{size_at(j)}).size() <= max_voxels; };
   int lo = 0, hi = 22;
-  if (fits(lo)) return std::max(size_at(lo), floor_size);
-  while (hi - lo > 1) {
-    const int mid = (lo + hi) / 2;
-    if (fits(mid)) hi = mid;
-    else lo = mid;
+  int pick = 0;
+  if (!fits(lo)) {
+    while (hi - lo > 1) {
+      const int mid = (lo + hi) / 2;
+      if (fits(mid)) hi = mid;
+      else lo = mid;
+    }
+    pick = hi;
   }
-  return std::max(size_at(hi), floor_size);
+  // Never below twice the median point spacing: a voxel finer than the
+  // sampling leaves the radii (multiples of it) without neighbours. The
+  // kd-tree for the exact median only when the cheap test cannot decide.
+  const double size = size_at(pick);
+  if (median_spacing_at_most(points, 0.5 * size)) return size;
+  return std::max(size, 2.0 * median_spacing(NeighborIndex(points), kSpacingSamples));
 }
 
 std::string size_mismatch_warning(std::span<const Eigen::Vector3d> a, std::span<const Eigen::Vector3d> b,
@@ -164,7 +191,7 @@ std::string size_mismatch_warning(std::span<const Eigen::Vector3d> a, std::span<
 }
 
 IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::Vector3d> icp_source,
-                            const NeighborIndex& target, std::span<const Eigen::Vector3f> target_normals,
+                            const NearestWithin& target, std::span<const Eigen::Vector3f> target_normals,
                             const SacIaResult& coarse, const IcpParams& params) {
   std::vector<Eigen::Matrix4d> starts = coarse.candidates;
   if (starts.empty()) starts.push_back(coarse.pose);
@@ -225,6 +252,7 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
     tp.keypoint_spacing = 0.0;  // every target point is a candidate
     tp.viewpoint = params.target_viewpoint;
     tp.build_feature_index = true;
+    tp.nearest_distance = res.max_correspondence_distance;
     tgt = prepare_cloud(target, tp);
     res.source_points = src.points.size();
     res.target_points = tgt.points.size();
@@ -253,13 +281,15 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
   t0 = Clock::now();
   std::vector<Eigen::Vector3d> icp_src;
   const NeighborIndex* icp_tgt = nullptr;
+  const NearestWithin* icp_grid = nullptr;
   std::span<const Eigen::Vector3f> icp_normals;
   NeighborIndex own_index;
+  NearestWithin own_grid;
   std::vector<Eigen::Vector3f> own_normals;
   const bool reuse = need_features && res.icp_voxel_size == voxel;
   if (reuse) {
     icp_src = src.points;
-    icp_tgt = &tgt.index;
+    icp_grid = &tgt.nearest;
     icp_normals = tgt.normals;
   } else {
     const double v = res.icp_voxel_size;
@@ -276,11 +306,15 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
       own_normals = estimate_normals(own_index, np);
     }
     icp_tgt = &own_index;
+    if (need_features) {
+      own_grid = NearestWithin(t.positions, res.max_correspondence_distance);
+      icp_grid = &own_grid;
+    }
     icp_normals = own_normals;
   }
   IcpParams ip = params.icp;
   ip.max_correspondence_distance = res.max_correspondence_distance;
-  res.fine = need_features ? refine_candidates(src, icp_src, *icp_tgt, icp_normals, res.coarse, ip)
+  res.fine = need_features ? refine_candidates(src, icp_src, *icp_grid, icp_normals, res.coarse, ip)
                            : icp(icp_src, *icp_tgt, icp_normals, initial, ip);
   res.timing_ms.icp = ms_since(t0);
   res.pose = res.fine.pose;

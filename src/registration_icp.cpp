@@ -12,6 +12,8 @@
 // thread count.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <string>
@@ -103,6 +105,156 @@ std::vector<Eigen::Vector3d> transform_points(std::span<const Eigen::Vector3d> p
   return out;
 }
 
+// ---------------------------------------------------------------------------
+// NearestWithin
+
+namespace {
+constexpr std::uint64_t kFreeSlot = std::numeric_limits<std::uint64_t>::max();
+constexpr std::int64_t kCellOffset = 8;                 // cells below the minimum corner (build reach < 4)
+constexpr std::int64_t kCellLimit = (1 << 21) - 2 * kCellOffset;
+inline std::uint64_t cell_key(std::int64_t x, std::int64_t y, std::int64_t z) {
+  return static_cast<std::uint64_t>(x + kCellOffset) | (static_cast<std::uint64_t>(y + kCellOffset) << 21) |
+         (static_cast<std::uint64_t>(z + kCellOffset) << 42);
+}
+inline std::uint64_t cell_hash(std::uint64_t key) {
+  key *= 0x9E3779B97F4A7C15ull;
+  return key ^ (key >> 29);
+}
+}  // namespace
+
+NearestWithin::NearestWithin(std::span<const Eigen::Vector3d> points, double max_distance)
+    : max_distance_(max_distance), points_(points.begin(), points.end()) {
+  if (!(max_distance > 0.0) || !std::isfinite(max_distance))
+    throw InvalidArgument("NearestWithin: max_distance must be finite and > 0, got " + num(max_distance));
+  cell_ = 0.5 * max_distance;
+  inv_cell_ = 1.0 / cell_;
+  if (points_.empty()) return;
+  const BoundingBox box = bounding_box(points_);
+  origin_ = box.min;
+  const double cells = ((box.max - box.min) * inv_cell_).maxCoeff();
+  if (!(cells < static_cast<double>(kCellLimit)))
+    throw InvalidArgument("NearestWithin: the points span " + num(cells) + " cells of " + num(cell_) +
+                          " along an axis (at most 2^21 - 16)");
+  // Every cell whose centre is within reach of a point lists it: a query in
+  // the cell then finds all points within max_distance (slack for rounding).
+  const double reach = (max_distance + 0.5 * std::sqrt(3.0) * cell_) * (1.0 + 1e-9);
+  const double reach2 = reach * reach;
+  // The cells of point i, in a fixed order.
+  const auto for_cells = [&](std::size_t i, const auto& visit) {
+    const Eigen::Vector3d r = points_[i] - origin_;
+    const Eigen::Vector3d lo = ((r.array() - reach) * inv_cell_).floor();
+    const Eigen::Vector3d hi = ((r.array() + reach) * inv_cell_).floor();
+    for (auto z = static_cast<std::int64_t>(lo.z()); z <= static_cast<std::int64_t>(hi.z()); ++z)
+      for (auto y = static_cast<std::int64_t>(lo.y()); y <= static_cast<std::int64_t>(hi.y()); ++y)
+        for (auto x = static_cast<std::int64_t>(lo.x()); x <= static_cast<std::int64_t>(hi.x()); ++x) {
+          const Eigen::Vector3d c((static_cast<double>(x) + 0.5) * cell_, (static_cast<double>(y) + 0.5) * cell_,
+                                  (static_cast<double>(z) + 0.5) * cell_);
+          if ((c - r).squaredNorm() <= reach2) visit(cell_key(x, y, z));
+        }
+  };
+  // Pass 1: the cells (open addressing) and their counts; pass 2: the lists,
+  // filled in ascending point order.
+  std::size_t cap = 1024;
+  while (cap < 32 * points_.size()) cap <<= 1;  // ~100 cells a point, shared by neighbours
+  std::size_t used = 0;
+  const auto slot_of = [&](std::uint64_t key) {
+    std::uint64_t slot = cell_hash(key) & mask_;
+    while (slot_key_[slot] != key && slot_key_[slot] != kFreeSlot) slot = (slot + 1) & mask_;
+    return slot;
+  };
+  std::vector<std::uint32_t> count;
+  const auto reset = [&](std::size_t c) {
+    mask_ = c - 1;
+    slot_key_.assign(c, kFreeSlot);
+    count.assign(c, 0);
+    used = 0;
+  };
+  reset(cap);
+  for (bool fits = false; !fits;) {
+    fits = true;
+    for (std::size_t i = 0; i < points_.size() && fits; ++i) {
+      for_cells(i, [&](std::uint64_t key) {
+        const std::uint64_t slot = slot_of(key);
+        if (slot_key_[slot] == kFreeSlot) {
+          slot_key_[slot] = key;
+          ++used;
+        }
+        ++count[slot];
+      });
+      fits = 2 * used <= cap;  // at most half full (one point adds < 200 cells)
+    }
+    if (!fits) {  // a larger table, again
+      cap <<= 2;
+      reset(cap);
+    }
+  }
+  slot_begin_.assign(cap, 0);
+  slot_end_.assign(cap, 0);
+  std::uint32_t total = 0;
+  for (std::size_t s = 0; s < cap; ++s) {
+    slot_begin_[s] = slot_end_[s] = total;
+    total += count[s];
+  }
+  list_.resize(total);
+  rho_.resize(total);
+  for (std::size_t i = 0; i < points_.size(); ++i)
+    for_cells(i, [&](std::uint64_t key) { list_[slot_end_[slot_of(key)]++] = static_cast<std::uint32_t>(i); });
+  // Each list by (distance to the cell centre, index).
+  std::vector<std::pair<double, std::uint32_t>> tmp;
+  for (std::size_t s = 0; s < cap; ++s) {
+    if (slot_key_[s] == kFreeSlot) continue;
+    const std::uint64_t key = slot_key_[s];
+    const auto coord = [&](int axis) {
+      return (static_cast<double>(static_cast<std::int64_t>((key >> (21 * axis)) & 0x1FFFFF) - kCellOffset) + 0.5) * cell_;
+    };
+    const Eigen::Vector3d c(coord(0), coord(1), coord(2));
+    tmp.clear();
+    for (std::uint32_t e = slot_begin_[s]; e < slot_end_[s]; ++e)
+      tmp.emplace_back((points_[list_[e]] - origin_ - c).norm(), list_[e]);
+    std::sort(tmp.begin(), tmp.end());
+    for (std::uint32_t e = slot_begin_[s]; e < slot_end_[s]; ++e) {
+      rho_[e] = tmp[e - slot_begin_[s]].first;
+      list_[e] = tmp[e - slot_begin_[s]].second;
+    }
+  }
+}
+
+bool NearestWithin::nearest(const Eigen::Vector3d& q, std::uint32_t& index, double& dist_sq) const {
+  if (points_.empty()) return false;
+  const Eigen::Vector3d rel = q - origin_;
+  const Eigen::Vector3d c = (rel * inv_cell_).array().floor();
+  constexpr auto lo = static_cast<double>(-kCellOffset), hi = static_cast<double>(kCellLimit + kCellOffset);
+  if (!(c.x() >= lo && c.x() < hi && c.y() >= lo && c.y() < hi && c.z() >= lo && c.z() < hi)) return false;  // NaN too
+  const std::uint64_t key =
+      cell_key(static_cast<std::int64_t>(c.x()), static_cast<std::int64_t>(c.y()), static_cast<std::int64_t>(c.z()));
+  std::uint64_t slot = cell_hash(key) & mask_;
+  while (slot_key_[slot] != key) {
+    if (slot_key_[slot] == kFreeSlot) return false;
+    slot = (slot + 1) & mask_;
+  }
+  // |p - q| >= rho(p) - |q - centre|: once rho exceeds |q - centre| + the
+  // best distance (or max_distance), no later point can be nearer.
+  const double delta = (rel - (c.array() + 0.5).matrix() * cell_).norm();
+  const double slack = 1e-9 * cell_;
+  double best = std::numeric_limits<double>::infinity();
+  double limit = delta + max_distance_ + slack;
+  std::uint32_t who = 0;
+  for (std::uint32_t e = slot_begin_[slot]; e < slot_end_[slot]; ++e) {
+    if (rho_[e] > limit) break;
+    const std::uint32_t j = list_[e];
+    const double d2 = (points_[j] - q).squaredNorm();
+    if (d2 < best || (d2 == best && j < who)) {  // ties: the lower index
+      best = d2;
+      who = j;
+      limit = delta + std::sqrt(d2) + slack;
+    }
+  }
+  if (!(best <= max_distance_ * max_distance_)) return false;
+  index = who;
+  dist_sq = best;
+  return true;
+}
+
 void IcpParams::validate() const {
   if (method != IcpMethod::PointToPoint && method != IcpMethod::PointToPlane)
     throw InvalidArgument("icp: unknown method " + std::to_string(static_cast<int>(method)));
@@ -116,8 +268,23 @@ void IcpParams::validate() const {
 
 namespace {
 
+// The nearest target point within max_d2 (kd-tree or grid).
+inline bool nearest_of(const NeighborIndex& target, const Eigen::Vector3d& q, double max_d2, std::vector<std::uint32_t>& idx,
+                       std::vector<double>& dd, std::uint32_t& j, double& d2) {
+  target.knn(q, 1, idx, dd);
+  if (idx.empty() || !(dd[0] <= max_d2)) return false;
+  j = idx[0];
+  d2 = dd[0];
+  return true;
+}
+inline bool nearest_of(const NearestWithin& target, const Eigen::Vector3d& q, double max_d2, std::vector<std::uint32_t>& /*idx*/,
+                       std::vector<double>& /*dd*/, std::uint32_t& j, double& d2) {
+  return target.nearest(q, j, d2) && d2 <= max_d2;
+}
+
 // Nearest target point of each moved source point within max_d2; -1 if none.
-void nearest_pairs(std::span<const Eigen::Vector3d> source, const NeighborIndex& target, const Eigen::Matrix4d& pose,
+template <class Target>
+void nearest_pairs(std::span<const Eigen::Vector3d> source, const Target& target, const Eigen::Matrix4d& pose,
                    double max_d2, std::vector<std::int64_t>& match, std::vector<double>& d2,
                    std::vector<Eigen::Vector3d>& moved) {
   const std::size_t n = source.size();
@@ -131,19 +298,19 @@ void nearest_pairs(std::span<const Eigen::Vector3d> source, const NeighborIndex&
     std::vector<double> dd;
     for (std::size_t i = rg.begin(); i != rg.end(); ++i) {
       moved[i] = r * source[i] + t;
-      target.knn(moved[i], 1, idx, dd);
-      if (!idx.empty() && dd[0] <= max_d2) {
-        match[i] = idx[0];
-        d2[i] = dd[0];
+      std::uint32_t j = 0;
+      double dj = 0.0;
+      if (nearest_of(target, moved[i], max_d2, idx, dd, j, dj)) {
+        match[i] = j;
+        d2[i] = dj;
       }
     }
   });
 }
 
-}  // namespace
-
-Fitness evaluate_fitness(std::span<const Eigen::Vector3d> source, const NeighborIndex& target,
-                         const Eigen::Matrix4d& pose, double max_correspondence_distance) {
+template <class Target>
+Fitness fitness_of(std::span<const Eigen::Vector3d> source, const Target& target, const Eigen::Matrix4d& pose,
+                   double max_correspondence_distance) {
   Fitness f;
   if (source.empty() || target.size() == 0) return f;
   std::vector<std::int64_t> match;
@@ -161,8 +328,10 @@ Fitness evaluate_fitness(std::span<const Eigen::Vector3d> source, const Neighbor
   return f;
 }
 
-IcpResult icp(std::span<const Eigen::Vector3d> source, const NeighborIndex& target,
-              std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial, const IcpParams& params) {
+template <class Target>
+IcpResult icp_with(std::span<const Eigen::Vector3d> source, const Target& target,
+                   std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial,
+                   const IcpParams& params) {
   params.validate();
   if (!initial.allFinite()) throw InvalidArgument("icp: the initial pose is not finite");
   if (!target_normals.empty() && target_normals.size() != target.size())
@@ -257,12 +426,41 @@ IcpResult icp(std::span<const Eigen::Vector3d> source, const NeighborIndex& targ
   }
   if (!res.converged && res.message.empty())
     res.message = "icp: not converged in " + std::to_string(params.max_iterations) + " iterations";
-  const Fitness f = evaluate_fitness(source, target, res.pose, params.max_correspondence_distance);
+  const Fitness f = fitness_of(source, target, res.pose, params.max_correspondence_distance);
   res.fitness_mse = f.fitness_mse;
   res.inlier_rmse = std::sqrt(f.fitness_mse);
   res.inliers = f.inliers;
   res.inlier_fraction = f.inlier_fraction;
   return res;
+}
+
+}  // namespace
+
+Fitness evaluate_fitness(std::span<const Eigen::Vector3d> source, const NeighborIndex& target,
+                         const Eigen::Matrix4d& pose, double max_correspondence_distance) {
+  return fitness_of(source, target, pose, max_correspondence_distance);
+}
+
+Fitness evaluate_fitness(std::span<const Eigen::Vector3d> source, const NearestWithin& target,
+                         const Eigen::Matrix4d& pose, double max_correspondence_distance) {
+  if (max_correspondence_distance > target.max_distance())
+    throw InvalidArgument("evaluate_fitness: the grid covers " + num(target.max_distance()) + ", less than the distance " +
+                          num(max_correspondence_distance));
+  return fitness_of(source, target, pose, max_correspondence_distance);
+}
+
+IcpResult icp(std::span<const Eigen::Vector3d> source, const NeighborIndex& target,
+              std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial, const IcpParams& params) {
+  return icp_with(source, target, target_normals, initial, params);
+}
+
+IcpResult icp(std::span<const Eigen::Vector3d> source, const NearestWithin& target,
+              std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial, const IcpParams& params) {
+  params.validate();
+  if (params.max_correspondence_distance > target.max_distance())
+    throw InvalidArgument("icp: the grid covers " + num(target.max_distance()) + ", less than the correspondence distance " +
+                          num(params.max_correspondence_distance));
+  return icp_with(source, target, target_normals, initial, params);
 }
 
 }  // namespace svkit

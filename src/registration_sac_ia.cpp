@@ -134,6 +134,11 @@ SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, con
   const double min_d2 = params.min_sample_distance * params.min_sample_distance;
   const double sim = params.edge_similarity;
   const int max_it = params.max_iterations;
+  // The grid gives the nearest target point within its reach; beyond it the
+  // truncated loss is constant and Huber asks the kd-tree.
+  const bool grid = !target.nearest.empty() && target.nearest.max_distance() >= thr &&
+                    target.nearest.size() == target.index.size();
+  const bool truncated = params.loss == RobustLoss::Truncated;
 
   // The best distinct hypotheses, ascending (error, draw order).
   const auto keep = static_cast<std::size_t>(params.candidates);
@@ -217,8 +222,17 @@ SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, con
         std::size_t in = 0;
         bool aborted = false;
         for (const auto& p : score) {
-          target.index.knn(r * p + t, 1, idx, dd);
-          const double d2 = dd[0];
+          const Eigen::Vector3d q = r * p + t;
+          double d2 = 0.0;
+          std::uint32_t j = 0;
+          if (grid && target.nearest.nearest(q, j, d2)) {
+            // the exact nearest (within the grid's reach >= thr)
+          } else if (grid && truncated) {
+            d2 = std::numeric_limits<double>::infinity();  // beyond thr: its value does not matter
+          } else {
+            target.index.knn(q, 1, idx, dd);
+            d2 = dd[0];
+          }
           sum += loss(d2, thr, params.loss);
           if (d2 <= thr2) {
             ++in;

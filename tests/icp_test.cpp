@@ -2,7 +2,7 @@
 // known motion and the reflection case, orthonormalisation, ICP alone from
 // 10 degrees / 10 % of the size (both error metrics), identity for identical
 // clouds, far from the origin and at 1e-3 scale, thread-count independence,
-// too few points and bad parameters.
+// too few points and bad parameters; NearestWithin against the kd-tree.
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -200,6 +200,71 @@ TEST(Icp, BadParametersThrow) {
   Eigen::Matrix4d nan = Eigen::Matrix4d::Identity();
   nan(0, 3) = std::nan("");
   EXPECT_THROW((void)icp(c.points, target, c.normals, nan, IcpParams{}), InvalidArgument);
+}
+
+// NearestWithin against the kd-tree: the same nearest point (index and
+// squared distance up to rounding) whenever one is within the distance, none
+// otherwise; near the origin and at 5e6; ICP on either gives the same pose.
+void nearest_within_matches_the_kd_tree(const Eigen::Vector3d& offset) {
+  const Chef c = chef(1.0, offset);
+  const double dist = 0.012;
+  const NearestWithin grid(c.points, dist);
+  const NeighborIndex tree(c.points);
+  ASSERT_EQ(grid.size(), c.points.size());
+  std::mt19937_64 rng(3);
+  std::uniform_int_distribution<std::size_t> pick(0, c.points.size() - 1);
+  std::normal_distribution<double> g(0.0, 0.01);
+  std::vector<std::uint32_t> idx;
+  std::vector<double> d2;
+  int found = 0, none = 0;
+  for (int t = 0; t < 3000; ++t) {
+    const Eigen::Vector3d q = c.points[pick(rng)] + Eigen::Vector3d(g(rng), g(rng), g(rng));
+    tree.knn(q, 1, idx, d2);
+    std::uint32_t j = 0;
+    double dj = 0.0;
+    const bool hit = grid.nearest(q, j, dj);
+    if (d2[0] <= dist * dist * (1.0 - 1e-9)) {
+      ASSERT_TRUE(hit) << "query " << t;
+      EXPECT_NEAR(dj, d2[0], 1e-12 * (1.0 + d2[0]));
+      if (j != idx[0]) {
+        EXPECT_NEAR((c.points[j] - q).squaredNorm(), d2[0], 1e-12);  // a tie
+      }
+      ++found;
+    } else if (d2[0] > dist * dist * (1.0 + 1e-9)) {
+      EXPECT_FALSE(hit) << "query " << t;
+      ++none;
+    }
+  }
+  EXPECT_GT(found, 500);
+  EXPECT_GT(none, 100);
+  std::uint32_t j = 0;
+  double dj = 0.0;
+  EXPECT_FALSE(grid.nearest(c.points[0] + Eigen::Vector3d(1e3, 0, 0), j, dj));
+  EXPECT_FALSE(grid.nearest(Eigen::Vector3d(std::nan(""), 0, 0), j, dj));
+  // ICP on the grid and on the kd-tree: the same pose up to rounding.
+  const auto moved = transform_points(c.points, motion(3.0, {0, 1, 1}, {0.004, 0, 0}));
+  IcpParams p;
+  p.max_correspondence_distance = dist;
+  const IcpResult a = icp(moved, tree, c.normals, Eigen::Matrix4d::Identity(), p);
+  const IcpResult b = icp(moved, grid, c.normals, Eigen::Matrix4d::Identity(), p);
+  const PoseDifference d = pose_difference(a.pose, b.pose);
+  EXPECT_LT(d.rotation_deg, 1e-6);
+  EXPECT_LT(d.translation, 1e-6);
+  EXPECT_EQ(a.inliers, b.inliers);
+  p.max_correspondence_distance = 2.0 * dist;  // more than the grid covers
+  EXPECT_THROW((void)icp(moved, grid, c.normals, Eigen::Matrix4d::Identity(), p), InvalidArgument);
+}
+TEST(NearestWithin, MatchesTheKdTree) { nearest_within_matches_the_kd_tree({0, 0, 0}); }
+TEST(NearestWithin, MatchesTheKdTreeFarFromTheOrigin) { nearest_within_matches_the_kd_tree({4.5e5, 5.4e6, 120.0}); }
+
+TEST(NearestWithin, EmptyAndBadDistance) {
+  const NearestWithin empty(std::vector<Eigen::Vector3d>{}, 1.0);
+  std::uint32_t j = 0;
+  double d = 0.0;
+  EXPECT_FALSE(empty.nearest(Eigen::Vector3d::Zero(), j, d));
+  const std::vector<Eigen::Vector3d> one = {Eigen::Vector3d(1, 2, 3)};
+  EXPECT_THROW((void)NearestWithin(one, 0.0), InvalidArgument);
+  EXPECT_THROW((void)NearestWithin(one, std::nan("")), InvalidArgument);
 }
 
 }  // namespace

@@ -67,6 +67,44 @@ struct PoseDifference {
                                                             const Eigen::Matrix4d& pose);
 
 // ---------------------------------------------------------------------------
+// Nearest point within a fixed distance
+
+/// Exact nearest point within a fixed distance `max_distance` (SAC-IA
+/// scoring, ICP pairs): a hashed uniform grid of cells of edge
+/// max_distance / 2, each listing every point within max_distance + half a
+/// cell diagonal of its centre, nearest to the centre first, so a query
+/// scans the head of one short list (it stops once the triangle inequality
+/// rules the rest out). Far from the origin: cells relative to the points' minimum
+/// corner, distances from differences of the (nearby) double coordinates. Build O(N (R/h)^3 log N) with ~100
+/// cells per point; query O(points within ~1.4 max_distance). Meant for the
+/// downsampled clouds of the pipelines (a few points per cell); for dense
+/// clouds NeighborIndex is the better choice. Thread-safe queries.
+class NearestWithin {
+ public:
+  NearestWithin() = default;
+  /// Throws InvalidArgument for a non-positive or non-finite distance, or a
+  /// grid wider than 2^21 cells along an axis.
+  NearestWithin(std::span<const Eigen::Vector3d> points, double max_distance);
+  [[nodiscard]] std::size_t size() const { return points_.size(); }
+  [[nodiscard]] bool empty() const { return points_.empty(); }
+  [[nodiscard]] double max_distance() const { return max_distance_; }
+  [[nodiscard]] std::span<const Eigen::Vector3d> points() const { return points_; }
+  /// The nearest point with |p - q| <= max_distance (ties: the lower index):
+  /// true with its index and squared distance; false when there is none.
+  bool nearest(const Eigen::Vector3d& q, std::uint32_t& index, double& dist_sq) const;
+
+ private:
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
+  double max_distance_ = 0.0, cell_ = 1.0, inv_cell_ = 1.0;
+  std::vector<Eigen::Vector3d> points_;      ///< a copy of the input (differences of nearby doubles are exact)
+  std::vector<std::uint64_t> slot_key_;      ///< open-addressing table (kEmpty = free)
+  std::vector<std::uint32_t> slot_begin_, slot_end_;  ///< ranges into list_
+  std::vector<std::uint32_t> list_;          ///< point indices per cell, by distance to the cell centre
+  std::vector<double> rho_;                  ///< those distances
+  std::uint64_t mask_ = 0;
+};
+
+// ---------------------------------------------------------------------------
 // A cloud prepared for registration
 
 /// Downsampled points with normals, keypoints and their FPFH, and the
@@ -79,6 +117,7 @@ struct PreparedCloud {
   std::vector<Fpfh> features;               ///< one per keypoint
   NeighborIndex index;                      ///< over points
   FeatureIndex feature_index;               ///< over features (targets only; empty otherwise)
+  NearestWithin nearest;                    ///< over points (targets with PrepareParams::nearest_distance > 0)
   double voxel_size = 0.0;
 };
 
@@ -92,6 +131,10 @@ struct PrepareParams {
   bool outward_normals = false;   ///< computed normals point away from the centroid (closed models)
   bool use_input_normals = true;  ///< keep the cloud's own normals (averaged per voxel) when it has them
   bool build_feature_index = false;  ///< also build the FeatureIndex (a target)
+  /// > 0: also build the NearestWithin grid over the points for this
+  /// distance (a target; SAC-IA and ICP use it when it covers their
+  /// correspondence distance) [units], >= 0.
+  double nearest_distance = 0.0;
   void validate() const;          ///< throws svkit::InvalidArgument
 };
 
@@ -187,6 +230,13 @@ struct IcpResult {
 [[nodiscard]] IcpResult icp(std::span<const Eigen::Vector3d> source, const NeighborIndex& target,
                             std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial,
                             const IcpParams& params = {});
+/// The same with the pairs from a NearestWithin grid over the target points
+/// (its max_distance >= params.max_correspondence_distance, else
+/// InvalidArgument); the same result up to rounding, several times faster
+/// on downsampled clouds.
+[[nodiscard]] IcpResult icp(std::span<const Eigen::Vector3d> source, const NearestWithin& target,
+                            std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial,
+                            const IcpParams& params = {});
 
 /// fitness_mse, inliers and inlier_fraction of `source` moved by `pose`
 /// against `target`, with the given correspondence distance.
@@ -196,6 +246,8 @@ struct Fitness {
   double inlier_fraction = 0.0;
 };
 [[nodiscard]] Fitness evaluate_fitness(std::span<const Eigen::Vector3d> source, const NeighborIndex& target,
+                                       const Eigen::Matrix4d& pose, double max_correspondence_distance);
+[[nodiscard]] Fitness evaluate_fitness(std::span<const Eigen::Vector3d> source, const NearestWithin& target,
                                        const Eigen::Matrix4d& pose, double max_correspondence_distance);
 
 // ---------------------------------------------------------------------------
@@ -248,9 +300,11 @@ struct RegistrationResult {
 
 /// ICP from each SAC-IA candidate: a short screening ICP (15 iterations on
 /// the source keypoints), the best by (inliers, fitness), then the full ICP
-/// from it. Used by register_clouds and localize_instances.
+/// from it. Used by register_clouds and localize_instances. `target` is the
+/// NearestWithin grid over the ICP target points (max_distance >=
+/// params.max_correspondence_distance).
 [[nodiscard]] IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::Vector3d> icp_source,
-                                          const NeighborIndex& target, std::span<const Eigen::Vector3f> target_normals,
+                                          const NearestWithin& target, std::span<const Eigen::Vector3f> target_normals,
                                           const SacIaResult& coarse, const IcpParams& params);
 
 /// Registers `source` into `target`'s frame.
