@@ -102,6 +102,7 @@ void LidarMeshParams::validate() const {
     fail("seed size must be finite and >= the voxel size " + num(voxel_size) + ", got " + num(seed_size));
   seed_params().validate();
   grow_params().validate();
+  if (!(max_edge > 0.0) || !std::isfinite(max_edge)) fail("max edge must be finite and > 0, got " + num(max_edge));
   if (k_max > 255) fail("k_max must be <= 255, got " + std::to_string(k_max));
   adjacency_params().validate();
   surface_params().validate();

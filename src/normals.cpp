@@ -53,7 +53,9 @@ Eigen::Vector3d towards(const Eigen::Vector3d& viewpoint, const Eigen::Vector3d&
 }  // namespace
 
 void NormalParams::validate() const {
-  if (k < 3) throw InvalidArgument("normals: k must be >= 3, got " + std::to_string(k));
+  // Above 256 the search (sorted insertion, O(k) per candidate) and the output
+  // (N k entries) stop being a normal-estimation job; the mesh caps normal_k alike.
+  if (k < 3 || k > 256) throw InvalidArgument("normals: k must be in [3, 256], got " + std::to_string(k));
   if (!(radius >= 0.0) || !std::isfinite(radius))
     throw InvalidArgument("normals: radius must be finite and >= 0 (0 = unbounded), got " + to_str(radius));
   if (!viewpoint.allFinite()) throw InvalidArgument("normals: the viewpoint is not finite");

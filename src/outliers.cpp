@@ -34,7 +34,8 @@ FilterResult split(const std::vector<char>& keep) {
 }  // namespace
 
 void StatisticalOutlierParams::validate() const {
-  if (k < 1) throw InvalidArgument("statistical outliers: k must be >= 1, got " + std::to_string(k));
+  // The same cap as the normals' k: the kNN search costs O(k) per candidate.
+  if (k < 1 || k > 256) throw InvalidArgument("statistical outliers: k must be in [1, 256], got " + std::to_string(k));
   if (!(std_mul >= 0.0) || !std::isfinite(std_mul))
     throw InvalidArgument("statistical outliers: std_mul must be finite and >= 0, got " + to_str(std_mul));
 }
@@ -42,8 +43,8 @@ void StatisticalOutlierParams::validate() const {
 void RadiusOutlierParams::validate() const {
   if (!(radius > 0.0) || !std::isfinite(radius))
     throw InvalidArgument("radius outliers: radius must be finite and > 0, got " + to_str(radius));
-  if (min_neighbors < 1)
-    throw InvalidArgument("radius outliers: min_neighbors must be >= 1, got " + std::to_string(min_neighbors));
+  if (min_neighbors < 1 || min_neighbors > 256)  // counted with a kNN search capped at min_neighbors
+    throw InvalidArgument("radius outliers: min_neighbors must be in [1, 256], got " + std::to_string(min_neighbors));
 }
 
 FilterResult remove_statistical_outliers(std::span<const Eigen::Vector3d> points,

@@ -133,8 +133,9 @@ NearestWithin::NearestWithin(std::span<const Eigen::Vector3d> points, double max
   origin_ = box.min;
   const double cells = ((box.max - box.min) * inv_cell_).maxCoeff();
   if (!(cells < static_cast<double>(kCellLimit)))
-    throw InvalidArgument("NearestWithin: the points span " + num(cells) + " cells of " + num(cell_) +
-                          " along an axis (at most 2^21 - 16)");
+    throw InvalidArgument("the maximum correspondence distance " + num(max_distance) +
+                          " is too small for points spanning " + num((box.max - box.min).maxCoeff()) +
+                          " along an axis (at most 2^21 - 16 cells of half that distance)");
   // Every cell whose centre is within reach of a point lists it: a query in
   // the cell then finds all points within max_distance (slack for rounding).
   const double reach = (max_distance + 0.5 * std::sqrt(3.0) * cell_) * (1.0 + 1e-9);

@@ -12,6 +12,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -323,8 +324,15 @@ void SynthSceneParams::validate() const {
   if (!(extent > clear_radius) || !std::isfinite(extent))
     throw InvalidArgument("scene extent must be finite and > clear radius (" + std::to_string(clear_radius) +
                           " m), got " + std::to_string(extent));
-  if (walls < 0 || boxes < 0 || poles < 0 || people < 0)
-    throw InvalidArgument("object counts must be >= 0");
+  // Placement tries every earlier footprint for each object, so the cost grows with
+  // the square of the count; a full disc would spin through all of it in vain.
+  constexpr int kMaxObjects = 1000;
+  const std::pair<const char*, int> counts[] = {
+      {"walls", walls}, {"boxes", boxes}, {"poles", poles}, {"people", people}};
+  for (const auto& [name, count] : counts)
+    if (count < 0 || count > kMaxObjects)
+      throw InvalidArgument(std::string(name) + " must be in [0, " + std::to_string(kMaxObjects) + "], got " +
+                            std::to_string(count));
 }
 
 namespace {

@@ -504,8 +504,9 @@ void SynthBinParams::validate() const {
     throw InvalidArgument("image size must be in [8, 8192] pixels, got " + std::to_string(image_width) + " x " +
                           std::to_string(image_height));
   if (!(fov_deg > 0.0 && fov_deg < 170.0)) throw InvalidArgument("fov must be in (0, 170) deg, got " + num(fov_deg));
-  if (!(depth_noise >= 0.0 && std::isfinite(depth_noise)))
-    throw InvalidArgument("depth noise must be >= 0 mm, got " + num(depth_noise));
+  if (!(depth_noise >= 0.0 && depth_noise <= camera_height))
+    throw InvalidArgument("depth noise must be in [0, camera height " + num(camera_height) + "] mm, got " +
+                          num(depth_noise));
   if (!(adhesion >= 0.0 && adhesion <= 10.0)) throw InvalidArgument("adhesion must be in [0, 10], got " + num(adhesion));
   if (!(flying_pixels >= 0.0 && flying_pixels <= 1.0))
     throw InvalidArgument("flying-pixel probability must be in [0, 1], got " + num(flying_pixels));
@@ -703,7 +704,9 @@ SynthBinScene synth_bin(const SynthBinParams& params) {
       const Hit s = scene.intersect(x + kShadowEps * n, to_proj / dist, 0.0, dist);
       if (s.part >= 0) continue;
       const double z = t * -d.z();
-      depth[i] = z + sigma_at(z) * prng.normal();
+      const double z_noisy = z + sigma_at(z) * prng.normal();
+      if (!(z_noisy > 0.0)) continue;  // noise beyond the camera: a lost return
+      depth[i] = z_noisy;
       label[i] = h.part + 1;
     }
   });
@@ -809,7 +812,7 @@ SynthBinScene synth_bin(const SynthBinParams& params) {
   cloud.file_point_count = npix;
   out.part_points.assign(static_cast<std::size_t>(params.parts), 0);
   for (std::size_t i = 0; i < npix; ++i) {
-    if (adh_label[i] < 0) continue;
+    if (adh_label[i] < 0 || !(adh_depth[i] > 0.0)) continue;  // lost, or pushed behind the camera by noise
     const int u = static_cast<int>(i % static_cast<std::size_t>(W)), v = static_cast<int>(i / static_cast<std::size_t>(W));
     const Eigen::Vector3d d = ray_dir(u, v);
     cloud.positions.push_back(cam + (adh_depth[i] / -d.z()) * d);

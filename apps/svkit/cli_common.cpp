@@ -247,6 +247,23 @@ void add_capture_options(CLI::App& cmd, CaptureOptions& o, bool frame_selection)
                  "Capture: skip partial frames (the first and last turn of a recording)");
 }
 
+void require_plain_unsigned(CLI::App& app) {
+  static const CLI::Validator plain_unsigned(
+      [](std::string& text) -> std::string {
+        const std::string_view s = trim(text);
+        std::uint64_t value = 0;
+        const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+        if (s.empty() || ec != std::errc() || end != s.data() + s.size())
+          return "expected a non-negative decimal integer below 2^64, got '" + text + "'";
+        text = std::to_string(value);  // canonical: no sign, no leading zero CLI11 would read as octal
+        return std::string();
+      },
+      "");
+  for (CLI::Option* opt : app.get_options())
+    if (opt->get_type_name() == "UINT") opt->transform(plain_unsigned);
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) require_plain_unsigned(*sub);
+}
+
 svkit::VelodyneFrameParams capture_params(const CaptureOptions& o) {
   svkit::VelodyneFrameParams p;
   p.port = o.port;

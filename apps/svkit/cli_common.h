@@ -63,6 +63,13 @@ struct CaptureOptions {
 /// --port, --calibration, --model, --cut-angle; with `frame_selection` also
 /// --frames, --every and --complete-only.
 void add_capture_options(CLI::App& cmd, CaptureOptions& o, bool frame_selection);
+
+/// Makes every unsigned integer option of `app` and of its subcommands (at any
+/// depth) accept only a plain decimal number that fits 64 bits. CLI11 alone
+/// reads "-1" as 2^64 - 1, saturates larger numbers and takes "010" as octal;
+/// each of those is now a usage error naming the option. Call once, after every
+/// command has been added.
+void require_plain_unsigned(CLI::App& app);
 /// The frame reader's parameters (calibration file read), validated.
 [[nodiscard]] svkit::VelodyneFrameParams capture_params(const CaptureOptions& o);
 

@@ -49,7 +49,8 @@ void run_localize(LocalizeOptions& o) {
     throw InvalidArgument("localize: give --labels L.txt (per-point instance labels) or --segment");
   if (o.segment) o.segment_params.validate();
   o.params.viewpoint = parse_vector3(o.viewpoint, "--viewpoint");
-  if (o.mesh_samples < 1) throw InvalidArgument("localize: --mesh-samples must be >= 1");
+  if (o.mesh_samples < 1 || o.mesh_samples > 10'000'000)
+    throw InvalidArgument("localize: --mesh-samples must be in [1, 10000000], got " + std::to_string(o.mesh_samples));
   o.params.validate();
   const ThreadLimit threads(o.common.threads);
   const ReadOptions ropt = read_options(o.common);
@@ -167,7 +168,8 @@ void add_localize_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--min-points", o->params.min_points, "Segments with fewer points are not registered, >= 3")
       ->capture_default_str();
-  cmd->add_option("--mesh-samples", o->mesh_samples, "Points sampled on a mesh template")->capture_default_str();
+  cmd->add_option("--mesh-samples", o->mesh_samples, "Points sampled on a mesh template, 1..10000000")
+      ->capture_default_str();
   add_input_format_option(*cmd, o->common);
   add_threads_option(*cmd, o->common);
   add_quiet_flag(*cmd, o->common);

@@ -95,7 +95,8 @@ void run_register(RegisterOptions& o) {
   if (o.loss == "huber") o.params.sac_ia.loss = RobustLoss::Huber;
   else if (o.loss == "truncated") o.params.sac_ia.loss = RobustLoss::Truncated;
   else throw InvalidArgument("register: --loss must be 'huber' or 'truncated', got '" + o.loss + "'");
-  if (o.mesh_samples < 1) throw InvalidArgument("register: --mesh-samples must be >= 1");
+  if (o.mesh_samples < 1 || o.mesh_samples > 10'000'000)
+    throw InvalidArgument("register: --mesh-samples must be in [1, 10000000], got " + std::to_string(o.mesh_samples));
   if (!o.initial.empty()) o.params.initial = read_pose(o.initial);
   o.params.validate();
   const ThreadLimit threads(o.common.threads);
@@ -207,7 +208,8 @@ void add_register_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--target-viewpoint", o->target_viewpoint, "Computed target normals face X,Y,Z")
       ->capture_default_str();
-  cmd->add_option("--mesh-samples", o->mesh_samples, "Points sampled on a mesh input")->capture_default_str();
+  cmd->add_option("--mesh-samples", o->mesh_samples, "Points sampled on a mesh input, 1..10000000")
+      ->capture_default_str();
   cmd->add_option("--report", o->report, "JSON report: pose, fitness, SAC-IA and ICP figures, settings, timing_ms");
   add_input_format_option(*cmd, o->common);
   add_threads_option(*cmd, o->common);

@@ -175,10 +175,10 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--sensor", o->sensor, "Sensor position X,Y,Z [m] (the scene stays around the origin)");
   cmd->add_option("--extent", o->scene_params.extent, "Objects within this distance of the sensor [m]")
       ->capture_default_str();
-  cmd->add_option("--walls", o->scene_params.walls, "Number of walls")->capture_default_str();
-  cmd->add_option("--boxes", o->scene_params.boxes, "Number of boxes")->capture_default_str();
-  cmd->add_option("--poles", o->scene_params.poles, "Number of poles")->capture_default_str();
-  cmd->add_option("--people", o->scene_params.people, "Number of people")->capture_default_str();
+  cmd->add_option("--walls", o->scene_params.walls, "Number of walls, 0..1000")->capture_default_str();
+  cmd->add_option("--boxes", o->scene_params.boxes, "Number of boxes, 0..1000")->capture_default_str();
+  cmd->add_option("--poles", o->scene_params.poles, "Number of poles, 0..1000")->capture_default_str();
+  cmd->add_option("--people", o->scene_params.people, "Number of people, 0..1000")->capture_default_str();
   add_output_options(*cmd, o->common);
   add_threads_option(*cmd, o->common);
   add_quiet_flag(*cmd, o->common);

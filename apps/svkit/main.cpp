@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   svkit::cli::add_eval_command(app);
   svkit::cli::add_register_command(app);
   svkit::cli::add_localize_command(app);
+  svkit::cli::require_plain_unsigned(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

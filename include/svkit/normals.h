@@ -17,7 +17,7 @@ enum class NormalMethod {
 };
 
 struct NormalParams {
-  int k = 16;            ///< neighbours [count] (the point included), >= 3
+  int k = 16;            ///< neighbours [count] (the point included), 3..256
   double radius = 0.0;   ///< max neighbour distance [input units]; 0 = unbounded
   Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();  ///< normals face it
   NormalMethod method = NormalMethod::Pca;

@@ -18,7 +18,7 @@ struct FilterResult {
 };
 
 struct StatisticalOutlierParams {
-  int k = 6;             ///< neighbours [count] (the point itself excluded), >= 1
+  int k = 6;             ///< neighbours [count] (the point itself excluded), 1..256
   double std_mul = 1.0;  ///< threshold = mean + std_mul * stddev of the mean neighbour distances, >= 0
   void validate() const;
 };
@@ -33,7 +33,7 @@ struct StatisticalOutlierParams {
 
 struct RadiusOutlierParams {
   double radius = 0.0;    ///< search radius [input units], > 0
-  int min_neighbors = 2;  ///< neighbours needed within radius (the point itself excluded), >= 1
+  int min_neighbors = 2;  ///< neighbours needed within radius (the point itself excluded), 1..256
   void validate() const;
 };
 

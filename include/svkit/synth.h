@@ -147,10 +147,10 @@ struct SynthSceneParams {
   double extent = 30.0;         ///< objects within this horizontal distance of the sensor [m], > clear_radius
   double clear_radius = 3.0;    ///< no object closer than this to the sensor's foot point [m], >= 0
   bool flat = false;            ///< ground plane only (all counts below ignored)
-  int walls = 6;                ///< walls: 0.3 m thick, 6-20 m long, 2.5-6 m high boxes, >= 0
-  int boxes = 12;               ///< boxes: 0.5-4.5 m x 0.5-2 m x 0.5-2 m, random yaw, >= 0
-  int poles = 10;               ///< poles: radius 0.05-0.15 m, 3-8 m high cylinders, >= 0
-  int people = 8;               ///< people: body cylinder r 0.17-0.25 m, 1.3-1.55 m + head sphere, >= 0
+  int walls = 6;                ///< walls: 0.3 m thick, 6-20 m long, 2.5-6 m high boxes, 0..1000
+  int boxes = 12;               ///< boxes: 0.5-4.5 m x 0.5-2 m x 0.5-2 m, random yaw, 0..1000
+  int poles = 10;               ///< poles: radius 0.05-0.15 m, 3-8 m high cylinders, 0..1000
+  int people = 8;               ///< people: body cylinder r 0.17-0.25 m, 1.3-1.55 m + head sphere, 0..1000
   void validate() const;        ///< throws svkit::InvalidArgument
 };
 

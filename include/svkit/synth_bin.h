@@ -55,7 +55,7 @@ struct SynthBinParams {
   int image_width = 640;          ///< depth image size [pixels], >= 8
   int image_height = 480;
   double fov_deg = 58.0;          ///< horizontal field of view [deg], (0, 170)
-  double depth_noise = 0.5;       ///< Gaussian depth noise, sigma [mm] at the table, >= 0
+  double depth_noise = 0.5;       ///< Gaussian depth noise, sigma [mm] at the table, in [0, camera_height]
   double adhesion = 1.0;          ///< scale of the bridging "adhesion" points between touching parts, [0, 10] (0 = none):
                                   ///< gaps up to 2 x adhesion pixels wide are bridged
   double flying_pixels = 0.3;     ///< probability that a table pixel at a part's edge is a flying pixel, [0, 1]
