@@ -62,7 +62,7 @@ if(SVKIT_BENCH_PCL)
 endif()
 
 # Benchmarks of later stages, one file each (pcap decoding, segmentation,
-# registration); each may add its own optional PCL peer under SVKIT_BENCH_PCL.
-foreach(part pcap segment register)
+# registration, peak memory); each may add its own optional PCL peer under SVKIT_BENCH_PCL.
+foreach(part pcap segment register memory)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake OPTIONAL)
 endforeach()
