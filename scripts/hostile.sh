@@ -6,7 +6,8 @@
 set -u
 B=$1; IN=$2; W=$3
 mkdir -p "$W"
-printf '%-12s %-8s %-8s %-8s %-8s %-8s %-8s %-8s\n' input info convert filter normals mesh stats render
+printf '%-12s %-8s %-8s %-8s %-8s %-8s %-8s %-8s %-8s %-8s %-8s %-8s\n' input info convert filter normals mesh stats render \
+  segment eval register localize
 for f in p0 p1 p2 p3 identical collinear coplanar_h coplanar_v grid offset_1e6 scale_1e-6; do
   s=1; sensor=0,0,0
   [[ $f == scale_1e-6 ]] && s=0.000001
@@ -34,5 +35,20 @@ for f in p0 p1 p2 p3 identical collinear coplanar_h coplanar_v grid offset_1e6 s
   else
     res+=("-" "-")
   fi
-  printf '%-12s %-8s %-8s %-8s %-8s %-8s %-8s %-8s\n' "$f" "${res[@]}"
+  # segment (voxel 0.2, seed 0.8 in the input's scale), eval of its labels against
+  # all-ones labels, register of the cloud onto itself, localize of the cloud as
+  # one instance against itself as the template.
+  awk 'f { print 1 } /^DATA/ { f = 1 }' "$i" >"$o/ones.txt"
+  r=$(run segment "$B" segment "$i" -o "$o/s.ply" --labels "$o/s.txt" --voxel "$(sc 0.2)" --seed "$(sc 0.8)" \
+      --report "$o/s.json" -q); res+=("$r$(nanq "$o/s.ply")$(nanq "$o/s.json")")
+  if [[ -f $o/s.txt ]]; then
+    r=$(run eval "$B" eval --gt "$o/ones.txt" --pred "$o/s.txt" --json); res+=("$r$(nanq "$o/eval.out")")
+  else
+    res+=("-")
+  fi
+  r=$(run register "$B" register "$i" "$i" -o "$o/T.txt" --voxel "$(sc 0.5)" --report "$o/T.json" -q)
+  res+=("$r$(nanq "$o/T.txt")$(nanq "$o/T.json")")
+  r=$(run localize "$B" localize "$i" --labels "$o/ones.txt" --template "$i" -o "$o/poses.json" --voxel "$(sc 0.5)" -q)
+  res+=("$r$(nanq "$o/poses.json")")
+  printf '%-12s %-8s %-8s %-8s %-8s %-8s %-8s %-8s %-8s %-8s %-8s %-8s\n' "$f" "${res[@]}"
 done

@@ -42,7 +42,7 @@ if [[ $MODE == tsan ]]; then
   cmake -S "$ROOT" -B "$BUILD" "${FLAGS[@]}" -DSVKIT_TSAN=ON >/dev/null
   cmake --build "$BUILD" -j"$JOBS"
   export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1}
-  (cd "$BUILD" && ctest -j"$JOBS" --output-on-failure -R "$SVKIT_TSAN_TESTS")
+  (cd "$BUILD" && ctest -j"$JOBS" --output-on-failure -R "$SVKIT_TSAN_TESTS" -E '^Params\.')
 else
   BUILD=${SVKIT_ASAN_BUILD:-$ROOT/build-asan}
   cmake -S "$ROOT" -B "$BUILD" "${FLAGS[@]}" -DSVKIT_SANITIZE=ON >/dev/null

@@ -140,6 +140,34 @@ TEST(Determinism, SynthLidar) {
                        "--threads {threads} -q", kThreads, 3);
 }
 
+TEST(Determinism, SegmentAndEvalOfAMosdScene) {
+  const fs::path scene = svkit::test::data_path("tabletop/test34.pcd");
+  expect_deterministic("segment " + q(scene) + " -o '{out}/s.ply' --labels '{out}/s.txt' --report '{out}/r.json'"
+                       " --voxel 0.0075 --seed 0.03 --threads {threads} -q", kThreads, 3);
+  const TempDir dir;
+  const fs::path labels = dir / "s.txt";
+  const auto seg = run_svkit("segment " + q(scene) + " -o " + q(dir / "s.ply") + " --labels " + q(labels) +
+                             " --voxel 0.0075 --seed 0.03 -q");
+  ASSERT_EQ(seg.exit_code, 0) << seg.err;
+  expect_deterministic("eval --gt " + q(scene) + " --pred " + q(labels) + " --background-below 10 --json",
+                       kOneThreadCount, 0);
+}
+
+TEST(Determinism, SynthBinRegisterAndLocalize) {
+  expect_deterministic("synth bin --parts 4 --width 320 --height 240 -o '{out}/b.ply' --labels '{out}/b.txt'"
+                       " --poses '{out}/p.json' --threads {threads} -q", kThreads, 3);
+  const TempDir dir;
+  const auto pile = run_svkit("synth bin --parts 4 --width 320 --height 240 -o " + q(dir / "b.ply") + " --labels " +
+                              q(dir / "b.txt") + " --template-cloud " + q(dir / "t.ply") + " -q");
+  ASSERT_EQ(pile.exit_code, 0) << pile.err;
+  expect_deterministic("localize " + q(dir / "b.ply") + " --labels " + q(dir / "b.txt") + " --template " +
+                       q(dir / "t.ply") + " -o '{out}/poses.json' --voxel 2 --threads {threads} -q", kThreads, 1);
+  expect_deterministic("register " + q(svkit::test::data_path("registration/chef.pcd")) + " " +
+                       q(svkit::test::data_path("registration/rs1.pcd")) + " -o '{out}/T.txt' --report '{out}/r.json'"
+                       " --voxel 0.005 --normal-radius 0.01 --feature-radius 0.025 --max-distance 0.0125"
+                       " --iterations 5000 --seed 1 --threads {threads} -q", kThreads, 2);
+}
+
 TEST(Determinism, RenderStatsAndInfoOfAMesh) {
   const TempDir dir;
   const fs::path mesh = dir / "m.ply";
