@@ -7,7 +7,7 @@
 #   scripts/test_sanitize.sh --tsan   ThreadSanitizer build in build-tsan/, the tests of the
 #                                     threaded stages and commands (SVKIT_TSAN_TESTS below)
 #
-# Both builds use -O1 -g1 (line tables are all the reports need; faster to build than -O2 -g)
+# Both builds use -O1 -g1 (line tables are all the reports need)
 # with assertions on (no NDEBUG: Eigen's and CGAL's checks run too).
 #
 # Environment: SVKIT_JOBS or JOBS (build and ctest parallelism, default nproc), SVKIT_ASAN_BUILD /
