@@ -17,6 +17,13 @@ option(SVKIT_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(SVKIT_BENCH_PCL "Build the optional PCL peer benchmarks (needs Debian's libpcl-dev)" OFF)
 option(SVKIT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(SVKIT_TSAN "Build with ThreadSanitizer" OFF)
+# svkit's parallel loops (src/parallel_internal.h) run on TBB, or on plain
+# std::thread workers: ThreadSanitizer needs the latter, because Debian's TBB
+# is not instrumented and its scheduler shows up as false reports.
+option(SVKIT_STD_THREADS "Run svkit's parallel loops on std::thread instead of TBB" OFF)
+if(SVKIT_TSAN)
+  set(SVKIT_STD_THREADS ON CACHE BOOL "Run svkit's parallel loops on std::thread instead of TBB" FORCE)
+endif()
 option(SVKIT_FUZZ "Build the libFuzzer targets in fuzz/ (needs CMAKE_CXX_COMPILER=clang++)" OFF)
 
 include(GNUInstallDirs)

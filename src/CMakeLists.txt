@@ -13,8 +13,13 @@ target_include_directories(svkit PUBLIC
 target_link_libraries(svkit
   PUBLIC Eigen3::Eigen
   PRIVATE $<BUILD_INTERFACE:CGAL::CGAL>
-          $<BUILD_INTERFACE:TBB::tbb> $<BUILD_INTERFACE:liblzf::liblzf>
+          $<BUILD_INTERFACE:liblzf::liblzf>
           $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> Threads::Threads)
+if(SVKIT_STD_THREADS)
+  target_compile_definitions(svkit PRIVATE SVKIT_STD_THREADS=1)
+else()
+  target_link_libraries(svkit PRIVATE $<BUILD_INTERFACE:TBB::tbb>)
+endif()
 # CGAL: exact predicates with GMP/MPFR; no CGAL header in include/svkit.
 # OpenMesh is not linked: its 9.0 readers/writers keep float32 positions (see
 # doc/formats.md); the tests use it as an independent topology check.

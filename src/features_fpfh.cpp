@@ -21,9 +21,8 @@
 #include <Eigen/LU>
 
 #include <nanoflann.hpp>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
+#include "parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 
@@ -163,7 +162,7 @@ std::vector<Fpfh> fpfh(const NeighborIndex& index, std::span<const Eigen::Vector
   // 1. Keypoint neighbourhoods.
   std::vector<std::vector<std::uint32_t>> nbr(nk);
   std::vector<std::vector<double>> nbr_d2(nk);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nk, 16), [&](const tbb::blocked_range<std::size_t>& rg) {
+  detail::parallel_for(detail::Range<std::size_t>(0, nk, 16), [&](const detail::Range<std::size_t>& rg) {
     for (std::size_t k = rg.begin(); k != rg.end(); ++k) index.radius(pts[keypoints[k]], r, nbr[k], nbr_d2[k]);
   });
 
@@ -185,8 +184,8 @@ std::vector<Fpfh> fpfh(const NeighborIndex& index, std::span<const Eigen::Vector
   std::vector<std::uint32_t> keypoint_of(n, kNone);
   for (std::size_t k = 0; k < nk; ++k) keypoint_of[keypoints[k]] = static_cast<std::uint32_t>(k);
   std::vector<Histogram> spf(needed_points.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, needed_points.size(), 16),
-                    [&](const tbb::blocked_range<std::size_t>& rg) {
+  detail::parallel_for(detail::Range<std::size_t>(0, needed_points.size(), 16),
+                    [&](const detail::Range<std::size_t>& rg) {
                       std::vector<std::uint32_t> idx;
                       std::vector<double> d2;
                       for (std::size_t s = rg.begin(); s != rg.end(); ++s) {
@@ -202,7 +201,7 @@ std::vector<Fpfh> fpfh(const NeighborIndex& index, std::span<const Eigen::Vector
 
   // 3. FPFH: own SPFH + (1/m) sum SPFH(q) / |q - p|, parts renormalised.
   std::vector<Fpfh> out(nk);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nk, 16), [&](const tbb::blocked_range<std::size_t>& rg) {
+  detail::parallel_for(detail::Range<std::size_t>(0, nk, 16), [&](const detail::Range<std::size_t>& rg) {
     for (std::size_t k = rg.begin(); k != rg.end(); ++k) {
       const std::uint32_t p = keypoints[k];
       Histogram acc{};

@@ -18,9 +18,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-
+#include "parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/registration.h"
 #include "svkit/voxel_grid.h"
@@ -131,7 +129,7 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
   std::atomic<std::size_t> done{0};
   std::atomic<bool> cancelled{false};
   std::mutex progress_mutex;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, members.size(), 1), [&](const tbb::blocked_range<std::size_t>& rg) {
+  detail::parallel_for(detail::Range<std::size_t>(0, members.size(), 1), [&](const detail::Range<std::size_t>& rg) {
     for (std::size_t s = rg.begin(); s != rg.end(); ++s) {
       if (cancelled) return;
       const auto t_inst = Clock::now();

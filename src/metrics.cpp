@@ -16,9 +16,8 @@
 #include <CGAL/AABB_tree.h>
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
+#include "parallel_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -103,7 +102,7 @@ std::vector<double> distances_to_mesh(const TriangleMesh& mesh, std::span<const 
     segment_tree.accelerate_distance_queries();
   }
 
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+  detail::parallel_for(detail::Range<std::size_t>(0, points.size(), 256), [&](const detail::Range<std::size_t>& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       const Point q = to_point(points[i] - centre);
       double best = kInf;
@@ -261,7 +260,7 @@ SurfaceAccuracy surface_accuracy(const TriangleMesh& mesh, const std::function<d
   a.area = samples.area();
   if (samples.points.empty()) return a;
   std::vector<double> d(samples.points.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, d.size(), 512), [&](const tbb::blocked_range<std::size_t>& r) {
+  detail::parallel_for(detail::Range<std::size_t>(0, d.size(), 512), [&](const detail::Range<std::size_t>& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) d[i] = distance(samples.points[i]);
   });
   double sum = 0.0;

@@ -12,9 +12,8 @@
 #include <string>
 
 #include <nanoflann.hpp>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
+#include "parallel_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -438,8 +437,8 @@ void NeighborIndex::knn_all(std::size_t k, const KnnVisitor& visit) const {
     return;
   }
   const Impl& m = *impl_;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m.leaves.size(), 16),
-                    [&](const tbb::blocked_range<std::size_t>& range) {
+  detail::parallel_for(detail::Range<std::size_t>(0, m.leaves.size(), 16),
+                    [&](const detail::Range<std::size_t>& range) {
                       LeafBatch batch(*m.tree, m.tree_pts, m.groups, n);
                       for (std::size_t l = range.begin(); l != range.end(); ++l) batch.run(m.leaves[l], visit);
                     });
@@ -452,7 +451,7 @@ double median_spacing(const NeighborIndex& index, std::size_t max_samples) {
   const std::size_t m = (n + stride - 1) / stride;
   std::vector<double> spacing(m);
   const auto pts = index.points();
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, 256), [&](const tbb::blocked_range<std::size_t>& range) {
+  detail::parallel_for(detail::Range<std::size_t>(0, m, 256), [&](const detail::Range<std::size_t>& range) {
     std::vector<std::uint32_t> idx;
     std::vector<double> d2;
     for (std::size_t s = range.begin(); s != range.end(); ++s) {

@@ -7,9 +7,7 @@
 #include <sstream>
 #include <string>
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-
+#include "parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 

@@ -14,9 +14,8 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_reduce.h>
 
+#include "parallel_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -48,9 +47,9 @@ struct Plane {
 };
 
 std::size_t count_inliers(std::span<const Eigen::Vector3d> pts, const Plane& pl, double thr) {
-  return tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, pts.size(), kGrain), std::size_t{0},
-      [&](const tbb::blocked_range<std::size_t>& r, std::size_t c) {
+  return detail::parallel_reduce(
+      detail::Range<std::size_t>(0, pts.size(), kGrain), std::size_t{0},
+      [&](const detail::Range<std::size_t>& r, std::size_t c) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) c += pl.distance(pts[i]) <= thr;
         return c;
       },

@@ -22,9 +22,8 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/SVD>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
+#include "parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/registration.h"
 
@@ -294,7 +293,7 @@ void nearest_pairs(std::span<const Eigen::Vector3d> source, const Target& target
   moved.resize(n);
   const Eigen::Matrix3d r = pose.topLeftCorner<3, 3>();
   const Eigen::Vector3d t = pose.topRightCorner<3, 1>();
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const tbb::blocked_range<std::size_t>& rg) {
+  detail::parallel_for(detail::Range<std::size_t>(0, n, 256), [&](const detail::Range<std::size_t>& rg) {
     std::vector<std::uint32_t> idx;
     std::vector<double> dd;
     for (std::size_t i = rg.begin(); i != rg.end(); ++i) {

@@ -22,9 +22,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-
+#include "parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/registration.h"
 
@@ -110,7 +108,7 @@ SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, con
   // Candidate target keypoints of every valid source keypoint.
   const auto kc = static_cast<std::size_t>(params.correspondence_k);
   std::vector<std::vector<std::uint32_t>> cand(valid.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, valid.size(), 32), [&](const tbb::blocked_range<std::size_t>& rg) {
+  detail::parallel_for(detail::Range<std::size_t>(0, valid.size(), 32), [&](const detail::Range<std::size_t>& rg) {
     std::vector<float> d;
     for (std::size_t v = rg.begin(); v != rg.end(); ++v) target.feature_index.knn(source.features[valid[v]], kc, cand[v], d);
   });
@@ -211,7 +209,7 @@ SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, con
     if (block.empty()) continue;
     // Snapshot: the same for every thread count.
     const double bound = top.size() < keep ? std::numeric_limits<double>::infinity() : top.back().error_sum;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, block.size(), 1), [&](const tbb::blocked_range<std::size_t>& rg) {
+    detail::parallel_for(detail::Range<std::size_t>(0, block.size(), 1), [&](const detail::Range<std::size_t>& rg) {
       std::vector<std::uint32_t> idx;
       std::vector<double> dd;
       for (std::size_t b = rg.begin(); b != rg.end(); ++b) {

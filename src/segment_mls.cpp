@@ -14,9 +14,8 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <Eigen/Eigenvalues>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
+#include "parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/segment.h"
 
@@ -261,7 +260,7 @@ Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std:
   }
   out.input_points = members.size();
   std::vector<std::uint32_t> radius_removed(k, 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, k, 8), [&](const tbb::blocked_range<std::size_t>& r) {
+  detail::parallel_for(detail::Range<std::size_t>(0, k, 8), [&](const detail::Range<std::size_t>& r) {
     std::vector<Eigen::Vector3d> pts;
     std::vector<char> keep, near;
     for (std::size_t s = r.begin(); s != r.end(); ++s) {

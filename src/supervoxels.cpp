@@ -18,10 +18,8 @@
 #include <string>
 
 #include <Eigen/Eigenvalues>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/parallel_invoke.h>
 
+#include "parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 
@@ -609,7 +607,7 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
     std::sort(reliable.begin(), reliable.end());
   };
   // The two searches are independent: run them side by side.
-  tbb::parallel_invoke(find_touching, find_reliable);
+  detail::parallel_invoke(find_touching, find_reliable);
   adj.touching_pairs = pairs.size();
   if (want_reliable) {
     // Drop the touching pairs (both lists sorted).

@@ -14,9 +14,7 @@
 #include <string>
 #include <utility>
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-
+#include "parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/io.h"
 
@@ -514,7 +512,7 @@ SynthLidarFrame synth_lidar_frame(const SynthScene& scene, const SynthLidarParam
   };
   const Eigen::Vector3d& o = params.sensor_position;
   std::vector<Ray> rays(lasers * steps);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, steps, 16), [&](const tbb::blocked_range<std::size_t>& r) {
+  detail::parallel_for(detail::Range<std::size_t>(0, steps, 16), [&](const detail::Range<std::size_t>& r) {
     for (std::size_t s = r.begin(); s != r.end(); ++s) {
       const double az = (params.azimuth_offset_deg + 360.0 * static_cast<double>(s) / static_cast<double>(steps)) *
                         kDegToRad;
@@ -578,7 +576,6 @@ SynthLidarFrame synth_lidar_frame(const SynthSceneParams& scene_params, const Sy
 }
 
 // ---- label files -------------------------------------------------------------
-
 
 void write_synth_labels(const std::filesystem::path& path, const SynthLidarFrame& frame) {
   const auto& labels = frame.cloud.labels;

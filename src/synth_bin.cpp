@@ -23,10 +23,8 @@
 #include <CGAL/Surface_mesh.h>
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/parallel_reduce.h>
 
+#include "parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/io.h"
 
@@ -436,9 +434,9 @@ double sweep(const Scene& scene, const Scene& moving_scene, const std::vector<Ei
     const double along = std::clamp(c.dot(d), 0.0, best);
     if ((c - along * d).norm() > 2.0 * r) continue;
     const int kk = static_cast<int>(k);
-    best = tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, ms.size(), 1024), best,
-        [&](const tbb::blocked_range<std::size_t>& range, double b) {
+    best = detail::parallel_reduce(
+        detail::Range<std::size_t>(0, ms.size(), 1024), best,
+        [&](const detail::Range<std::size_t>& range, double b) {
           for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const Hit h = scene.intersect(ms[i], d, 0.0, b, kk);
             if (h.part >= 0) b = std::min(b, h.t);
@@ -448,9 +446,9 @@ double sweep(const Scene& scene, const Scene& moving_scene, const std::vector<Ei
         [](double a, double b) { return std::min(a, b); });
     const Eigen::Vector3d back = -d;
     const auto& qs = placed[k];
-    best = tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, qs.size(), 1024), best,
-        [&](const tbb::blocked_range<std::size_t>& range, double b) {
+    best = detail::parallel_reduce(
+        detail::Range<std::size_t>(0, qs.size(), 1024), best,
+        [&](const detail::Range<std::size_t>& range, double b) {
           for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const Hit h = moving_scene.intersect(qs[i], back, 0.0, b, 0);
             if (h.part >= 0) b = std::min(b, h.t);
@@ -683,7 +681,7 @@ SynthBinScene synth_bin(const SynthBinParams& params) {
     const double r = z / params.camera_height;
     return params.depth_noise * r * r;
   };
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, npix, 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+  detail::parallel_for(detail::Range<std::size_t>(0, npix, 2048), [&](const detail::Range<std::size_t>& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       const int u = static_cast<int>(i % static_cast<std::size_t>(W)), v = static_cast<int>(i / static_cast<std::size_t>(W));
       const Eigen::Vector3d d = ray_dir(u, v);
@@ -724,7 +722,7 @@ SynthBinScene synth_bin(const SynthBinParams& params) {
   auto pixel = [&](int uu, int vv) {
     return static_cast<std::size_t>(vv) * static_cast<std::size_t>(W) + static_cast<std::size_t>(uu);
   };
-  tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& rows) {
+  detail::parallel_for(detail::Range<int>(0, H, 8), [&](const detail::Range<int>& rows) {
     for (int v = rows.begin(); v != rows.end(); ++v)
       for (int u = 0; u < W; ++u) {
         const std::size_t i = pixel(u, v);
@@ -833,9 +831,9 @@ SynthBinScene synth_bin(const SynthBinParams& params) {
   out.visible_fraction.assign(static_cast<std::size_t>(params.parts), 0.0);
   for (std::size_t k = 0; k < scene.parts.size(); ++k) {
     const Instance& p = scene.parts[k];
-    const std::size_t seen = tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, tp.size(), 1024), std::size_t{0},
-        [&](const tbb::blocked_range<std::size_t>& r, std::size_t c) {
+    const std::size_t seen = detail::parallel_reduce(
+        detail::Range<std::size_t>(0, tp.size(), 1024), std::size_t{0},
+        [&](const detail::Range<std::size_t>& r, std::size_t c) {
           for (std::size_t i = r.begin(); i != r.end(); ++i) {
             const Eigen::Vector3d x = p.to_world(tp[i]);
             const Eigen::Vector3d n = p.R * tpl.cloud.normals[i].cast<double>();

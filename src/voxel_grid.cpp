@@ -16,10 +16,7 @@
 #include <sstream>
 #include <string>
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/parallel_reduce.h>
-
+#include "parallel_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -41,7 +38,7 @@ struct Box {
 };
 
 Box bounds(std::span<const Eigen::Vector3d> points) {
-  auto scan = [&](const tbb::blocked_range<std::size_t>& r, Box b) {
+  auto scan = [&](const detail::Range<std::size_t>& r, Box b) {
     bool finite = true;  // NaN and Inf survive the sum x + y + z
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       const Eigen::Vector3d& p = points[i];
@@ -59,8 +56,8 @@ Box bounds(std::span<const Eigen::Vector3d> points) {
     return b;
   };
   if (points.size() < kParallelPoints) return scan({0, points.size()}, Box{});
-  return tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, points.size(), kGrain), Box{}, scan,
+  return detail::parallel_reduce(
+      detail::Range<std::size_t>(0, points.size(), kGrain), Box{}, scan,
       [](Box a, const Box& b) {
         a.lo = a.lo.cwiseMin(b.lo);
         a.hi = a.hi.cwiseMax(b.hi);
@@ -273,7 +270,7 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
     run_with([&](std::size_t i) { return cell_of(points[i]); });
   } else {
     std::vector<std::uint64_t> cell(n);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
+    detail::parallel_for(detail::Range<std::size_t>(0, n, kGrain), [&](const detail::Range<std::size_t>& r) {
       for (std::size_t i = r.begin(); i != r.end(); ++i) cell[i] = cell_of(points[i]);
     });
     run_with([&](std::size_t i) { return cell[i]; });

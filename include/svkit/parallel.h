@@ -1,7 +1,8 @@
 #pragma once
 /// \file parallel.h
-/// Thread control. svkit stages run in parallel (TBB) where it pays and give
-/// identical results for any thread count; this only changes speed.
+/// Thread control. svkit stages run in parallel where it pays (on TBB, or on
+/// std::thread workers in a build with SVKIT_STD_THREADS) and give identical
+/// results for any thread count; this only changes speed.
 #include <memory>
 
 namespace svkit {
