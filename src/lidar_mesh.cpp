@@ -71,12 +71,17 @@ void pca_normal(std::size_t i, std::span<const Eigen::Vector3d> pts, std::span<c
   }
   if (count >= 3) {
     mean /= double(count);
-    Eigen::Matrix3d cov = mean * mean.transpose();  // the point itself, at local 0
-    for (std::size_t j = 0; j + 1 < count; ++j) {
-      const Eigen::Vector3d q = pts[row[j]] - p - mean;
-      cov.noalias() += q * q.transpose();
-    }
-    cov /= double(count);
+    // Only the lower triangle: the eigen solver reads no other entries.
+    Eigen::Matrix3d cov;
+    const auto add_outer = [&cov](const Eigen::Vector3d& q) {
+      for (int c = 0; c < 3; ++c)
+        for (int r = c; r < 3; ++r) cov(r, c) += q[r] * q[c];
+    };
+    cov.setZero();
+    add_outer(mean);  // the point itself, at local 0
+    for (std::size_t j = 0; j + 1 < count; ++j) add_outer(pts[row[j]] - p - mean);
+    for (int c = 0; c < 3; ++c)
+      for (int r = c; r < 3; ++r) cov(r, c) /= double(count);
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
     es.computeDirect(cov);
     const Eigen::Vector3d ev = es.eigenvalues();
@@ -183,6 +188,8 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
     }
   std::vector<Eigen::Vector3d> kept;
   if (!all_finite) {
+    finite.reserve(cloud.size());
+    kept.reserve(cloud.size());
     for (std::size_t i = 0; i < cloud.size(); ++i)
       if (usable(cloud.positions[i])) {
         finite.push_back(static_cast<std::uint32_t>(i));

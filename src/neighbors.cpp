@@ -121,6 +121,9 @@ class KnnSet {
       if (!insert(d, groups_.members[j])) break;
     return true;
   }
+  /// addPoint() for an index without duplicates (`groups` empty): the caller
+  /// checks that once per leaf instead of once per candidate.
+  [[gnu::always_inline]] void add_distinct(double d, std::uint32_t i) { insert(d, i); }
 
  private:
   [[gnu::always_inline]] bool insert(double d, std::uint32_t i) {
@@ -307,14 +310,20 @@ class LeafBatch {
         if (gap <= sets_[j].worstDist()) active_.push_back(static_cast<std::uint32_t>(j));
       }
       if (active_.empty()) return;
-      for (std::size_t c = node->node_type.lr.left; c < node->node_type.lr.right; ++c) {
-        const Eigen::Vector3d& p = tree_pts_[c];
-        const std::uint32_t t = vacc[c];
-        for (const std::uint32_t j : active_) {
-          const double d = dist_sq3(query_[j].data(), p);
-          if (d < sets_[j].worstDist()) sets_[j].addPoint(d, t);
+      const auto scan = [&](auto add) {
+        for (std::size_t c = node->node_type.lr.left; c < node->node_type.lr.right; ++c) {
+          const Eigen::Vector3d& p = tree_pts_[c];
+          const std::uint32_t t = vacc[c];
+          for (const std::uint32_t j : active_) {
+            const double d = dist_sq3(query_[j].data(), p);
+            if (d < sets_[j].worstDist()) add(sets_[j], d, t);
+          }
         }
-      }
+      };
+      if (groups_.empty())
+        scan([](KnnSet& s, double d, std::uint32_t t) { s.add_distinct(d, t); });
+      else
+        scan([](KnnSet& s, double d, std::uint32_t t) { s.addPoint(d, t); });
       refresh_bound();
       return;
     }

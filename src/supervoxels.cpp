@@ -511,7 +511,9 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
           const std::int32_t b = sv.voxel_labels[u];
           if (b < 0 || b == a) continue;
           const auto p0 = static_cast<std::uint64_t>(std::min(a, b)), p1 = static_cast<std::uint64_t>(std::max(a, b));
-          pairs.push_back(p0 << 32 | p1);
+          // Neighbouring voxels mostly repeat the last pair: skip it here
+          // (sort + unique below would drop it anyway).
+          if (pairs.empty() || pairs.back() != (p0 << 32 | p1)) pairs.push_back(p0 << 32 | p1);
         }
       }
     }
