@@ -107,16 +107,28 @@ PatchFit fit_patch(std::vector<Eigen::Vector3d>& pts, std::vector<char>& keep, s
     if (keep[i]) cov.noalias() += (pts[i] - mean) * (pts[i] - mean).transpose();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
   Eigen::Vector3d w = es.eigenvectors().col(0);
-  if (w.dot(viewpoint - mean) < 0.0) w = -w;
+  // Facing the viewpoint; when the viewpoint lies in the patch's plane (a
+  // surface seen edge-on: the side is decided by rounding, so by the
+  // coordinates' offset and scale), like the patch's mean voxel normal.
+  const double side = w.dot(viewpoint - mean);
+  if (std::abs(side) <= 1e-9 * (viewpoint - mean).norm() ? w.dot(voxel_normal) < 0.0 : side < 0.0) w = -w;
   Eigen::Vector3d u = es.eigenvectors().col(2);
   Eigen::Vector3d v = w.cross(u);
   if (m < static_cast<std::size_t>(std::max(p.min_fit_points, 6))) {
     // Too few points for a stable quadratic (or for a PCA plane): the mean
     // point and the mean voxel normal (estimated over the voxel neighbourhood,
-    // across supervoxels), all points kept.
+    // across supervoxels), all points kept. Its radius outliers within
+    // member_floor x R_voxel of the plane through the mean point are
+    // candidates, as in a fitted patch (no fit, so no sigma): the small
+    // supervoxels of sparse, grazing or tiny parts lose most of their points
+    // to the radius test, and without this they stayed background (measured:
+    // 28-71 % of the failing small parts of the piles, doc/segment.md).
     out.centroid = mean;
     out.normal = voxel_normal.squaredNorm() > 0.0 ? voxel_normal.normalized() : w;
     out.kept = static_cast<std::uint32_t>(m);
+    if (p.member_radius_outliers)
+      for (std::size_t i = 0; i < n; ++i)
+        if (!keep[i] && std::abs((pts[i] - mean).dot(out.normal)) <= p.member_floor * voxel) near[i] = 1;
     return out;
   }
   const double h = p.bandwidth_factor * seed;

@@ -438,6 +438,26 @@ TEST(Segment, StagesPartitionAndConnectivity) {
   }
 }
 
+// The cloud as one supervoxel of a 1 cm voxel grid whose voxel normals are
+// all `normal`, refined with R_seed = 4 cm, the viewpoint at the origin.
+Patches refine_as_one_supervoxel(const PointCloud& c, const Eigen::Vector3f& normal, const MlsParams& mp = {}) {
+  const Voxels vox = voxel_grid(c.positions, VoxelGridParams{0.01});
+  std::vector<std::uint32_t> all(vox.size());
+  for (std::size_t j = 0; j < all.size(); ++j) all[j] = static_cast<std::uint32_t>(j);
+  const VoxelGraph g = voxel_graph(vox, all, std::vector<Eigen::Vector3f>(vox.size(), normal));
+  VccsSupervoxels sv;
+  sv.node_labels.assign(g.size(), 0);  // everything one supervoxel
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& q : c.positions) mean += q / static_cast<double>(c.size());
+  sv.centres = {mean};
+  sv.normals = {normal};
+  sv.node_counts = {static_cast<std::uint32_t>(g.size())};
+  sv.adjacency.offsets = {0, 0};
+  VccsParams vp;
+  vp.seed_size = 0.04;
+  return refine_mls(c.positions, vox.point_to_voxel, g, sv, Eigen::Vector3d::Zero(), vp, mp);
+}
+
 TEST(Segment, RefinementDropsPointsOffThePatchSurface) {
   // One flat patch with a few points floating 3 voxels above it (adhesion).
   PointCloud c;
@@ -446,22 +466,9 @@ TEST(Segment, RefinementDropsPointsOffThePatchSurface) {
     for (double x = 0; x < 0.04; x += 0.002) c.positions.emplace_back(x, y, -1.0 + jitter(i++, 0.0003));
   const std::size_t surface = c.size();
   for (int k = 0; k < 6; ++k) c.positions.emplace_back(0.01 + 0.004 * k, 0.02, -1.0 + 0.03);
-  const Voxels vox = voxel_grid(c.positions, VoxelGridParams{0.01});
-  std::vector<std::uint32_t> all(vox.size());
-  for (std::size_t j = 0; j < all.size(); ++j) all[j] = static_cast<std::uint32_t>(j);
-  std::vector<Eigen::Vector3f> up(vox.size(), Eigen::Vector3f::UnitZ());
-  const VoxelGraph g = voxel_graph(vox, all, up);
-  VccsSupervoxels sv;
-  sv.node_labels.assign(g.size(), 0);  // everything one supervoxel
-  sv.centres = {Eigen::Vector3d(0.02, 0.02, -1.0)};
-  sv.normals = {Eigen::Vector3f::UnitZ()};
-  sv.node_counts = {static_cast<std::uint32_t>(g.size())};
-  sv.adjacency.offsets = {0, 0};
-  VccsParams vp;
-  vp.seed_size = 0.04;
   MlsParams mp;
   mp.min_neighbors = 0;  // the fit alone must drop them
-  const Patches p = refine_mls(c.positions, vox.point_to_voxel, g, sv, Eigen::Vector3d::Zero(), vp, mp);
+  const Patches p = refine_as_one_supervoxel(c, Eigen::Vector3f::UnitZ(), mp);
   for (std::size_t j = surface; j < c.size(); ++j) EXPECT_EQ(p.point_patch[j], Patches::kNone) << j;
   std::size_t kept_surface = 0;
   for (std::size_t j = 0; j < surface; ++j) kept_surface += p.point_patch[j] == 0;
@@ -470,8 +477,51 @@ TEST(Segment, RefinementDropsPointsOffThePatchSurface) {
   EXPECT_NEAR(p.centroids[0].z(), -1.0, 1e-3);
   // Without refinement every point stays.
   mp.enabled = false;
-  const Patches none = refine_mls(c.positions, vox.point_to_voxel, g, sv, Eigen::Vector3d::Zero(), vp, mp);
+  const Patches none = refine_as_one_supervoxel(c, Eigen::Vector3f::UnitZ(), mp);
   EXPECT_EQ(none.kept_points, c.size());
+}
+
+// A supervoxel too small to fit (fewer than MlsParams::min_fit_points after
+// the radius test): its radius outliers near the plane through its points are
+// candidates for the rejoin step, one far off that plane is not.
+TEST(Segment, RefinementOffersTheRadiusOutliersOfAnUnfittedPatch) {
+  PointCloud c;
+  std::size_t i = 0;
+  for (int y = 0; y < 3; ++y)
+    for (int x = 0; x < 3; ++x) c.positions.emplace_back(0.002 * x, 0.002 * y, -1.0 + jitter(i++, 0.0002));
+  const std::size_t cluster = c.size();  // 9 points, each with >= 3 others within R_voxel
+  for (const double x : {0.03, 0.045, 0.06}) c.positions.emplace_back(x, 0.002, -1.0);  // isolated, in the plane
+  const std::size_t far = c.size();
+  c.positions.emplace_back(0.02, 0.03, -1.0 + 0.03);  // isolated, 3 R_voxel above it
+  MlsParams mp;
+  const Patches p = refine_as_one_supervoxel(c, Eigen::Vector3f::UnitZ(), mp);
+  ASSERT_LT(cluster, static_cast<std::size_t>(mp.min_fit_points));
+  for (std::size_t j = 0; j < cluster; ++j) EXPECT_EQ(p.point_patch[j], 0) << j;
+  for (std::size_t j = cluster; j < far; ++j) {
+    EXPECT_EQ(p.point_patch[j], Patches::kNone) << j;
+    EXPECT_EQ(p.point_candidate[j], 0) << j;
+  }
+  EXPECT_EQ(p.point_patch[far], Patches::kNone);
+  EXPECT_EQ(p.point_candidate[far], Patches::kNone);
+  EXPECT_EQ(p.kept_points, cluster);
+  mp.member_radius_outliers = false;
+  const Patches q = refine_as_one_supervoxel(c, Eigen::Vector3f::UnitZ(), mp);
+  for (std::size_t j = cluster; j < c.size(); ++j) EXPECT_EQ(q.point_candidate[j], Patches::kNone) << j;
+}
+
+// A flat patch seen exactly edge-on (the viewpoint in its plane): which side
+// faces the viewpoint is decided by rounding, so the patch normal takes the
+// side of the supervoxel's voxel normal instead.
+TEST(Segment, RefinementOrientsAnEdgeOnPatchLikeItsVoxelNormal) {
+  PointCloud c;
+  for (int y = 0; y < 10; ++y)
+    for (int x = 0; x < 10; ++x) c.positions.emplace_back(0.1 + 0.002 * x, 0.002 * y, 0.0);
+  for (const float sign : {1.0f, -1.0f}) {
+    // The viewpoint (the origin) lies in the plane z = 0 of the patch.
+    const Patches p = refine_as_one_supervoxel(c, Eigen::Vector3f(0, 0, sign));
+    ASSERT_EQ(p.kept_points, c.size());
+    EXPECT_NEAR(p.normals[0].z(), sign, 1e-4f);
+  }
 }
 
 TEST(Segment, ConvexityTest) {
@@ -573,7 +623,7 @@ TEST(Segment, BridgeKeepsCoaxialPiecesApartAcrossAVisibleGap) {
 // --seed 8 as in S2 Table 2), tee and elbow, seeds 1-6 (the piles the
 // parameters were chosen on): S2's recognition rate (precision > 0.95) and
 // the stricter one (and recall > 0.5) >= 0.95 over the instances of all piles
-// together (measured 0.986 and 0.964), precision >= 0.98 as the mean over the
+// together (measured 0.986 and 0.971), precision >= 0.98 as the mean over the
 // piles (0.990) and on each pile of seeds 1-2. (Per pile, elbow seed 5 has
 // precision 0.888: one of its 9 parts is 28 points scattered over 20 x 40 mm,
 // no two within 6 mm, which no stage keeps; see doc/segment.md.)
@@ -613,18 +663,19 @@ TEST(Segment, SyntheticPilesMeetTheIssueAccuracyWithRecall) {
 // The stricter recognition rate (precision > 0.95 AND recall > 0.5: S2's
 // rate alone rewards over-segmentation) on piles NOT used for choosing the
 // parameters (those were tee and elbow seeds 1-6). The issue's target of 0.95
-// is NOT yet met here with the recall condition: measured 0.930 pooled over
-// these 8 piles (0.964 on seeds 1-6), so this checks 0.92, the level reached.
-// Each addition to S2 must raise it without costing precision: giving the
-// refinement's near-surface points back (SegmentParams::rejoin; 0.802 without
-// it) and joining the pieces of occluded cylinders (SegmentParams::bridge;
-// 0.884 without it). Some occluded parts are visible only in pieces of which
+// is NOT yet met here with the recall condition: measured 0.942 pooled over
+// these 8 piles (81 of 86; 0.971 on seeds 1-6, 0.986 on the fresh seeds
+// 11-20), so this checks 0.94, the level reached. Each addition to S2 must
+// raise it without costing precision: giving the refinement's near-surface
+// points back (SegmentParams::rejoin, with the radius outliers of unfitted
+// patches; 0.802 without it) and joining the pieces of occluded cylinders
+// (SegmentParams::bridge; 0.907 without it). Some occluded parts are visible only in pieces of which
 // none holds half their points and that are no cylinder (elbows, tee
 // junctions); doc/segment.md has the per-pile figures.
 TEST(Segment, SyntheticPilesStrictRecognitionHeldOutBelowTarget) {
   constexpr double kMinPrecision = 0.98;        // issue 4, per pile
   constexpr double kMinRecognition = 0.95;      // issue 4, S2's rate, pooled
-  constexpr double kMinStrictReached = 0.92;    // issue 4 asks 0.95: not yet met
+  constexpr double kMinStrictReached = 0.94;    // issue 4 asks 0.95: not yet met
   SegmentParams p;
   p.voxel_size = 2.0;
   p.seed_size = 8.0;

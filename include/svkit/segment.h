@@ -151,7 +151,9 @@ struct MlsParams {
   /// Patches with fewer points (after the radius test) are not fitted: their
   /// centroid is the mean point, their normal the supervoxel's mean voxel
   /// normal (a quadratic has 6 unknowns; fitted to a dozen noisy points its
-  /// gradient is arbitrary). >= 0; values below 6 mean 6.
+  /// gradient is arbitrary). >= 0; values below 6 mean 6. Their radius
+  /// outliers within member_floor x R_voxel of the plane through the mean
+  /// point (normal: the patch normal) are candidates (member_radius_outliers).
   int min_fit_points = 12;
   double member_floor = 1.0;
   void validate() const;
@@ -185,7 +187,9 @@ struct Patches {
 /// taken at the centroid. `points` are the cloud's positions, `point_voxel`
 /// their grid voxel (Voxels::point_to_voxel). With params.enabled false the
 /// patches are the supervoxels as they are (centroid = mean point, normal =
-/// the supervoxel's normal). `viewpoint` orients the normals.
+/// the supervoxel's normal). `viewpoint` orients the normals; a patch whose
+/// plane contains the viewpoint (seen edge-on, |n . (viewpoint - mean)| <=
+/// 1e-9 |viewpoint - mean|) takes the side of the supervoxel's normal.
 [[nodiscard]] Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std::uint32_t> point_voxel,
                                  const VoxelGraph& graph, const VccsSupervoxels& supervoxels,
                                  const Eigen::Vector3d& viewpoint, const VccsParams& vccs, const MlsParams& params = {});
