@@ -1,11 +1,12 @@
 // localize_instances (registration.h): every labelled segment of a scene
 // against one template. The template is prepared once (voxel grid, normals,
-// FPFH at every voxel, descriptor index); each segment is prepared as a
-// source (keypoints + FPFH), aligned by SAC-IA, refined by ICP, and scored on
-// its full-resolution points against the template's points (S2 Eq. 24). The
-// pose is the inverse of the segment -> template transform. Instances run in
-// parallel (TBB), each writing its own slot; every instance is deterministic,
-// so the output is the same for any thread count (apart from the timings).
+// FPFH at every voxel, descriptor index) and each segment as a source
+// (keypoints + FPFH), all in one parallel loop; then each segment is aligned
+// by SAC-IA, refined by ICP, and scored on its full-resolution points
+// against the template's points (S2 Eq. 24), in parallel across segments.
+// The pose is the inverse of the segment -> template transform. Each job
+// writes its own slot and every instance is deterministic, so the output is
+// the same for any thread count (apart from the timings).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -107,10 +108,6 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
   tp.outward_normals = true;  // used only when the template has no normals
   tp.build_feature_index = true;
   tp.nearest_distance = corr;
-  const PreparedCloud tmpl = prepare_cloud(part, tp);
-  const NeighborIndex full_template(part.positions);
-  res.prepare_template_ms = ms_since(t0);
-
   SacIaParams sp = rp.sac_ia;
   sp.max_correspondence_distance = corr;
   if (sp.min_sample_distance == 0.0) sp.min_sample_distance = feature_radius;
@@ -126,11 +123,54 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
     members.push_back(&idx);
     ++slot;
   }
+  // 1. The template and every segment with enough points prepared in one
+  //    parallel loop (a segment's preparation does not need the template;
+  //    job 0, the template, is the largest and itself parallel).
+  PrepareParams sp_prep = tp;
+  sp_prep.keypoint_spacing = spacing;
+  sp_prep.outward_normals = false;
+  sp_prep.viewpoint = params.viewpoint;
+  sp_prep.build_feature_index = false;
+  sp_prep.nearest_distance = 0.0;
+  PreparedCloud tmpl;
+  NeighborIndex full_template;
+  std::vector<PointCloud> segs(members.size());
+  std::vector<PreparedCloud> sources(members.size());
+  // Scheduling only (each job writes its own slots): a loop body takes the
+  // next job of a shared counter, the largest segments first, so that no
+  // large one is left for the end. Job 0 is the template.
+  std::vector<std::size_t> largest_first(members.size());
+  for (std::size_t i = 0; i < largest_first.size(); ++i) largest_first[i] = i;
+  std::stable_sort(largest_first.begin(), largest_first.end(),
+                   [&](std::size_t a, std::size_t b) { return members[a]->size() > members[b]->size(); });
+  std::atomic<std::size_t> next_prep{0};
+  detail::parallel_for(detail::Range<std::size_t>(0, members.size() + 1, 1), [&](const detail::Range<std::size_t>& rg) {
+    for (std::size_t n = rg.begin(); n != rg.end(); ++n) {
+      const std::size_t taken = next_prep++;
+      const std::size_t j = taken == 0 ? 0 : largest_first[taken - 1] + 1;
+      if (j == 0) {
+        detail::parallel_invoke([&] { tmpl = prepare_cloud(part, tp); },
+                                [&] { full_template = NeighborIndex(part.positions); });
+        res.prepare_template_ms = ms_since(t0);
+        continue;
+      }
+      const auto t_prep = Clock::now();
+      InstancePose& out = res.instances[j - 1];
+      if (out.points < params.min_points) continue;
+      segs[j - 1] = select(scene, *members[j - 1]);
+      sources[j - 1] = prepare_cloud(segs[j - 1], sp_prep);
+      out.ms = ms_since(t_prep);
+    }
+  });
+
+  // 2. SAC-IA, ICP and the fitness of every segment.
   std::atomic<std::size_t> done{0};
   std::atomic<bool> cancelled{false};
   std::mutex progress_mutex;
+  std::atomic<std::size_t> next_align{0};
   detail::parallel_for(detail::Range<std::size_t>(0, members.size(), 1), [&](const detail::Range<std::size_t>& rg) {
-    for (std::size_t s = rg.begin(); s != rg.end(); ++s) {
+    for (std::size_t n = rg.begin(); n != rg.end(); ++n) {
+      const std::size_t s = largest_first[next_align++];
       if (cancelled) return;
       const auto t_inst = Clock::now();
       InstancePose& out = res.instances[s];
@@ -138,14 +178,8 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
         out.message = "segment " + std::to_string(out.label) + " has " + std::to_string(out.points) +
                       " points (fewer than " + std::to_string(params.min_points) + "): not registered";
       } else {
-        const PointCloud seg = select(scene, *members[s]);
-        PrepareParams sp_prep = tp;
-        sp_prep.keypoint_spacing = spacing;
-        sp_prep.outward_normals = false;
-        sp_prep.viewpoint = params.viewpoint;
-        sp_prep.build_feature_index = false;
-        sp_prep.nearest_distance = 0.0;
-        const PreparedCloud src = prepare_cloud(seg, sp_prep);
+        const PointCloud& seg = segs[s];
+        const PreparedCloud& src = sources[s];
         const SacIaResult coarse = sac_ia(src, tmpl, sp);
         if (!coarse.success) {
           out.message = "segment " + std::to_string(out.label) + ": " + coarse.message;
@@ -161,7 +195,7 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
           if (!out.success) out.message = "segment " + std::to_string(out.label) + ": " + fine.message;
         }
       }
-      out.ms = ms_since(t_inst);
+      out.ms += ms_since(t_inst);  // preparation + alignment
       const std::size_t d = ++done;
       if (progress) {
         const std::lock_guard<std::mutex> lock(progress_mutex);

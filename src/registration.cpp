@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
+#include "parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/metrics.h"
 #include "svkit/normals.h"
@@ -109,9 +110,15 @@ PreparedCloud prepare_cloud(const PointCloud& cloud, const PrepareParams& params
       for (auto& n : pc.normals) n = -n;  // they faced the centre
   }
   pc.keypoints = pick_keypoints(pc.points, params.keypoint_spacing > params.voxel_size ? params.keypoint_spacing : 0.0);
-  pc.features = fpfh(pc.index, pc.normals, pc.keypoints, FpfhParams{params.feature_radius});
-  if (params.build_feature_index) pc.feature_index = FeatureIndex(pc.features);
-  if (params.nearest_distance > 0.0) pc.nearest = NearestWithin(pc.points, params.nearest_distance);
+  // The NearestWithin grid (a sequential build) alongside the descriptors.
+  detail::parallel_invoke(
+      [&] {
+        pc.features = fpfh(pc.index, pc.normals, pc.keypoints, FpfhParams{params.feature_radius});
+        if (params.build_feature_index) pc.feature_index = FeatureIndex(pc.features);
+      },
+      [&] {
+        if (params.nearest_distance > 0.0) pc.nearest = NearestWithin(pc.points, params.nearest_distance);
+      });
   return pc;
 }
 

@@ -1,9 +1,11 @@
 // FPFH descriptors (features.h): invariance to rigid motion and to point
-// order, the closed-form descriptor of a plane, normalisation, keypoint
+// order, a direct computation of the formulas, the closed-form descriptor of a plane, normalisation, keypoint
 // subsets, thread-count independence, the descriptor index against brute
 // force, and bad parameters.
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 #include <random>
 #include <vector>
@@ -124,6 +126,62 @@ TEST(Fpfh, KeypointsAreRowsOfTheFullResultForAnyThreadCount) {
   const auto sub = fpfh(index, c.normals, keys, FpfhParams{kRadius});
   ASSERT_EQ(sub.size(), keys.size());
   for (std::size_t i = 0; i < keys.size(); ++i) EXPECT_EQ(sub[i], all[keys[i]]);
+}
+
+// The paper's formulas computed directly: every pair (p, q) within the
+// radius found by brute force, the Darboux frame at the point whose normal
+// makes the smaller angle with the line (acos), theta by atan2, each SPFH
+// from its own pairs. fpfh() computes a pair once for both points, from a
+// grid; bins may differ only where an angle lies on a bin edge.
+TEST(Fpfh, MatchesADirectComputationOfTheFormulas) {
+  const PointCloud c = bunny();
+  const std::size_t n = c.size();
+  const auto bin = [](double v, double lo, double hi) {
+    return std::clamp(static_cast<int>(std::floor(11.0 * (v - lo) / (hi - lo))), 0, 10);
+  };
+  std::vector<std::vector<std::uint32_t>> nbr(n);
+  std::vector<std::array<double, kFpfhBins>> spfh(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    spfh[i].fill(0.0);
+    std::vector<std::array<int, 3>> pairs;
+    for (std::size_t j = 0; j < n; ++j) {
+      const Eigen::Vector3d d = c.positions[j] - c.positions[i];
+      if (j == i || d.norm() > kRadius || !(d.norm() > 0.0)) continue;
+      nbr[i].push_back(static_cast<std::uint32_t>(j));
+      Eigen::Vector3d ps = c.positions[i], pt = c.positions[j];
+      Eigen::Vector3d ns = c.normals[i].cast<double>(), nt = c.normals[j].cast<double>();
+      const double ang_s = std::acos(std::clamp(ns.dot(d.normalized()), -1.0, 1.0));
+      const double ang_t = std::acos(std::clamp(nt.dot(d.normalized()), -1.0, 1.0));
+      if (std::min(ang_t, std::numbers::pi - ang_t) < std::min(ang_s, std::numbers::pi - ang_s)) {
+        std::swap(ps, pt);
+        std::swap(ns, nt);
+      }
+      const Eigen::Vector3d line = (pt - ps).normalized();
+      const Eigen::Vector3d u = ns, v = line.cross(u).normalized(), w = u.cross(v);
+      pairs.push_back({bin(std::atan2(w.dot(nt), u.dot(nt)), -std::numbers::pi, std::numbers::pi), bin(v.dot(nt), -1.0, 1.0),
+                       bin(u.dot(line), -1.0, 1.0)});
+    }
+    for (const auto& b : pairs)
+      for (int a = 0; a < 3; ++a) spfh[i][static_cast<std::size_t>(11 * a + b[static_cast<std::size_t>(a)])] += 100.0 / pairs.size();
+  }
+  std::vector<std::uint32_t> keys;
+  for (std::uint32_t i = 0; i < n; i += 3) keys.push_back(i);
+  std::vector<Fpfh> expected;
+  for (const std::uint32_t k : keys) {
+    std::array<double, kFpfhBins> acc = spfh[k];
+    for (const std::uint32_t q : nbr[k])
+      for (std::size_t b = 0; b < kFpfhBins; ++b)
+        acc[b] += spfh[q][b] / (c.positions[q] - c.positions[k]).norm() / static_cast<double>(nbr[k].size());
+    Fpfh f{};
+    for (std::size_t a = 0; a < 3; ++a) {
+      const double sum = std::accumulate(acc.begin() + 11 * a, acc.begin() + 11 * a + 11, 0.0);
+      for (std::size_t b = 0; b < 11; ++b) f[11 * a + b] = static_cast<float>(sum > 0.0 ? 100.0 * acc[11 * a + b] / sum : 0.0);
+    }
+    expected.push_back(f);
+  }
+  const auto got = fpfh(NeighborIndex(c.positions), c.normals, keys, FpfhParams{kRadius});
+  ASSERT_EQ(got.size(), expected.size());
+  EXPECT_GE(share_equal(got, expected), 0.99);
 }
 
 TEST(Fpfh, FeatureIndexMatchesBruteForce) {

@@ -19,11 +19,14 @@
 /// - A point without neighbours within the radius gets the zero descriptor
 ///   (no bin set); `is_valid` tells.
 ///
-/// Complexity: with m neighbours per point, O(K m log N) for the K
-/// keypoints' neighbourhoods plus O(U m log N) for the SPFH of the U distinct
-/// points in those neighbourhoods (only those: descriptors are computed only
-/// where asked). Parallel over points (TBB), each point's result written to
-/// its own slot: identical for any thread count.
+/// Complexity: O(N log N) for a grid of cubes of edge `radius` over the
+/// index points, then with m neighbours per point O(K c) for the K
+/// keypoints' neighbourhoods plus O(U c) for the U distinct points in those
+/// neighbourhoods (c = the points of the 27 cubes around one, ~3 m on a
+/// surface), and O(U m) pair features, each pair of two such points computed
+/// once for both (only where asked: descriptors are computed only at the
+/// keypoints). O(U m) memory. Parallel over points, each point's result
+/// written to its own slot: identical for any thread count.
 /// Errors: InvalidArgument for a bad radius, a normal count different from
 /// the index size, or a keypoint out of range.
 #include <array>
