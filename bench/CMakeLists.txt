@@ -57,7 +57,7 @@ if(SVKIT_BENCH_PCL)
   target_compile_options(bench_pcl_mesh PRIVATE ${SVKIT_WARNINGS})
   target_compile_definitions(bench_pcl_mesh PRIVATE ${SVKIT_BENCH_DEFS})
   target_include_directories(bench_pcl_mesh SYSTEM PRIVATE ${SVKIT_PCL_MESH_INCLUDE_DIR})
-  target_link_libraries(bench_pcl_mesh PRIVATE svkit::svkit ${SVKIT_PCL_MESH_LIBS}
+  target_link_libraries(bench_pcl_mesh PRIVATE svkit::svkit ${SVKIT_PCL_MESH_LIBS} OpenMP::OpenMP_CXX
                         benchmark::benchmark benchmark::benchmark_main)
 endif()
 

@@ -1,5 +1,7 @@
 // `svkit mesh` (svkit::reconstruct_lidar_frame, voxels -> mesh, issue 3) on
 //   svkit_mesh_real:     data/lidar/251370668.pcd (69,088 points)
+//   svkit_mesh_real_b:   data/lidar/251371071.pcd, the other frame of merged10
+//                        (the linear-growth baseline is 5 x real + 5 x real_b)
 //   svkit_mesh_synth:    a synthetic HDL-32E frame (synth_lidar_frame, scene seed 1)
 //   svkit_mesh_merged10: ten frames merged for the linear-growth check: the two
 //                        real frames, each under five rigid motions (rotation
@@ -25,6 +27,11 @@ namespace {
 
 const svkit::PointCloud& real_frame() {
   static const svkit::PointCloud c = svkit::read_point_cloud(SVKIT_DATA_DIR "/lidar/251370668.pcd");
+  return c;
+}
+
+const svkit::PointCloud& real_frame_b() {
+  static const svkit::PointCloud c = svkit::read_point_cloud(SVKIT_DATA_DIR "/lidar/251371071.pcd");
   return c;
 }
 
@@ -102,11 +109,13 @@ void run_mesh(benchmark::State& state, const svkit::PointCloud& cloud) {
 }
 
 void svkit_mesh_real(benchmark::State& state) { run_mesh(state, real_frame()); }
+void svkit_mesh_real_b(benchmark::State& state) { run_mesh(state, real_frame_b()); }
 void svkit_mesh_synth(benchmark::State& state) { run_mesh(state, synth_frame()); }
 void svkit_mesh_merged10(benchmark::State& state) { run_mesh(state, merged10()); }
 
 }  // namespace
 
 BENCHMARK(svkit_mesh_real)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(svkit_mesh_real_b)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_synth)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_merged10)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();

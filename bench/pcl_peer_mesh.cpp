@@ -1,6 +1,6 @@
 // PCL 1.13 peers of bench_mesh.cpp, linked into the same binary
 // (bench_pcl_mesh) so that svkit and PCL run in one process. The frame is
-// read with svkit's reader and converted once (not timed). Single-threaded.
+// read with svkit's reader and converted once (not timed).
 //   pcl_vccs: pcl::SupervoxelClustering<PointXYZ>, voxel 0.2 m, seed 1.0 m,
 //             default weights (colour 0.1, spatial 0.4, normal 1.0), default
 //             camera transform (off for an unorganised cloud); extract() only.
@@ -8,6 +8,10 @@
 //             k = 16, viewpoint at the sensor) -> pcl::GreedyProjectionTriangulation
 //             (search radius 2.0 m = svkit's max_edge, mu 2.5, 100 nearest
 //             neighbours, max surface angle 45 deg, angles 10-120 deg), all timed.
+//             pcl_gp3/1 is single-threaded throughout; pcl_gp3/N computes the
+//             normals with pcl::NormalEstimationOMP on N threads (the voxel
+//             grid and GP3 have no parallel version in PCL 1.13), so svkit
+//             and PCL can be compared on the same number of cores.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -15,6 +19,7 @@
 
 #include <pcl/common/io.h>
 #include <pcl/features/normal_3d.h>
+#include <pcl/features/normal_3d_omp.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -46,8 +51,19 @@ void pcl_vccs(benchmark::State& state) {
   state.counters["supervoxels"] = static_cast<double>(clusters);
 }
 
+// k = 16 nearest voxel centres, viewpoint at the sensor.
+template <class Estimator>
+void estimate(Estimator& ne, const pcl::PointCloud<pcl::PointXYZ>::Ptr& cloud, pcl::PointCloud<pcl::Normal>& out) {
+  ne.setInputCloud(cloud);
+  ne.setSearchMethod(pcl::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+  ne.setKSearch(16);
+  ne.setViewPoint(0.0f, 0.0f, 0.0f);
+  ne.compute(out);
+}
+
 void pcl_gp3(benchmark::State& state) {
   const auto cloud = pcl_frame();
+  const auto threads = static_cast<int>(state.range(0));
   std::size_t faces = 0, voxels = 0;
   for (auto _ : state) {
     auto filtered = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
@@ -57,13 +73,14 @@ void pcl_gp3(benchmark::State& state) {
     grid.filter(*filtered);
     voxels = filtered->size();
 
-    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
-    ne.setInputCloud(filtered);
-    ne.setSearchMethod(pcl::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
-    ne.setKSearch(16);
-    ne.setViewPoint(0.0f, 0.0f, 0.0f);
     pcl::PointCloud<pcl::Normal> normals;
-    ne.compute(normals);
+    if (threads == 1) {
+      pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+      estimate(ne, filtered, normals);
+    } else {
+      pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> ne(static_cast<unsigned>(threads));
+      estimate(ne, filtered, normals);
+    }
 
     auto with_normals = pcl::make_shared<pcl::PointCloud<pcl::PointNormal>>();
     pcl::concatenateFields(*filtered, normals, *with_normals);
@@ -89,7 +106,7 @@ void pcl_gp3(benchmark::State& state) {
     benchmark::DoNotOptimize(mesh.polygons.data());
   }
   state.counters["points"] = static_cast<double>(cloud->size());
-  state.counters["threads"] = 1;
+  state.counters["threads"] = threads;
   state.counters["voxels"] = static_cast<double>(voxels);
   state.counters["faces"] = static_cast<double>(faces);
 }
@@ -97,4 +114,4 @@ void pcl_gp3(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(pcl_vccs)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(pcl_gp3)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(pcl_gp3)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();

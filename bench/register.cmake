@@ -7,6 +7,11 @@ add_executable(bench_register bench_register.cpp)
 target_compile_options(bench_register PRIVATE ${SVKIT_WARNINGS})
 target_compile_definitions(bench_register PRIVATE ${SVKIT_BENCH_DEFS})
 target_link_libraries(bench_register PRIVATE svkit::svkit benchmark::benchmark benchmark::benchmark_main)
+# The synthetic-pile localisation figures of doc/registration.md (own
+# segmentation and ground-truth labels): a plain program, not a timing benchmark.
+add_executable(localize_piles localize_piles.cpp)
+target_compile_options(localize_piles PRIVATE ${SVKIT_WARNINGS})
+target_link_libraries(localize_piles PRIVATE svkit::svkit)
 if(SVKIT_BENCH_PCL)
   find_path(SVKIT_PCL_REG_INCLUDE_DIR pcl/point_cloud.h PATH_SUFFIXES pcl-1.13 REQUIRED)
   set(SVKIT_PCL_REG_LIBS)

@@ -5,7 +5,9 @@
 #   scripts/test_sanitize.sh --quick  the same build, without the tests named in
 #                                     SVKIT_SANITIZE_SLOW below (what scripts/test.sh, and so CI, runs)
 #   scripts/test_sanitize.sh --tsan   ThreadSanitizer build in build-tsan/, the tests of the
-#                                     threaded stages and commands (SVKIT_TSAN_TESTS below)
+#                                     threaded stages and commands (SVKIT_TSAN_TESTS below);
+#                                     SVKIT_TSAN implies SVKIT_STD_THREADS: svkit's parallel
+#                                     loops run on std::thread, not on the uninstrumented TBB
 #
 # Both builds use -O1 -g1 (line tables are all the reports need)
 # with assertions on (no NDEBUG: Eigen's and CGAL's checks run too).
@@ -31,7 +33,7 @@ esac
 # 2-6 minutes apiece under ASan; the same segment and localize code runs under
 # ASan in the other Segment*, Localize* and SegmentCli/LocalizeCli tests.
 SVKIT_SANITIZE_SLOW='^(installed_package_consumer|Segment\.SyntheticPiles.*|Localize\.SyntheticPiles.*)$'
-# The tests that drive TBB-parallel code (normals, supervoxels, mesh, synth,
+# The tests that drive parallel code (normals, supervoxels, mesh, synth,
 # outliers, neighbours, segment, registration, Velodyne decoding, the CLI with
 # --threads, determinism; gtest names as discovered by ctest).
 SVKIT_TSAN_TESTS='Normals|Supervoxels|NeighborLists|Outliers|Neighbors|Synth|LidarMesh|RealFrames|MeshCli|CliFilter|CliNormals|Determinism|Sharp|Surface|VoxelGrid|Segment|Registration|Localize|Icp|Fpfh|Velodyne'
