@@ -34,6 +34,7 @@
 #include <nanoflann.hpp>
 
 #include "parallel_internal.h"
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 
@@ -43,12 +44,7 @@ namespace {
 constexpr int kBinsPerAngle = 11;
 constexpr double kHistogramSum = 100.0;
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
+using detail::format_number;
 
 // = clamp(floor(x), 0, 10) for x = 11 (v - lo) / (hi - lo): on [0, 10] the
 // truncation is the floor (no libm call: floor is one on plain x86-64).
@@ -211,7 +207,7 @@ bool is_valid(const Fpfh& f) {
 
 void FpfhParams::validate() const {
   if (!(radius > 0.0) || !std::isfinite(radius))
-    throw InvalidArgument("fpfh: radius must be finite and > 0, got " + num(radius));
+    throw InvalidArgument("fpfh: radius must be finite and > 0, got " + format_number(radius));
 }
 
 std::vector<Fpfh> fpfh(const NeighborIndex& index, std::span<const Eigen::Vector3f> normals,

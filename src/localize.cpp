@@ -20,6 +20,7 @@
 #include <Eigen/LU>
 
 #include "parallel_internal.h"
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/registration.h"
 #include "svkit/voxel_grid.h"
@@ -27,15 +28,10 @@
 namespace svkit {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+using detail::Clock;
+using detail::ms_since;
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 6); }
 
 double diagonal(std::span<const Eigen::Vector3d> pts) {
   const BoundingBox b = bounding_box(pts);

@@ -18,6 +18,7 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 
 #include "parallel_internal.h"
+#include "random_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -48,8 +49,7 @@ void check_faces(const TriangleMesh& mesh) {
 
 Point to_point(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
 
-/// Uniform in [0, 1) from 53 random bits (same on every standard library).
-double to_unit(std::uint64_t bits) { return static_cast<double>(bits >> 11) * 0x1.0p-53; }
+using detail::to_unit;
 
 }  // namespace
 

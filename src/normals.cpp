@@ -15,6 +15,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 
@@ -37,12 +38,7 @@ constexpr double kDegenerate = 1e-12;
 // below this share the iterative solver (accurate to ~eps) decides.
 constexpr double kRecheck = 1e-6;
 
-std::string to_str(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
+using detail::format_number;
 
 Eigen::Vector3d towards(const Eigen::Vector3d& viewpoint, const Eigen::Vector3d& p) {
   const Eigen::Vector3d v = viewpoint - p;
@@ -57,7 +53,7 @@ void NormalParams::validate() const {
   // (N k entries) stop being a normal-estimation job; the mesh caps normal_k alike.
   if (k < 3 || k > 256) throw InvalidArgument("normals: k must be in [3, 256], got " + std::to_string(k));
   if (!(radius >= 0.0) || !std::isfinite(radius))
-    throw InvalidArgument("normals: radius must be finite and >= 0 (0 = unbounded), got " + to_str(radius));
+    throw InvalidArgument("normals: radius must be finite and >= 0 (0 = unbounded), got " + format_number(radius));
   if (!viewpoint.allFinite()) throw InvalidArgument("normals: the viewpoint is not finite");
   if (method != NormalMethod::Pca && method != NormalMethod::Jet)
     throw InvalidArgument("normals: unknown method " + std::to_string(static_cast<int>(method)));

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "parallel_internal.h"
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 
@@ -16,12 +17,7 @@ namespace {
 
 constexpr std::size_t kGrain = 512;
 
-std::string to_str(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
+using detail::format_number;
 
 FilterResult split(const std::vector<char>& keep) {
   FilterResult r;
@@ -35,12 +31,12 @@ void StatisticalOutlierParams::validate() const {
   // The same cap as the normals' k: the kNN search costs O(k) per candidate.
   if (k < 1 || k > 256) throw InvalidArgument("statistical outliers: k must be in [1, 256], got " + std::to_string(k));
   if (!(std_mul >= 0.0) || !std::isfinite(std_mul))
-    throw InvalidArgument("statistical outliers: std_mul must be finite and >= 0, got " + to_str(std_mul));
+    throw InvalidArgument("statistical outliers: std_mul must be finite and >= 0, got " + format_number(std_mul));
 }
 
 void RadiusOutlierParams::validate() const {
   if (!(radius > 0.0) || !std::isfinite(radius))
-    throw InvalidArgument("radius outliers: radius must be finite and > 0, got " + to_str(radius));
+    throw InvalidArgument("radius outliers: radius must be finite and > 0, got " + format_number(radius));
   if (min_neighbors < 1 || min_neighbors > 256)  // counted with a kNN search capped at min_neighbors
     throw InvalidArgument("radius outliers: min_neighbors must be in [1, 256], got " + std::to_string(min_neighbors));
 }

@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 
 #include "parallel_internal.h"
+#include "text_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -27,12 +28,7 @@ constexpr double kMinSine = 1e-9;
 // Refit rounds; each one refits on the inliers and reselects them.
 constexpr int kRefitRounds = 5;
 
-std::string to_str(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
+using detail::format_number;
 
 // Uniform integer in [0, n): the high word of a 64x64-bit product, the same
 // on every platform (std::uniform_int_distribution is not specified exactly).
@@ -87,13 +83,13 @@ bool fit(std::span<const Eigen::Vector3d> pts, const std::vector<std::uint32_t>&
 
 void PlaneParams::validate() const {
   if (!(distance_threshold > 0.0) || !std::isfinite(distance_threshold))
-    throw InvalidArgument("plane: distance_threshold must be finite and > 0, got " + to_str(distance_threshold));
+    throw InvalidArgument("plane: distance_threshold must be finite and > 0, got " + format_number(distance_threshold));
   if (max_iterations < 1)
     throw InvalidArgument("plane: max_iterations must be >= 1, got " + std::to_string(max_iterations));
   if (!(confidence > 0.0 && confidence < 1.0))
-    throw InvalidArgument("plane: confidence must be in (0, 1), got " + to_str(confidence));
+    throw InvalidArgument("plane: confidence must be in (0, 1), got " + format_number(confidence));
   if (!(min_inlier_fraction >= 0.0 && min_inlier_fraction <= 1.0))
-    throw InvalidArgument("plane: min_inlier_fraction must be in [0, 1], got " + to_str(min_inlier_fraction));
+    throw InvalidArgument("plane: min_inlier_fraction must be in [0, 1], got " + format_number(min_inlier_fraction));
 }
 
 PlaneResult fit_plane_ransac(std::span<const Eigen::Vector3d> points, const PlaneParams& params) {

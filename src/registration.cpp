@@ -12,6 +12,7 @@
 #include <Eigen/LU>
 
 #include "parallel_internal.h"
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/metrics.h"
 #include "svkit/normals.h"
@@ -21,16 +22,10 @@
 namespace svkit {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using detail::Clock;
+using detail::ms_since;
 
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
-
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 6); }
 
 void check_length(double v, const char* name, bool zero_ok) {
   if (!std::isfinite(v) || v < 0.0 || (!zero_ok && v == 0.0))

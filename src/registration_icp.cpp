@@ -24,18 +24,14 @@
 #include <Eigen/SVD>
 
 #include "parallel_internal.h"
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/registration.h"
 
 namespace svkit {
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
+using detail::format_number;
 
 Eigen::Matrix3d proper_rotation(const Eigen::Matrix3d& m) {
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -124,7 +120,7 @@ inline std::uint64_t cell_hash(std::uint64_t key) {
 NearestWithin::NearestWithin(std::span<const Eigen::Vector3d> points, double max_distance)
     : max_distance_(max_distance), points_(points.begin(), points.end()) {
   if (!(max_distance > 0.0) || !std::isfinite(max_distance))
-    throw InvalidArgument("NearestWithin: max_distance must be finite and > 0, got " + num(max_distance));
+    throw InvalidArgument("NearestWithin: max_distance must be finite and > 0, got " + format_number(max_distance));
   cell_ = 0.5 * max_distance;
   inv_cell_ = 1.0 / cell_;
   if (points_.empty()) return;
@@ -132,8 +128,8 @@ NearestWithin::NearestWithin(std::span<const Eigen::Vector3d> points, double max
   origin_ = box.min;
   const double cells = ((box.max - box.min) * inv_cell_).maxCoeff();
   if (!(cells < static_cast<double>(kCellLimit)))
-    throw InvalidArgument("the maximum correspondence distance " + num(max_distance) +
-                          " is too small for points spanning " + num((box.max - box.min).maxCoeff()) +
+    throw InvalidArgument("the maximum correspondence distance " + format_number(max_distance) +
+                          " is too small for points spanning " + format_number((box.max - box.min).maxCoeff()) +
                           " along an axis (at most 2^21 - 16 cells of half that distance)");
   // Every cell whose centre is within reach of a point lists it: a query in
   // the cell then finds all points within max_distance (slack for rounding).
@@ -260,10 +256,10 @@ void IcpParams::validate() const {
     throw InvalidArgument("icp: unknown method " + std::to_string(static_cast<int>(method)));
   if (!(max_correspondence_distance > 0.0) || !std::isfinite(max_correspondence_distance))
     throw InvalidArgument("icp: max_correspondence_distance must be finite and > 0, got " +
-                          num(max_correspondence_distance));
+                          format_number(max_correspondence_distance));
   if (max_iterations < 1) throw InvalidArgument("icp: max_iterations must be >= 1, got " + std::to_string(max_iterations));
   if (!(relative_tolerance > 0.0 && relative_tolerance < 1.0))
-    throw InvalidArgument("icp: relative_tolerance must be in (0, 1), got " + num(relative_tolerance));
+    throw InvalidArgument("icp: relative_tolerance must be in (0, 1), got " + format_number(relative_tolerance));
 }
 
 namespace {
@@ -368,7 +364,7 @@ IcpResult icp_with(std::span<const Eigen::Vector3d> source, const Target& target
       }
     if (pp.size() < min_pairs) {
       res.message = "icp: " + std::to_string(pp.size()) + " pairs within the correspondence distance " +
-                    num(params.max_correspondence_distance) + " (too few; is the initial pose close enough?)";
+                    format_number(params.max_correspondence_distance) + " (too few; is the initial pose close enough?)";
       break;
     }
     const double mse = sum / static_cast<double>(pp.size());
@@ -444,8 +440,8 @@ Fitness evaluate_fitness(std::span<const Eigen::Vector3d> source, const Neighbor
 Fitness evaluate_fitness(std::span<const Eigen::Vector3d> source, const NearestWithin& target,
                          const Eigen::Matrix4d& pose, double max_correspondence_distance) {
   if (max_correspondence_distance > target.max_distance())
-    throw InvalidArgument("evaluate_fitness: the grid covers " + num(target.max_distance()) + ", less than the distance " +
-                          num(max_correspondence_distance));
+    throw InvalidArgument("evaluate_fitness: the grid covers " + format_number(target.max_distance()) + ", less than the distance " +
+                          format_number(max_correspondence_distance));
   return fitness_of(source, target, pose, max_correspondence_distance);
 }
 
@@ -458,8 +454,8 @@ IcpResult icp(std::span<const Eigen::Vector3d> source, const NearestWithin& targ
               std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial, const IcpParams& params) {
   params.validate();
   if (params.max_correspondence_distance > target.max_distance())
-    throw InvalidArgument("icp: the grid covers " + num(target.max_distance()) + ", less than the correspondence distance " +
-                          num(params.max_correspondence_distance));
+    throw InvalidArgument("icp: the grid covers " + format_number(target.max_distance()) + ", less than the correspondence distance " +
+                          format_number(params.max_correspondence_distance));
   return icp_with(source, target, target_normals, initial, params);
 }
 

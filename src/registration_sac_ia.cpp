@@ -23,6 +23,7 @@
 #include <Eigen/LU>
 
 #include "parallel_internal.h"
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/registration.h"
 
@@ -33,12 +34,7 @@ constexpr std::size_t kBlock = 32;            // hypotheses scored per parallel 
 constexpr int kSampleAttempts = 100;          // per sample point, to meet min_sample_distance
 constexpr double kCollinear = 1e-3;           // |cross| / (|a||b|) below this: degenerate sample
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
+using detail::format_number;
 
 // Uniform integer in [0, n) from 64 random bits (multiply-shift; bias < n / 2^64).
 inline std::size_t draw(std::mt19937_64& rng, std::size_t n) {
@@ -67,18 +63,18 @@ void SacIaParams::validate() const {
   if (correspondence_k < 1)
     throw InvalidArgument("sac_ia: correspondence_k must be >= 1, got " + std::to_string(correspondence_k));
   if (!(min_sample_distance >= 0.0) || !std::isfinite(min_sample_distance))
-    throw InvalidArgument("sac_ia: min_sample_distance must be finite and >= 0, got " + num(min_sample_distance));
+    throw InvalidArgument("sac_ia: min_sample_distance must be finite and >= 0, got " + format_number(min_sample_distance));
   if (!(max_correspondence_distance > 0.0) || !std::isfinite(max_correspondence_distance))
     throw InvalidArgument("sac_ia: max_correspondence_distance must be finite and > 0, got " +
-                          num(max_correspondence_distance));
+                          format_number(max_correspondence_distance));
   if (loss != RobustLoss::Huber && loss != RobustLoss::Truncated)
     throw InvalidArgument("sac_ia: unknown loss " + std::to_string(static_cast<int>(loss)));
   if (max_iterations < 1)
     throw InvalidArgument("sac_ia: max_iterations must be >= 1, got " + std::to_string(max_iterations));
   if (!(edge_similarity >= 0.0 && edge_similarity < 1.0))
-    throw InvalidArgument("sac_ia: edge_similarity must be in [0, 1), got " + num(edge_similarity));
+    throw InvalidArgument("sac_ia: edge_similarity must be in [0, 1), got " + format_number(edge_similarity));
   if (!(stop_inlier_fraction > 0.0 && stop_inlier_fraction <= 1.0))
-    throw InvalidArgument("sac_ia: stop_inlier_fraction must be in (0, 1], got " + num(stop_inlier_fraction));
+    throw InvalidArgument("sac_ia: stop_inlier_fraction must be in (0, 1], got " + format_number(stop_inlier_fraction));
   if (candidates < 1) throw InvalidArgument("sac_ia: candidates must be >= 1, got " + std::to_string(candidates));
   if (max_score_points < 3)
     throw InvalidArgument("sac_ia: max_score_points must be >= 3, got " + std::to_string(max_score_points));

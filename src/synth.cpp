@@ -15,6 +15,7 @@
 #include <utility>
 
 #include "parallel_internal.h"
+#include "random_internal.h"
 #include "svkit/error.h"
 #include "svkit/io.h"
 
@@ -33,15 +34,8 @@ constexpr std::array<double, 32> kHdl32eElevationsDeg = {
 
 // ---- random numbers with defined results on every standard library --------
 
-std::uint64_t splitmix64(std::uint64_t& state) {
-  std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-
-/// Uniform in [0, 1) from 53 random bits.
-double to_unit(std::uint64_t bits) { return static_cast<double>(bits >> 11) * 0x1.0p-53; }
+using detail::splitmix64;
+using detail::to_unit;
 
 class SceneRng {
  public:

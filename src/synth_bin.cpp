@@ -25,6 +25,8 @@
 #include <nlohmann/json.hpp>
 
 #include "parallel_internal.h"
+#include "random_internal.h"
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/io.h"
 
@@ -71,13 +73,8 @@ constexpr double kSlide = 0.3;      // after the drop, slide towards the centre 
 
 // ---- random numbers with defined results on every standard library ----------
 
-std::uint64_t splitmix64(std::uint64_t& state) {
-  std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-double to_unit(std::uint64_t bits) { return static_cast<double>(bits >> 11) * 0x1.0p-53; }
+using detail::splitmix64;
+using detail::to_unit;
 
 class Rng {
  public:
@@ -471,12 +468,7 @@ Eigen::Matrix4d to_matrix(const Instance& p) {
   return m;
 }
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
+using detail::format_number;
 
 }  // namespace
 
@@ -497,19 +489,19 @@ BinPart parse_bin_part(std::string_view name) {
 void SynthBinParams::validate() const {
   if (parts < 1 || parts > 200) throw InvalidArgument("parts must be in [1, 200], got " + std::to_string(parts));
   if (!(camera_height > 0.0 && std::isfinite(camera_height)))
-    throw InvalidArgument("camera height must be > 0 mm, got " + num(camera_height));
+    throw InvalidArgument("camera height must be > 0 mm, got " + format_number(camera_height));
   if (image_width < 8 || image_height < 8 || image_width > 8192 || image_height > 8192)
     throw InvalidArgument("image size must be in [8, 8192] pixels, got " + std::to_string(image_width) + " x " +
                           std::to_string(image_height));
-  if (!(fov_deg > 0.0 && fov_deg < 170.0)) throw InvalidArgument("fov must be in (0, 170) deg, got " + num(fov_deg));
+  if (!(fov_deg > 0.0 && fov_deg < 170.0)) throw InvalidArgument("fov must be in (0, 170) deg, got " + format_number(fov_deg));
   if (!(depth_noise >= 0.0 && depth_noise <= camera_height))
-    throw InvalidArgument("depth noise must be in [0, camera height " + num(camera_height) + "] mm, got " +
-                          num(depth_noise));
-  if (!(adhesion >= 0.0 && adhesion <= 10.0)) throw InvalidArgument("adhesion must be in [0, 10], got " + num(adhesion));
+    throw InvalidArgument("depth noise must be in [0, camera height " + format_number(camera_height) + "] mm, got " +
+                          format_number(depth_noise));
+  if (!(adhesion >= 0.0 && adhesion <= 10.0)) throw InvalidArgument("adhesion must be in [0, 10], got " + format_number(adhesion));
   if (!(flying_pixels >= 0.0 && flying_pixels <= 1.0))
-    throw InvalidArgument("flying-pixel probability must be in [0, 1], got " + num(flying_pixels));
+    throw InvalidArgument("flying-pixel probability must be in [0, 1], got " + format_number(flying_pixels));
   if (!(pile_density > 0.0 && pile_density <= 10.0))
-    throw InvalidArgument("pile density must be in (0, 10], got " + num(pile_density));
+    throw InvalidArgument("pile density must be in (0, 10], got " + format_number(pile_density));
 }
 
 BinTemplate synth_bin_template(BinPart part) {
