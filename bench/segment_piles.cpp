@@ -8,7 +8,8 @@
 // Per row: P = mean over the piles of the mean precision (min = worst pile),
 // RR / RR+ pooled over all parts (RR worst pile), segs = predicted segments
 // per pile, kept = labelled share of the supervoxel points; then the full
-// method per pile (P / RR / RR+ / segs, and the same without the bridge), and
+// method per pile (P / RR / RR+ / segs, and the same without the bridge and
+// with the straight bridge only), and
 // the mOSD scenes (P / RR / RR+ / segs).
 #include <algorithm>
 #include <cmath>
@@ -32,6 +33,7 @@ struct Row {
   MergeMethod merge;
   bool rejoin;
   bool bridge;
+  bool junctions = true;
 };
 
 SegmentParams row_params(const Row& row, double voxel, double seed) {
@@ -42,6 +44,7 @@ SegmentParams row_params(const Row& row, double voxel, double seed) {
   p.merge.method = row.merge;
   p.rejoin = row.rejoin;
   p.bridge.enabled = row.bridge;
+  p.bridge.junctions = row.junctions;
   return p;
 }
 
@@ -64,6 +67,7 @@ int main(int argc, char** argv) {
       {"MLS over-segmentation + LCCP", true, MergeMethod::Lccp, true, true},
       {"full method, S2's dropping (--no-rejoin --no-bridge)", true, MergeMethod::Fused, false, false},
       {"full method without the bridge (--no-bridge)", true, MergeMethod::Fused, true, false},
+      {"full method, straight bridge only (--no-junction)", true, MergeMethod::Fused, true, true, false},
       {"full method (defaults)", true, MergeMethod::Fused, true, true},
   };
   std::vector<SynthBinScene> piles;
@@ -103,9 +107,11 @@ int main(int argc, char** argv) {
                 kept / np);
     std::fflush(stdout);
   }
-  std::printf("\nPer pile (P / RR / RR+ / segs)\n| pile (parts) | without the bridge | full method |\n|---|---|---|\n");
+  std::printf("\nPer pile (P / RR / RR+ / segs)\n| pile (parts) | without the bridge | straight bridge only | full method |\n"
+              "|---|---|---|---|\n");
   for (std::size_t i = 0; i < piles.size(); ++i)
-    std::printf("| %s | %s | %s |\n", names[i].c_str(), per_pile[i][0].c_str(), per_pile[i][1].c_str());
+    std::printf("| %s | %s | %s | %s |\n", names[i].c_str(), per_pile[i][0].c_str(), per_pile[i][1].c_str(),
+                per_pile[i][2].c_str());
   std::printf("\nmOSD (P / RR / RR+ / segs)\n| method | test16 | test34 | test57 |\n|---|---|---|---|\n");
   std::vector<PointCloud> scenes;
   for (const int t : {16, 34, 57})

@@ -284,6 +284,7 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
       for (std::int32_t& c : point_instance)
         if (c >= 0) c = br.instance_map[static_cast<std::size_t>(c)];
       out.bridged_pairs = br.bridged_pairs;  // ids < br.instances <= merge.instances: renumbered below
+      out.junction_pairs = br.junction_pairs;
     }
     out.timing_ms.merge = ms_since(t);
   }

@@ -200,6 +200,102 @@ bool piece_ok(const Cylinder& c, double voxel, double seed, const BridgeParams& 
          c.radius <= p.max_radius * seed;
 }
 
+// A hypothesised straight tube section: the cylinder about `axis` through
+// `centre` of `radius`, between stations t0 and t1 along the axis.
+struct Section {
+  Eigen::Vector3d centre, axis;
+  double t0 = 0.0, t1 = 0.0, radius = 0.0;
+};
+
+// Line-of-sight samples of hypothesised surfaces: how many lie behind a
+// nearer point (occluded), and how many see the table or another surface
+// behind them, or another instance than a or b at their depth (conflict).
+struct Sight {
+  std::size_t total = 0, occluded = 0, conflict = 0;
+  [[nodiscard]] bool hidden(const BridgeParams& p) const {
+    return total > 0 && double(occluded) >= p.min_occluded * double(total) &&
+           double(conflict) <= p.max_conflict * double(total);
+  }
+};
+
+// Samples the section every voxel / 2 on three lines of its surface facing the
+// viewpoint (-45, 0, +45 degrees around the axis).
+void look_at(const DepthImage& img, const Section& s, const Eigen::Vector3d& viewpoint, double voxel, std::int32_t a,
+             std::int32_t b, Sight& sight) {
+  const double tol = std::max(2.0 * voxel, 0.25 * s.radius);
+  for (double t = s.t0 + 0.5 * voxel; t <= s.t1 - 0.5 * voxel; t += 0.5 * voxel) {
+    const Eigen::Vector3d on_axis = s.centre + t * s.axis;
+    Eigen::Vector3d up = viewpoint - on_axis;
+    up -= up.dot(s.axis) * s.axis;
+    if (up.squaredNorm() == 0.0) continue;
+    up.normalize();
+    const Eigen::Vector3d side = s.axis.cross(up);
+    for (const double phi : {-0.25 * std::numbers::pi, 0.0, 0.25 * std::numbers::pi}) {
+      const Eigen::Vector3d p = on_axis + s.radius * (std::cos(phi) * up + std::sin(phi) * side);
+      std::int64_t u = 0, v = 0;
+      double z = 0.0;
+      ++sight.total;
+      if (!img.project(p, u, v, z)) continue;
+      const std::int64_t k = img.at(u, v);
+      if (k < 0) continue;
+      const double zp = img.depth[static_cast<std::size_t>(k)];
+      if (!std::isfinite(zp)) continue;  // no return: unknown
+      const std::int32_t o = img.owner[static_cast<std::size_t>(k)];
+      if (zp < z - tol) ++sight.occluded;
+      else if (zp > z + tol) ++sight.conflict;
+      else if (o >= 0 && o != a && o != b) ++sight.conflict;
+    }
+  }
+}
+
+// The hidden sections of a tee junction of `run` and `branch`, or nothing
+// when the two pieces do not form one: the axes are perpendicular (within
+// max_junction_angle_deg) and meet (closest distance <= half the branch
+// radius) at a junction X on the run's axis, outside the branch's extent; the
+// branch is at most max_radius_ratio x thicker than the run and at least half
+// as thick. The sections: the branch from its end to the run's surface, and
+// the run from its end to the far side of the junction (X +- the branch
+// radius) when the junction lies beyond the run piece; each at most max_gap
+// radii of its tube long (as the straight bridge's hidden section). The
+// junction must be hidden: the branch ends at least one voxel short of the
+// run's surface, or the junction lies beyond the run piece.
+std::optional<std::vector<Section>> junction(const Cylinder& run, const Cylinder& branch, double voxel,
+                                             const BridgeParams& p) {
+  if (branch.radius > p.max_radius_ratio * run.radius || 2.0 * branch.radius < run.radius) return std::nullopt;
+  const double cos_ab = run.axis.dot(branch.axis);
+  if (std::abs(cos_ab) > std::sin(p.max_junction_angle_deg * std::numbers::pi / 180.0)) return std::nullopt;
+  // Closest points of the two axis lines.
+  const Eigen::Vector3d w = run.centre - branch.centre;
+  const double d = run.axis.dot(w), e = branch.axis.dot(w), den = 1.0 - cos_ab * cos_ab;
+  const double s = (cos_ab * e - d) / den, tb = (e - cos_ab * d) / den;
+  const Eigen::Vector3d x = run.centre + s * run.axis;
+  if ((x - (branch.centre + tb * branch.axis)).norm() > 0.5 * branch.radius) return std::nullopt;
+  std::vector<Section> out;
+  // The branch: X beyond one of its ends; its hidden part ends at the run's surface.
+  const double sign = tb > branch.t1 ? 1.0 : tb < branch.t0 ? -1.0 : 0.0;
+  if (sign == 0.0) return std::nullopt;
+  const double end = sign > 0.0 ? branch.t1 : branch.t0;
+  // The branch's surface meets the run's no nearer to the run's axis than
+  // sqrt(r_run^2 - r_branch^2) (its top and bottom lines): a branch piece
+  // reaching farther is no branch of this run.
+  const double reach = std::abs(tb - end);
+  if (reach < std::sqrt(std::max(0.0, run.radius * run.radius - branch.radius * branch.radius)) - voxel)
+    return std::nullopt;
+  const double hidden = reach - run.radius;
+  if (hidden > 0.0) out.push_back({branch.centre, branch.axis * sign, sign * end, sign * end + hidden, branch.radius});
+  // The run: the junction spans s +- the branch radius; what of it lies
+  // beyond the run piece is hidden too.
+  const double j0 = s - branch.radius, j1 = s + branch.radius;
+  if (j1 > run.t1) out.push_back({run.centre, run.axis, run.t1, j1, run.radius});
+  if (j0 < run.t0) out.push_back({run.centre, run.axis, j0, run.t0, run.radius});
+  // The junction itself must be hidden: a branch seen reaching a run seen
+  // across the junction (two parts touching end to side) is never joined.
+  if (hidden < voxel && j0 >= run.t0 && j1 <= run.t1) return std::nullopt;
+  for (const Section& c : out)
+    if (c.t1 - c.t0 > p.max_gap * c.radius) return std::nullopt;
+  return out;
+}
+
 }  // namespace
 
 std::string_view to_string(MergeMethod method) {
@@ -330,6 +426,8 @@ void BridgeParams::validate() const {
   check(min_radial > 0.0 && min_radial <= 1.0, "min radial must be in (0, 1]", min_radial);
   check(max_axis_angle_deg >= 0.0 && max_axis_angle_deg <= 90.0, "axis angle must be in [0, 90] degrees",
         max_axis_angle_deg);
+  check(max_junction_angle_deg >= 0.0 && max_junction_angle_deg <= 90.0, "junction angle must be in [0, 90] degrees",
+        max_junction_angle_deg);
   check(max_radius_ratio >= 1.0 && std::isfinite(max_radius_ratio), "radius ratio must be finite and >= 1",
         max_radius_ratio);
   check(min_radius > 0.0 && std::isfinite(min_radius), "min radius must be finite and > 0", min_radius);
@@ -399,83 +497,77 @@ BridgeResult bridge_occlusions(std::span<const Eigen::Vector3d> points, std::spa
   UnionFind uf(instances);
   std::vector<Eigen::Vector3d> uc;
   std::vector<Eigen::Vector3f> un;
+  // The hidden section of two coaxial pieces of one straight cylinder, or
+  // nothing.
+  auto coaxial = [&](std::size_t a, std::size_t b) -> std::optional<Section> {
+    const Cylinder& ca = cyl[a];
+    const Cylinder& cb = cyl[b];
+    if (std::abs(ca.axis.dot(cb.axis)) < cos_axis) return std::nullopt;
+    const double rr = std::max(ca.radius, cb.radius) / std::min(ca.radius, cb.radius);
+    if (rr > params.max_radius_ratio) return std::nullopt;
+    // Quick reject: the pieces' axes must nearly meet, and the pieces lie
+    // within the largest gap of each other.
+    const Eigen::Vector3d dc = cb.centre - ca.centre;
+    if ((dc - dc.dot(ca.axis) * ca.axis).norm() > 0.5 * ca.radius) return std::nullopt;
+    const double span = 0.5 * (ca.t1 - ca.t0 + cb.t1 - cb.t0);
+    if (dc.norm() > span + 1.25 * params.max_gap * std::max(ca.radius, cb.radius)) return std::nullopt;
+    // One cylinder through both.
+    uc.assign(cen.begin() + offsets[a], cen.begin() + offsets[a + 1]);
+    uc.insert(uc.end(), cen.begin() + offsets[b], cen.begin() + offsets[b + 1]);
+    un.assign(nor.begin() + offsets[a], nor.begin() + offsets[a + 1]);
+    un.insert(un.end(), nor.begin() + offsets[b], nor.begin() + offsets[b + 1]);
+    const Cylinder cu = fit_cylinder(uc, un, &ca.axis);
+    if (!piece_ok(cu, voxel, seed_size, params)) return std::nullopt;
+    if (cu.rms > params.max_union_rms_ratio * std::max(ca.rms, cb.rms) + 0.1 * voxel) return std::nullopt;
+    if (std::max(cu.radius, std::max(ca.radius, cb.radius)) / std::min(cu.radius, std::min(ca.radius, cb.radius)) >
+        params.max_radius_ratio)
+      return std::nullopt;
+    // The pieces' extents along the union's axis: one must follow the other.
+    double a0 = std::numeric_limits<double>::infinity(), a1 = -a0, b0 = a0, b1 = -a0;
+    for (std::size_t k = offsets[a]; k < offsets[a + 1]; ++k) {
+      const double t = (cen[k] - cu.centre).dot(cu.axis);
+      a0 = std::min(a0, t);
+      a1 = std::max(a1, t);
+    }
+    for (std::size_t k = offsets[b]; k < offsets[b + 1]; ++k) {
+      const double t = (cen[k] - cu.centre).dot(cu.axis);
+      b0 = std::min(b0, t);
+      b1 = std::max(b1, t);
+    }
+    const double g0 = a1 < b0 ? a1 : b1, g1 = a1 < b0 ? b0 : a0;  // the hidden section [g0, g1]
+    if (!(g1 - g0 >= voxel) || g1 - g0 > params.max_gap * cu.radius) return std::nullopt;
+    return Section{cu.centre, cu.axis, g0, g1, cu.radius};
+  };
   for (std::size_t a = 0; a < instances; ++a) {
     if (!cyl[a].ok) continue;
     for (std::size_t b = a + 1; b < instances; ++b) {
       if (!cyl[b].ok) continue;
-      const Cylinder& ca = cyl[a];
-      const Cylinder& cb = cyl[b];
-      if (std::abs(ca.axis.dot(cb.axis)) < cos_axis) continue;
-      const double rr = std::max(ca.radius, cb.radius) / std::min(ca.radius, cb.radius);
-      if (rr > params.max_radius_ratio) continue;
-      // Quick reject: the pieces' axes must nearly meet, and the pieces lie
-      // within the largest gap of each other.
-      const Eigen::Vector3d dc = cb.centre - ca.centre;
-      if ((dc - dc.dot(ca.axis) * ca.axis).norm() > 0.5 * ca.radius) continue;
-      const double span = 0.5 * (ca.t1 - ca.t0 + cb.t1 - cb.t0);
-      if (dc.norm() > span + 1.25 * params.max_gap * std::max(ca.radius, cb.radius)) continue;
-      // One cylinder through both.
-      uc.assign(cen.begin() + offsets[a], cen.begin() + offsets[a + 1]);
-      uc.insert(uc.end(), cen.begin() + offsets[b], cen.begin() + offsets[b + 1]);
-      un.assign(nor.begin() + offsets[a], nor.begin() + offsets[a + 1]);
-      un.insert(un.end(), nor.begin() + offsets[b], nor.begin() + offsets[b + 1]);
-      const Cylinder cu = fit_cylinder(uc, un, &ca.axis);
-      if (!piece_ok(cu, voxel, seed_size, params)) continue;
-      if (cu.rms > params.max_union_rms_ratio * std::max(ca.rms, cb.rms) + 0.1 * voxel) continue;
-      if (std::max(cu.radius, std::max(ca.radius, cb.radius)) / std::min(cu.radius, std::min(ca.radius, cb.radius)) >
-          params.max_radius_ratio)
+      // A straight cylinder (the bridge) or else a tee junction, either piece
+      // the run: the hypothesised surfaces of the hidden sections must be
+      // behind nearer points; the table or another surface seen at or behind
+      // them means the object is not there.
+      std::vector<Section> sections;
+      bool tee = false;
+      if (const std::optional<Section> c = coaxial(a, b)) {
+        sections.push_back(*c);
+      } else if (params.junctions) {
+        std::optional<std::vector<Section>> j = junction(cyl[a], cyl[b], voxel, params);
+        if (!j) j = junction(cyl[b], cyl[a], voxel, params);
+        if (!j) continue;
+        sections = std::move(*j);
+        tee = true;
+      } else {
         continue;
-      // The pieces' extents along the union's axis: one must follow the other.
-      double a0 = std::numeric_limits<double>::infinity(), a1 = -a0, b0 = a0, b1 = -a0;
-      for (std::size_t k = offsets[a]; k < offsets[a + 1]; ++k) {
-        const double t = (cen[k] - cu.centre).dot(cu.axis);
-        a0 = std::min(a0, t);
-        a1 = std::max(a1, t);
       }
-      for (std::size_t k = offsets[b]; k < offsets[b + 1]; ++k) {
-        const double t = (cen[k] - cu.centre).dot(cu.axis);
-        b0 = std::min(b0, t);
-        b1 = std::max(b1, t);
-      }
-      const double g0 = a1 < b0 ? a1 : b1, g1 = a1 < b0 ? b0 : a0;  // the hidden section [g0, g1]
-      if (!(g1 - g0 >= voxel) || g1 - g0 > params.max_gap * cu.radius) continue;
-      // The hypothesised surface along the hidden section, on the side facing
-      // the viewpoint (three lines, -45, 0, +45 degrees), must be behind
-      // nearer points; the table or another surface seen at or behind it
-      // means the cylinder is not there.
       if (!image) image = depth_image(points, point_instance, viewpoint, target, voxel);
-      const DepthImage& img = *image;
-      if (img.depth.empty()) break;
-      const double tol = std::max(2.0 * voxel, 0.25 * cu.radius);
-      std::size_t total = 0, occluded = 0, conflict = 0;
-      for (double t = g0 + 0.5 * voxel; t <= g1 - 0.5 * voxel; t += 0.5 * voxel) {
-        const Eigen::Vector3d on_axis = cu.centre + t * cu.axis;
-        Eigen::Vector3d up = viewpoint - on_axis;
-        up -= up.dot(cu.axis) * cu.axis;
-        if (up.squaredNorm() == 0.0) continue;
-        up.normalize();
-        const Eigen::Vector3d side = cu.axis.cross(up);
-        for (const double phi : {-0.25 * std::numbers::pi, 0.0, 0.25 * std::numbers::pi}) {
-          const Eigen::Vector3d p = on_axis + cu.radius * (std::cos(phi) * up + std::sin(phi) * side);
-          std::int64_t u = 0, v = 0;
-          double z = 0.0;
-          ++total;
-          if (!img.project(p, u, v, z)) continue;
-          const std::int64_t k = img.at(u, v);
-          if (k < 0) continue;
-          const double zp = img.depth[static_cast<std::size_t>(k)];
-          if (!std::isfinite(zp)) continue;  // no return: unknown
-          const std::int32_t o = img.owner[static_cast<std::size_t>(k)];
-          if (zp < z - tol) ++occluded;
-          else if (zp > z + tol) ++conflict;
-          else if (o >= 0 && o != static_cast<std::int32_t>(a) && o != static_cast<std::int32_t>(b)) ++conflict;
-        }
-      }
-      if (total == 0) continue;
-      if (double(occluded) < params.min_occluded * double(total) || double(conflict) > params.max_conflict * double(total))
-        continue;
+      if (image->depth.empty()) break;
+      Sight sight;
+      for (const Section& s : sections)
+        look_at(*image, s, viewpoint, voxel, static_cast<std::int32_t>(a), static_cast<std::int32_t>(b), sight);
+      if (!sight.hidden(params)) continue;
       uf.unite(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b));
       ++out.bridged_pairs;
+      out.junction_pairs += tee ? 1 : 0;
     }
   }
   std::vector<std::int32_t> root_id(instances, -1);

@@ -34,6 +34,7 @@ struct SegmentOptions {
   std::string merge = "fused";
   bool no_rejoin = false;
   bool no_bridge = false;
+  bool no_junction = false;
   SegmentParams params;
 };
 
@@ -74,6 +75,7 @@ Json params_report(const SegmentOptions& o, const SegmentResult& r) {
               {"merge", o.merge},
               {"rejoin", p.rejoin},
               {"bridge", p.bridge.enabled},
+              {"junctions", p.bridge.junctions},
               {"merge_threshold", p.merge.threshold},
               {"concavity_tolerance_deg", p.merge.concavity_tolerance_deg}};
 }
@@ -88,6 +90,7 @@ void run_segment(SegmentOptions& o) {
   o.params.merge.method = parse_merge_method(o.merge);
   o.params.rejoin = !o.no_rejoin;
   o.params.bridge.enabled = !o.no_bridge;
+  o.params.bridge.junctions = !o.no_junction;
   o.params.validate();
   const ThreadLimit threads(o.common.threads);
   const auto start = std::chrono::steady_clock::now();
@@ -134,6 +137,7 @@ void run_segment(SegmentOptions& o) {
     j["convex_pairs"] = r.merge.convex_pairs;
     j["merged_pairs"] = r.merge.merged_pairs;
     j["bridged_pairs"] = r.bridged_pairs;
+    j["junction_pairs"] = r.junction_pairs;
     j["lambda"] = r.merge.lambda;
     j["instances"] = r.instances;
     j["labelled_points"] = r.labelled_points;
@@ -187,6 +191,9 @@ void add_segment_command(CLI::App& app) {
   cmd->add_flag("--no-bridge", o->no_bridge,
                "Do not join instances that are pieces of one cylinder hidden in between behind a nearer object "
                "(not in S2; on by default with --merge fused)");
+  cmd->add_flag("--no-junction", o->no_junction,
+               "Bridge straight cylinders only: do not join the run and the branch of a tee whose junction is hidden "
+               "behind a nearer object");
   cmd->add_option("--report", o->report, "JSON report: counts and milliseconds per stage");
   add_input_format_option(*cmd, o->common);
   add_threads_option(*cmd, o->common);

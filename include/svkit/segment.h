@@ -249,13 +249,30 @@ struct MergeResult {
 /// from the viewpoint: the depth image has nearer points there (the
 /// occluder), not the table or some other surface seen through or at the
 /// cylinder's depth. No knowledge of the parts: only the line of sight.
+/// With `junctions`, two pieces that are no coaxial pair are also joined as
+/// the run and the branch of one tee with a hidden junction: perpendicular
+/// axes (within max_junction_angle_deg) that meet (closest distance <= half
+/// the branch radius) at a point X on the run's axis beyond the end of the
+/// branch piece, the branch at most max_radius_ratio x thicker than the run
+/// and at least half as thick, the junction hidden (the branch's end at least
+/// one voxel short of the run's surface, or X +- the branch radius beyond the
+/// run piece: a branch seen reaching a run seen across the junction, the
+/// contact of two different parts end to side, is never joined), and the
+/// hypothesised surfaces hidden as in (4): the branch from its end to the
+/// run's surface, and the run from its end through the junction where that
+/// lies beyond the run piece, each hidden section at most max_gap radii of
+/// its tube long.
 struct BridgeParams {
   bool enabled = true;
+  bool junctions = true;             ///< also join tee junctions (above); false: straight cylinders only
   int min_nodes = 20;                ///< voxels of a piece (fewer: no reliable cylinder), >= 6
   double max_fit_rms = 0.35;         ///< circle-fit rms of a piece and of the union [x R_voxel], > 0
   double max_union_rms_ratio = 1.5;  ///< union rms <= this x the larger piece's rms + 0.1 R_voxel, >= 1
   double min_radial = 0.8;           ///< mean cosine between the normals and the radial direction, (0, 1]
   double max_axis_angle_deg = 12.0;  ///< between the pieces' axes, [0, 90]
+  /// Junctions: between the run's and the branch's axes and 90 degrees, [0, 90]
+  /// (5: the pieces' axes are good to a few degrees, measured on seeds 1-6)
+  double max_junction_angle_deg = 5.0;
   double max_radius_ratio = 1.25;    ///< larger / smaller radius of the pieces and the union, >= 1
   double min_radius = 0.5;           ///< cylinder radius [x R_seed], > 0
   double max_radius = 8.0;           ///< [x R_seed], >= min_radius (the hidden section scales with it)
@@ -269,7 +286,8 @@ struct BridgeResult {
   std::vector<std::int32_t> instance_map;  ///< old instance -> new instance (0..instances-1, by lowest old id)
   std::size_t instances = 0;
   std::size_t cylinders = 0;               ///< instances that passed the cylinder test
-  std::size_t bridged_pairs = 0;           ///< pairs joined
+  std::size_t bridged_pairs = 0;           ///< pairs joined (junctions included)
+  std::size_t junction_pairs = 0;          ///< of them, joined as a tee junction
 };
 
 /// Joins the instances that are pieces of one occluded cylinder (see
@@ -350,6 +368,7 @@ struct SegmentResult {
   double seed_size = 0.0;
   MergeResult merge;
   std::size_t bridged_pairs = 0;     ///< instance pairs joined across an occlusion (bridge_occlusions)
+  std::size_t junction_pairs = 0;    ///< of them, joined as a tee junction (BridgeParams::junctions)
   SegmentTiming timing_ms;
   [[nodiscard]] double kept_fraction() const {
     return supervoxel_points ? static_cast<double>(kept_points) / static_cast<double>(supervoxel_points) : 0.0;
