@@ -3,13 +3,17 @@
 // by (squared distance, index) so that equal distances (duplicate points,
 // lattices) give the same answer whatever the tree's shape. The choice of nanoflann over a voxel hash grid and CGAL's
 // kd-tree was made by measurement: see doc/stages.md, "Neighbour search".
+// knn_all() searches its own kd-tree (tight node boxes, one traversal per
+// leaf for all of the leaf's points); each tree is built on first use.
 #include "svkit/neighbors.h"
 
 #include <algorithm>
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <string>
+#include <utility>
 
 #include <nanoflann.hpp>
 
@@ -58,10 +62,18 @@ struct Metric {
   }
 };
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<Metric, LocalPoints, 3, std::uint32_t>;
-using Node = Tree::Node;
 
 struct Box3 {
   Eigen::Vector3d lo, hi;
+};
+
+// A kd-tree node of knn_all()'s tree (see BatchTree): inner nodes hold
+// their children's ids in a, b; leaves their points' range [a, b) in the
+// tree's point order.
+struct FlatNode {
+  Box3 box;
+  std::uint32_t a = 0, b = 0;
+  bool leaf = false;
 };
 
 // Squared distance between two boxes (0 when they overlap): a lower bound of
@@ -69,7 +81,7 @@ struct Box3 {
 inline double box_gap_sq(const Box3& a, const Box3& b) {
   double d = 0.0;
   for (int i = 0; i < 3; ++i) {
-    const double gap = std::max({0.0, b.lo[i] - a.hi[i], a.lo[i] - b.hi[i]});
+    const double gap = std::max(std::max(b.lo[i] - a.hi[i], a.lo[i] - b.hi[i]), 0.0);
     d += gap * gap;
   }
   return d;
@@ -121,9 +133,6 @@ class KnnSet {
       if (!insert(d, groups_.members[j])) break;
     return true;
   }
-  /// addPoint() for an index without duplicates (`groups` empty): the caller
-  /// checks that once per leaf instead of once per candidate.
-  [[gnu::always_inline]] void add_distinct(double d, std::uint32_t i) { insert(d, i); }
 
  private:
   [[gnu::always_inline]] bool insert(double d, std::uint32_t i) {
@@ -214,6 +223,18 @@ void deduplicate(const std::vector<Eigen::Vector3d>& pts, std::vector<Eigen::Vec
   for (std::size_t i = 0; i < n; ++i) groups.members[fill[id[i]]++] = static_cast<std::uint32_t>(i);
 }
 
+// knn_all()'s own kd-tree over the distinct recentred points: midpoint
+// splits of each node's widest axis (a median split where that would leave
+// under 1/16 of the points on one side, which bounds the depth), every node
+// with the tight bounding box of its points. Only speed depends on it: the
+// batched search is exact for any tree.
+struct BatchTree {
+  std::vector<Eigen::Vector3d> pts;  // recentred points in tree order (leaf by leaf, contiguous)
+  std::vector<std::uint32_t> order;  // tree position -> distinct point
+  std::vector<FlatNode> nodes;       // pre-order: nodes[0] is the root
+  std::vector<std::uint32_t> leaves;
+};
+
 void check_query(const Eigen::Vector3d& q) {
   if (!q.allFinite()) throw InvalidArgument("neighbour query point is not finite");
 }
@@ -225,56 +246,118 @@ struct NeighborIndex::Impl {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   LocalPoints local;  // distinct positions, recentred
   Groups groups;      // input indices per distinct position (empty: all distinct)
-  std::unique_ptr<Tree> tree;  // refers to `local`; Impl never moves (held by pointer)
-  // For knn_all(): the recentred points in the tree's order (leaf by leaf,
-  // contiguous), and the leaves.
-  std::vector<Eigen::Vector3d> tree_pts;
-  std::vector<const Node*> leaves;
+  // Each search structure is built on first use (knn() and radius() use
+  // nanoflann's tree, knn_all() its own), so a caller pays only for the one
+  // it uses. Impl never moves (held by pointer): `tree` refers to `local`.
+  std::once_flag tree_once, batch_once;
+  std::unique_ptr<Tree> tree;
+  BatchTree batch;
+  const Tree& kd_tree();
+  const BatchTree& batch_tree();
 };
 
 namespace {
 
-void collect_leaves(const Node* node, std::vector<const Node*>& out) {
-  if (node->child1 == nullptr && node->child2 == nullptr) {
-    out.push_back(node);
-    return;
+// Points per leaf of the batched search's tree.
+constexpr std::uint32_t kBatchLeaf = 10;
+
+Box3 bounds_of(const Eigen::Vector3d* p, std::size_t n) {
+  Box3 box{p[0], p[0]};
+  for (std::size_t c = 1; c < n; ++c) {
+    box.lo = box.lo.cwiseMin(p[c]);
+    box.hi = box.hi.cwiseMax(p[c]);
   }
-  collect_leaves(node->child1, out);
-  collect_leaves(node->child2, out);
+  return box;
+}
+
+// Builds the subtree of tree positions [a, b) (reordering them) and returns
+// its node id.
+std::uint32_t build_batch_node(BatchTree& t, std::uint32_t a, std::uint32_t b) {
+  const auto id = static_cast<std::uint32_t>(t.nodes.size());
+  t.nodes.emplace_back();
+  const Box3 box = bounds_of(&t.pts[a], b - a);
+  if (b - a <= kBatchLeaf) {
+    t.nodes[id] = FlatNode{box, a, b, true};
+    t.leaves.push_back(id);
+    return id;
+  }
+  const Eigen::Vector3d extent = box.hi - box.lo;
+  Eigen::Index dim = 0;
+  extent.maxCoeff(&dim);
+  const double cut = 0.5 * (box.lo[dim] + box.hi[dim]);
+  std::uint32_t i = a, j = b;
+  for (;;) {
+    while (i < j && t.pts[i][dim] <= cut) ++i;
+    while (i < j && t.pts[j - 1][dim] > cut) --j;
+    if (i >= j) break;
+    std::swap(t.pts[i], t.pts[j - 1]);
+    std::swap(t.order[i], t.order[j - 1]);
+  }
+  std::uint32_t mid = i;
+  if (std::min(mid - a, b - mid) < (b - a) / 16 || mid == a || mid == b) {
+    // Too unbalanced: split at the median along dim instead.
+    std::vector<std::pair<double, std::uint32_t>> key(b - a);  // (coordinate, position - a)
+    for (std::uint32_t c = a; c < b; ++c) key[c - a] = {t.pts[c][dim], c - a};
+    const auto half = static_cast<std::ptrdiff_t>((b - a) / 2);
+    std::nth_element(key.begin(), key.begin() + half, key.end());
+    const std::vector<Eigen::Vector3d> pts(t.pts.begin() + a, t.pts.begin() + b);
+    const std::vector<std::uint32_t> order(t.order.begin() + a, t.order.begin() + b);
+    for (std::uint32_t c = a; c < b; ++c) {
+      t.pts[c] = pts[key[c - a].second];
+      t.order[c] = order[key[c - a].second];
+    }
+    mid = a + static_cast<std::uint32_t>(half);
+  }
+  const std::uint32_t c1 = build_batch_node(t, a, mid);
+  const std::uint32_t c2 = build_batch_node(t, mid, b);
+  t.nodes[id] = FlatNode{box, c1, c2, false};
+  return id;
+}
+
+// Squared distance from a point to a box (0 inside): never above the
+// distance dist_sq3 gives to any point of the box (each term is rounded from
+// a smaller or equal exact value, and the terms are summed in the same order).
+[[gnu::always_inline]] inline double point_gap_sq(const Eigen::Vector3d& q, const Box3& b) {
+  double s = 0.0;
+  for (int d = 0; d < 3; ++d) {
+    const double g = std::max(std::max(b.lo[d] - q[d], q[d] - b.hi[d]), 0.0);
+    s += g * g;
+  }
+  return s;
 }
 
 // k nearest of every point of one leaf: one traversal for all of them, pruned
-// by the farthest current k-th distance among them (so exact for each).
+// by the farthest current k-th distance among them (so exact for each). Each
+// query keeps its k best (distance, index) sorted by insertion in its own
+// slice of dist_ / idx_, behind a sentinel slot (distance -1, below every
+// distance) that ends the insertion shift without a bounds test.
 class LeafBatch {
  public:
-  LeafBatch(const Tree& tree, const std::vector<Eigen::Vector3d>& tree_pts, const Groups& groups, std::size_t k)
-      : tree_(tree), tree_pts_(tree_pts), groups_(groups), k_(k) {}
+  LeafBatch(const std::vector<FlatNode>& nodes, const std::vector<Eigen::Vector3d>& tree_pts,
+            const std::vector<std::uint32_t>& vacc, const Groups& groups, std::size_t k)
+      : nodes_(nodes), tree_pts_(tree_pts), vacc_(vacc), groups_(groups), k_(k) {}
 
-  void run(const Node* leaf, const NeighborIndex::KnnVisitor& visit) {
-    const std::size_t b = leaf->node_type.lr.left;
-    const std::size_t q = leaf->node_type.lr.right - b;
-    idx_.resize(q * k_);
-    dist_.resize(q * k_);
-    sets_.clear();
-    for (std::size_t j = 0; j < q; ++j) sets_.emplace_back(k_, &idx_[j * k_], &dist_[j * k_], groups_);
-    query_ = &tree_pts_[b];
-    count_ = q;
-    box_ = {query_[0], query_[0]};
-    for (std::size_t j = 1; j < q; ++j) {
-      box_.lo = box_.lo.cwiseMin(query_[j]);
-      box_.hi = box_.hi.cwiseMax(query_[j]);
-    }
-    Box3 root;
-    for (int d = 0; d < 3; ++d) {
-      root.lo[d] = tree_.root_bbox[static_cast<std::size_t>(d)].low;
-      root.hi[d] = tree_.root_bbox[static_cast<std::size_t>(d)].high;
-    }
-    bound_ = std::numeric_limits<double>::max();
-    search(tree_.root_node, root);
+  void run(std::uint32_t leaf_id, const NeighborIndex::KnnVisitor& visit) {
+    const FlatNode& leaf = nodes_[leaf_id];
+    const std::size_t b = leaf.a;
+    const std::size_t q = leaf.b - leaf.a;
+    const std::size_t stride = k_ + 1;
+    idx_.resize(q * stride);
+    dist_.resize(q * stride);
+    sets_.resize(q);
     for (std::size_t j = 0; j < q; ++j) {
-      const std::uint32_t t = tree_.vAcc[b + j];
-      const std::span<const std::uint32_t> idx(&idx_[j * k_], k_);
-      const std::span<const double> dist(&dist_[j * k_], k_);
+      dist_[j * stride] = -1.0;
+      idx_[j * stride] = 0;
+      sets_[j] = Set{&dist_[j * stride + 1], &idx_[j * stride + 1], 0, std::numeric_limits<double>::max()};
+    }
+    query_ = &tree_pts_[b];
+    box_ = leaf.box;  // the queries' own bounding box
+    bound_ = std::numeric_limits<double>::max();
+    search(0);
+    for (std::size_t j = 0; j < q; ++j) {
+      const std::uint32_t t = vacc_[b + j];
+      const std::span<const std::uint32_t> idx(sets_[j].idx, k_);
+      const std::span<const double> dist(sets_[j].dist, k_);
       if (groups_.empty()) {
         visit(t, idx, dist);
       } else {
@@ -284,76 +367,94 @@ class LeafBatch {
   }
 
  private:
-  // The largest current k-th bound among the batch's queries: a cell farther
-  // than this from the batch's box holds no candidate for any of them. Cached
-  // (bound_) and refreshed after each leaf scan, the only place it changes.
-  [[nodiscard]] double bound() const { return bound_; }
-  void refresh_bound() {
-    double worst = 0.0;
-    for (const auto& s : sets_) worst = std::max(worst, s.worstDist());
-    bound_ = worst;
+  // One query's k best (distance, index), sorted by insertion; dist[-1] is a
+  // sentinel (-1, below every distance) that ends the insertion shift
+  // without a bounds test.
+  struct Set {
+    double* dist;
+    std::uint32_t* idx;
+    std::size_t count;
+    double worst;  // admit bound of the k-th (max() until full)
+  };
+
+  // Offers (d, i) to s; false when it is not among the k best.
+  [[gnu::always_inline]] bool insert(Set& s, double d, std::uint32_t i) const {
+    std::size_t pos;
+    if (s.count == k_) {
+      if (!before(d, i, s.dist[k_ - 1], s.idx[k_ - 1])) return false;
+      pos = k_ - 1;
+    } else {
+      pos = s.count++;
+    }
+    while (before(d, i, s.dist[pos - 1], s.idx[pos - 1])) {
+      s.dist[pos] = s.dist[pos - 1];
+      s.idx[pos] = s.idx[pos - 1];
+      --pos;
+    }
+    s.dist[pos] = d;
+    s.idx[pos] = i;
+    if (s.count == k_) s.worst = admit_bound(s.dist[k_ - 1]);
+    return true;
   }
 
-  void search(const Node* node, const Box3& box) {
-    if (node->child1 == nullptr && node->child2 == nullptr) {
-      const auto& vacc = tree_.vAcc;
-      // Queries whose own bound the cell cannot beat skip the cell: the same
-      // candidates are offered to each remaining query as before (a point of
-      // the cell is never closer than the cell), so results are unchanged.
-      active_.clear();
-      for (std::size_t j = 0; j < count_; ++j) {
-        double gap = 0.0;
-        for (int d = 0; d < 3; ++d) {
-          const double g = std::max({0.0, box.lo[d] - query_[j][d], query_[j][d] - box.hi[d]});
-          gap += g * g;
-        }
-        if (gap <= sets_[j].worstDist()) active_.push_back(static_cast<std::uint32_t>(j));
-      }
-      if (active_.empty()) return;
-      const auto scan = [&](auto add) {
-        for (std::size_t c = node->node_type.lr.left; c < node->node_type.lr.right; ++c) {
-          const Eigen::Vector3d& p = tree_pts_[c];
-          const std::uint32_t t = vacc[c];
-          for (const std::uint32_t j : active_) {
-            const double d = dist_sq3(query_[j].data(), p);
-            if (d < sets_[j].worstDist()) add(sets_[j], d, t);
-          }
-        }
-      };
-      if (groups_.empty())
-        scan([](KnnSet& s, double d, std::uint32_t t) { s.add_distinct(d, t); });
-      else
-        scan([](KnnSet& s, double d, std::uint32_t t) { s.addPoint(d, t); });
-      refresh_bound();
+  // Every node reached here may hold a candidate for some query; a child
+  // farther from the batch's box than the largest current k-th bound among
+  // the queries (bound_, refreshed after each leaf scan, the only place it
+  // changes) holds none.
+  void search(std::uint32_t id) {
+    const FlatNode& node = nodes_[id];
+    if (node.leaf) {
+      scan(node);
       return;
     }
-    const auto f = static_cast<Eigen::Index>(node->node_type.sub.divfeat);
-    Box3 low = box, high = box;  // nanoflann: child1 holds values <= divlow, child2 >= divhigh
-    low.hi[f] = node->node_type.sub.divlow;
-    high.lo[f] = node->node_type.sub.divhigh;
-    const double d1 = box_gap_sq(box_, low);
-    const double d2 = box_gap_sq(box_, high);
+    const double d1 = box_gap_sq(box_, nodes_[node.a].box);
+    const double d2 = box_gap_sq(box_, nodes_[node.b].box);
     if (d1 <= d2) {
-      if (d1 <= bound()) search(node->child1, low);
-      if (d2 <= bound()) search(node->child2, high);
+      if (d1 <= bound_) search(node.a);
+      if (d2 <= bound_) search(node.b);
     } else {
-      if (d2 <= bound()) search(node->child2, high);
-      if (d1 <= bound()) search(node->child1, low);
+      if (d2 <= bound_) search(node.b);
+      if (d1 <= bound_) search(node.a);
     }
   }
 
-  const Tree& tree_;
+  void scan(const FlatNode& leaf) {
+    double bound = 0.0;
+    for (std::size_t j = 0; j < sets_.size(); ++j) {
+      Set& s = sets_[j];
+      const Eigen::Vector3d& q = query_[j];
+      // A query whose own bound the leaf's box cannot beat skips the leaf:
+      // a point of the leaf is never closer than its box.
+      if (point_gap_sq(q, leaf.box) <= s.worst) {
+        for (std::uint32_t c = leaf.a; c < leaf.b; ++c) {
+          const double d = dist_sq3(q.data(), tree_pts_[c]);
+          if (!(d < s.worst)) continue;
+          const std::uint32_t t = vacc_[c];
+          if (groups_.empty()) {
+            insert(s, d, t);
+          } else {
+            // Members ascend: once one is rejected, the rest would be too.
+            for (std::uint32_t g = groups_.start[t]; g < groups_.start[t + 1]; ++g)
+              if (!insert(s, d, groups_.members[g])) break;
+          }
+        }
+      }
+      bound = std::max(bound, s.worst);
+    }
+    bound_ = bound;
+  }
+
+  const std::vector<FlatNode>& nodes_;
   const std::vector<Eigen::Vector3d>& tree_pts_;
+  const std::vector<std::uint32_t>& vacc_;
   const Groups& groups_;
   std::size_t k_;
-  std::vector<std::uint32_t> idx_;
+  std::vector<std::uint32_t> idx_;  // per query: sentinel slot, then k slots
   std::vector<double> dist_;
-  std::vector<KnnSet> sets_;
+  std::vector<Set> sets_;
   const Eigen::Vector3d* query_ = nullptr;
-  std::size_t count_ = 0;
   Box3 box_;
   double bound_ = std::numeric_limits<double>::max();
-  std::vector<std::uint32_t> active_;
 };
 
 }  // namespace
@@ -377,10 +478,23 @@ NeighborIndex::NeighborIndex(std::span<const Eigen::Vector3d> points) : impl_(st
   m.centre = 0.5 * (lo + hi);
   deduplicate(m.original, m.local.pts, m.groups);
   for (auto& p : m.local.pts) p -= m.centre;
-  m.tree = std::make_unique<Tree>(3, m.local, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize));
-  m.tree_pts.resize(m.local.pts.size());
-  for (std::size_t j = 0; j < m.tree_pts.size(); ++j) m.tree_pts[j] = m.local.pts[m.tree->vAcc[j]];
-  collect_leaves(m.tree->root_node, m.leaves);
+}
+
+const Tree& NeighborIndex::Impl::kd_tree() {
+  std::call_once(tree_once, [this] {
+    tree = std::make_unique<Tree>(3, local, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize));
+  });
+  return *tree;
+}
+
+const BatchTree& NeighborIndex::Impl::batch_tree() {
+  std::call_once(batch_once, [this] {
+    batch.pts = local.pts;
+    batch.order.resize(local.pts.size());
+    for (std::size_t j = 0; j < batch.order.size(); ++j) batch.order[j] = static_cast<std::uint32_t>(j);
+    build_batch_node(batch, 0, static_cast<std::uint32_t>(batch.pts.size()));
+  });
+  return batch;
 }
 
 NeighborIndex::~NeighborIndex() = default;
@@ -403,7 +517,7 @@ void NeighborIndex::knn(const Eigen::Vector3d& q, std::size_t k, std::vector<std
   if (n == 0) return;
   const Eigen::Vector3d local = q - impl_->centre;
   KnnSet set(n, indices.data(), dist_sq.data(), impl_->groups);
-  impl_->tree->findNeighbors(set, local.data(), nanoflann::SearchParams());
+  impl_->kd_tree().findNeighbors(set, local.data(), nanoflann::SearchParams());
 }
 
 void NeighborIndex::radius(const Eigen::Vector3d& q, double r, std::vector<std::uint32_t>& indices,
@@ -418,7 +532,7 @@ void NeighborIndex::radius(const Eigen::Vector3d& q, double r, std::vector<std::
   thread_local std::vector<std::pair<double, std::uint32_t>> found;
   found.clear();
   RadiusSet set(r * r, found);
-  impl_->tree->findNeighbors(set, local.data(), nanoflann::SearchParams());
+  impl_->kd_tree().findNeighbors(set, local.data(), nanoflann::SearchParams());
   const Groups& groups = impl_->groups;
   if (!groups.empty()) {  // expand each distinct position into its input indices
     const std::size_t distinct = found.size();
@@ -445,11 +559,11 @@ void NeighborIndex::knn_all(std::size_t k, const KnnVisitor& visit) const {
     for (std::size_t i = 0; i < size(); ++i) visit(i, {}, {});
     return;
   }
-  const Impl& m = *impl_;
-  detail::parallel_for(detail::Range<std::size_t>(0, m.leaves.size(), 16),
+  const BatchTree& t = impl_->batch_tree();
+  detail::parallel_for(detail::Range<std::size_t>(0, t.leaves.size(), 16),
                     [&](const detail::Range<std::size_t>& range) {
-                      LeafBatch batch(*m.tree, m.tree_pts, m.groups, n);
-                      for (std::size_t l = range.begin(); l != range.end(); ++l) batch.run(m.leaves[l], visit);
+                      LeafBatch batch(t.nodes, t.pts, t.order, impl_->groups, n);
+                      for (std::size_t l = range.begin(); l != range.end(); ++l) batch.run(t.leaves[l], visit);
                     });
 }
 

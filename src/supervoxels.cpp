@@ -67,8 +67,13 @@ NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k, const Ne
   index.knn_all(k + 1, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double>) {
     std::uint32_t* row = out.indices.data() + i * k;
     std::size_t m = 0;
-    for (const std::uint32_t j : idx)
-      if (j != i && m < k) row[m++] = j;
+    if (idx.size() == k + 1 && idx[0] == i) {  // the usual case: i itself first
+      std::copy(idx.begin() + 1, idx.end(), row);
+      m = k;
+    } else {
+      for (const std::uint32_t j : idx)
+        if (j != i && m < k) row[m++] = j;
+    }
     for (; m < k; ++m) row[m] = static_cast<std::uint32_t>(i);
     if (visit_row) visit_row(i, std::span<const std::uint32_t>(row, k));
   });

@@ -225,7 +225,7 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
 
   // Dense cell number per point; z slowest, x fastest, like the public key.
   // (p - origin) / s >= 0, so truncation is floor (and a single instruction).
-  auto cell_of = [&](const Eigen::Vector3d& p) {
+  auto cell_of = [origin, s, cells, nx, ny](const Eigen::Vector3d& p) {  // by value: stays in registers
     std::array<std::uint64_t, 3> c{};
     for (int a = 0; a < 3; ++a) {
       const auto v = static_cast<std::int64_t>((p[a] - origin[a]) / s);
@@ -243,17 +243,22 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
   slot_of.resize(n);
   std::vector<std::uint64_t> slot_cell;  // cell number per slot
   auto run = [&](auto table, auto&& cell_at) {
-    std::uint64_t last_cell = ~std::uint64_t{0};
+    std::uint64_t last_cell = ~std::uint64_t{0};  // no cell number (< 2^63)
     std::uint32_t last = 0;
+    Acc* sum = nullptr;  // &acc[last], taken again after each lookup (acc may grow)
+    std::uint32_t* const slot_out = slot_of.data();
+    const Eigen::Vector3d* const pts = points.data();
+    const Eigen::Vector3d o = origin;
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint64_t c = cell_at(i);
       if (c != last_cell) {  // consecutive points often share a cell
         last_cell = c;
         last = table.slot(c, acc);
+        sum = &acc[last];
       }
-      slot_of[i] = last;
-      acc[last].sum += points[i] - origin;
-      ++acc[last].count;
+      slot_out[i] = last;
+      sum->sum += pts[i] - o;
+      ++sum->count;
     }
     slot_cell.resize(acc.size());
     for (const auto& e : table.entries())

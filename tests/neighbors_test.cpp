@@ -265,6 +265,64 @@ TEST(Neighbors, KnnAllEqualsKnnPerPoint) {
   expect_knn_all_matches(Cloud{{1, 2, 3}}, 4);
 }
 
+// knn_all() against brute force, without duplicates (its distinct-point
+// path): lattices (exact ties everywhere, broken by index) and a cloud of
+// thin lines and planes like a LiDAR frame's voxels.
+void expect_knn_all_brute(const Cloud& c, std::size_t k, double abs_tol) {
+  const NeighborIndex index(c);
+  std::vector<int> calls(c.size(), 0);
+  std::vector<std::vector<Hit>> got(c.size());
+  index.knn_all(k, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double> d2) {
+    ++calls[i];
+    for (std::size_t j = 0; j < idx.size(); ++j) got[i].push_back({d2[j], idx[j]});
+  });
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    ASSERT_EQ(calls[i], 1) << i;
+    const std::vector<Hit> all = brute_sorted(c, c[i]);
+    ASSERT_EQ(got[i].size(), std::min(k, c.size())) << i;
+    for (std::size_t j = 0; j < got[i].size(); ++j) {
+      if (abs_tol == 0.0) {
+        ASSERT_EQ(got[i][j].i, all[j].i) << "k " << k << " point " << i << " rank " << j;
+        ASSERT_EQ(got[i][j].d2, all[j].d2) << "k " << k << " point " << i << " rank " << j;
+      } else {
+        ASSERT_NEAR(got[i][j].d2, all[j].d2, abs_tol + kDistRel * all[j].d2) << "k " << k << " point " << i;
+      }
+    }
+  }
+}
+
+TEST(Neighbors, KnnAllMatchesBruteForceWithTies) {
+  const Cloud grid = lattice(8);
+  for (const std::size_t k : {1u, 2u, 7u, 17u, 19u, 27u, 33u}) expect_knn_all_brute(grid, k, 0.0);
+  // A flat lattice: ties in two dimensions only, and many equal leaf boxes.
+  Cloud plane;
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 30; ++x) plane.emplace_back(x, y, 0);
+  for (const std::size_t k : {4u, 9u, 17u}) expect_knn_all_brute(plane, k, 0.0);
+  // Scan-line-like: points on rings and a ground plane, random otherwise.
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Cloud lines;
+  for (int r = 0; r < 6; ++r)
+    for (int i = 0; i < 120; ++i) {
+      const double a = 6.283185307179586 * u(rng), rad = 3.0 + r + 0.01 * u(rng);
+      lines.emplace_back(rad * std::cos(a), rad * std::sin(a), 0.3 * r);
+    }
+  for (int i = 0; i < 300; ++i) lines.emplace_back(20.0 * u(rng) - 10.0, 20.0 * u(rng) - 10.0, -1.5);
+  for (const std::size_t k : {3u, 17u, 40u}) {
+    expect_knn_all_brute(lines, k, 1e-12);
+    expect_knn_all_matches(lines, k);
+  }
+  // Geometrically spaced along x: every midpoint split is lopsided, so the
+  // tree falls back to median splits.
+  Cloud skewed;
+  for (int i = 0; i < 300; ++i) skewed.emplace_back(std::pow(1.04, i), 0.25 * (i % 7), 0.5 * (i % 3));
+  for (const std::size_t k : {1u, 5u, 17u}) {
+    expect_knn_all_brute(skewed, k, 1e-12);
+    expect_knn_all_matches(skewed, k);
+  }
+}
+
 TEST(Neighbors, KnnAllSameForAnyThreadCount) {
   const Cloud c = random_cloud(20000, 5.0, 15);
   const NeighborIndex index(c);
