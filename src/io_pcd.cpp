@@ -11,6 +11,7 @@
 #include <lzf.h>
 
 #include "io_internal.h"
+#include "text_internal.h"
 
 namespace svkit::detail {
 
@@ -30,6 +31,7 @@ struct PcdHeader {
   std::vector<PcdField> fields;
   std::uint64_t width = 0, height = 1, points = 0;
   bool have_width = false, have_points = false;
+  std::optional<Eigen::Vector3d> viewpoint;  ///< VIEWPOINT translation (its rotation is not used)
   std::string data;
   std::size_t stride = 0;          ///< bytes per point
   std::size_t data_offset = 0;     ///< first byte after the DATA line
@@ -120,15 +122,21 @@ PcdHeader parse_header(const std::filesystem::path& path, std::string_view s) {
       h.points = parse_u64(path, tok[1], line, "POINTS");
       h.have_points = true;
     } else if (key == "viewpoint") {
-      // Parsed for validity; the sensor pose is not applied to the points
-      // (doc/formats.md).
+      // tx ty tz qw qx qy qz: the translation is the sensor origin in the
+      // points' frame; the pose is not applied to the points (doc/formats.md).
       need(7);
+      Eigen::Vector3d origin = Eigen::Vector3d::Zero();
       for (std::size_t i = 1; i < tok.size(); ++i) {
         double v = 0;
         if (!parse_scalar(tok[i], Scalar::F64, reinterpret_cast<char*>(&v)))
           throw_format(path, "header line " + std::to_string(line) + ": VIEWPOINT value '" + std::string(tok[i]) +
                                  "' is not a number");
+        if (!std::isfinite(v))
+          throw_format(path, "header line " + std::to_string(line) + ": VIEWPOINT value '" + std::string(tok[i]) +
+                                 "' is not finite");
+        if (i <= 3) origin[static_cast<Eigen::Index>(i - 1)] = v;
       }
+      h.viewpoint = origin;
     } else if (key == "data") {
       need(1);
       h.data = lower(tok[1]);
@@ -358,6 +366,7 @@ PointCloud read_pcd(const MappedFile& file, FileInfo* info) {
     cloud.width = static_cast<std::uint32_t>(h.width);
     cloud.height = static_cast<std::uint32_t>(h.height);
   }
+  cloud.sensor_origin = h.viewpoint;
   if (info) {
     info->format = FileFormat::Pcd;
     info->encoding = h.data;
@@ -496,7 +505,16 @@ void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding) {
   head += std::to_string(organised ? cloud.width : n);
   line("HEIGHT ");
   head += std::to_string(organised ? cloud.height : 1);
-  line("VIEWPOINT 0 0 0 1 0 0 0");
+  line("VIEWPOINT ");
+  if (cloud.sensor_origin) {
+    for (int k = 0; k < 3; ++k) {
+      head += detail::format_number((*cloud.sensor_origin)[k]);
+      head += ' ';
+    }
+    head += "1 0 0 0";
+  } else {
+    head += "0 0 0 1 0 0 0";
+  }
   line("POINTS ");
   head += std::to_string(n);
   line("DATA ");

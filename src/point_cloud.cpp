@@ -53,6 +53,7 @@ void PointCloud::validate() const {
   for (std::size_t i = 0; i < n; ++i)
     if (!positions[i].allFinite())
       throw InvalidArgument("point cloud: position " + std::to_string(i) + " is not finite");
+  if (sensor_origin && !sensor_origin->allFinite()) throw InvalidArgument("point cloud: the sensor origin is not finite");
 }
 
 PointCloud select(const PointCloud& cloud, std::span<const std::uint32_t> indices) {
@@ -72,6 +73,7 @@ PointCloud select(const PointCloud& cloud, std::span<const std::uint32_t> indice
   out.file_point_count = cloud.file_points();
   out.width = cloud.width;
   out.height = cloud.height;
+  out.sensor_origin = cloud.sensor_origin;
   return out;
 }
 

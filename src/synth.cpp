@@ -542,6 +542,7 @@ SynthLidarFrame synth_lidar_frame(const SynthScene& scene, const SynthLidarParam
   for (const auto& r : rays) kept += r.object >= 0 ? 1 : 0;
   frame.rays_without_return = rays.size() - kept;
   auto& c = frame.cloud;
+  c.sensor_origin = o;
   c.positions.reserve(kept);
   c.intensity.reserve(kept);
   c.ring.reserve(kept);

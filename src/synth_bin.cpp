@@ -800,6 +800,7 @@ SynthBinScene synth_bin(const SynthBinParams& params) {
   cloud.width = static_cast<std::uint32_t>(W);
   cloud.height = static_cast<std::uint32_t>(H);
   cloud.file_point_count = npix;
+  cloud.sensor_origin = cam;
   out.part_points.assign(static_cast<std::size_t>(params.parts), 0);
   for (std::size_t i = 0; i < npix; ++i) {
     if (adh_label[i] < 0 || !(adh_depth[i] > 0.0)) continue;  // lost, or pushed behind the camera by noise

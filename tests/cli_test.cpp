@@ -427,6 +427,35 @@ TEST(CliNormals, ViewpointFlipsTheOrientation) {
   }
 }
 
+TEST(CliNormals, ViewpointDefaultsToTheSensorOriginOfTheFile) {
+  // bun0 with its PCD VIEWPOINT set above / below it: without --viewpoint the
+  // normals face that sensor origin (and the output keeps it); --viewpoint wins.
+  TempDir tmp;
+  svkit::PointCloud cloud = svkit::read_point_cloud(data_path("registration/bun0.pcd"));
+  cloud.sensor_origin = Eigen::Vector3d(0, 0, 10);
+  svkit::write_point_cloud(tmp / "up.pcd", cloud);
+  cloud.sensor_origin = Eigen::Vector3d(0, 0, -10);
+  svkit::write_point_cloud(tmp / "down.pcd", cloud);
+  ASSERT_EQ(run_svkit("normals -q " + q(tmp / "up.pcd") + " -o " + q(tmp / "a.pcd")).exit_code, 0);
+  ASSERT_EQ(run_svkit("normals -q " + q(tmp / "down.pcd") + " -o " + q(tmp / "b.pcd")).exit_code, 0);
+  ASSERT_EQ(run_svkit("normals -q " + q(tmp / "up.pcd") + " -o " + q(tmp / "c.pcd") + " --viewpoint 0,0,-10").exit_code,
+            0);
+  const svkit::PointCloud a = svkit::read_point_cloud(tmp / "a.pcd");
+  const svkit::PointCloud b = svkit::read_point_cloud(tmp / "b.pcd");
+  const svkit::PointCloud c = svkit::read_point_cloud(tmp / "c.pcd");
+  ASSERT_EQ(a.sensor_origin, std::optional<Eigen::Vector3d>(Eigen::Vector3d(0, 0, 10)));
+  ASSERT_EQ(a.normals.size(), 397u);
+  const Eigen::Vector3d up(0, 0, 10), down(0, 0, -10);
+  std::size_t flipped = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_GE(a.normals[i].cast<double>().dot(up - a.positions[i]), -1e-9) << i;
+    EXPECT_GE(b.normals[i].cast<double>().dot(down - b.positions[i]), -1e-9) << i;
+    EXPECT_EQ(c.normals[i], b.normals[i]) << i;
+    flipped += a.normals[i].dot(b.normals[i]) < 0.0f ? 1 : 0;
+  }
+  EXPECT_GT(flipped, 300u);  // the two defaults really differ
+}
+
 TEST(CliNormals, JetMethodAndThreadCountsGiveUnitNormals) {
   TempDir tmp;
   const auto src = q(data_path("registration/chef.pcd"));

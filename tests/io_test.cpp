@@ -291,6 +291,42 @@ TEST(PcdReader, ReadsPclAsciiConventions) {
   EXPECT_EQ(info.fields.size(), 7u);
 }
 
+TEST(PcdViewpoint, TranslationIsTheSensorOriginAndRoundTripsExactly) {
+  TempDir tmp;
+  // PCL's VIEWPOINT is tx ty tz qw qx qy qz: the translation is kept as the
+  // sensor origin, the rotation is not used.
+  std::ofstream(tmp / "v.pcd") << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                                  "WIDTH 1\nHEIGHT 1\nVIEWPOINT 0.25 -2.5 700.125 0.7071 0 0.7071 0\nPOINTS 1\n"
+                                  "DATA ascii\n1 2 3\n";
+  const PointCloud v = read_point_cloud(tmp / "v.pcd");
+  ASSERT_TRUE(v.sensor_origin.has_value());
+  EXPECT_EQ(*v.sensor_origin, Eigen::Vector3d(0.25, -2.5, 700.125));
+
+  PointCloud c = make_cloud(50);
+  c.sensor_origin = Eigen::Vector3d(1.0 / 3.0, -1e5 + 0.1, 7e-9);
+  for (const Encoding e : {Encoding::Ascii, Encoding::Binary, Encoding::BinaryCompressed}) {
+    write_point_cloud(tmp / "c.pcd", c, {.format = FileFormat::Auto, .encoding = e});
+    const PointCloud r = read_point_cloud(tmp / "c.pcd");
+    ASSERT_TRUE(r.sensor_origin.has_value());
+    EXPECT_EQ(*r.sensor_origin, *c.sensor_origin);  // bit-exact: written with 17 digits
+    EXPECT_EQ(select(r, std::vector<std::uint32_t>{0, 1}).sensor_origin, r.sensor_origin);
+  }
+  // Without one, the file says the zero viewpoint, read back as the origin.
+  c.sensor_origin.reset();
+  write_point_cloud(tmp / "z.pcd", c);
+  EXPECT_EQ(read_point_cloud(tmp / "z.pcd").sensor_origin, std::optional<Eigen::Vector3d>(Eigen::Vector3d::Zero()));
+  // Formats without a sensor pose have none.
+  c.sensor_origin = Eigen::Vector3d(1, 2, 3);
+  write_point_cloud(tmp / "c.ply", c);
+  EXPECT_FALSE(read_point_cloud(tmp / "c.ply").sensor_origin.has_value());
+  // A non-finite sensor origin is refused, in a file and in a cloud.
+  std::ofstream(tmp / "n.pcd") << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                                  "WIDTH 1\nHEIGHT 1\nVIEWPOINT 0 nan 0 1 0 0 0\nPOINTS 1\nDATA ascii\n1 2 3\n";
+  EXPECT_THROW((void)read_point_cloud(tmp / "n.pcd"), FormatError);
+  c.sensor_origin = Eigen::Vector3d(0, std::numeric_limits<double>::infinity(), 0);
+  EXPECT_THROW(c.validate(), InvalidArgument);
+}
+
 // ---- PLY ---------------------------------------------------------------------
 
 class PlyRoundTrip : public ::testing::TestWithParam<Encoding> {};

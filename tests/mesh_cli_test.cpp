@@ -1,6 +1,7 @@
 // `svkit mesh` end to end on the real frames of data/: written meshes read
 // back, report keys, per-point supervoxel file, batch mode, exit codes.
 #include <filesystem>
+#include <optional>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -116,6 +117,41 @@ TEST(MeshCli, SeveralFramesGoToAFolderWithOneReportObjectEach) {
   ASSERT_EQ(run_svkit("mesh " + q(dir / "in") + " -o " + q(dir / "out2") + " --quiet").exit_code, 0);
   EXPECT_TRUE(fs::exists(dir / "out2" / "a.ply"));
   EXPECT_TRUE(fs::exists(dir / "out2" / "b.ply"));
+}
+
+TEST(MeshCli, SensorDefaultsToTheSensorOriginTheFileRecords) {
+  // svkit synth writes the sensor position as the PCD VIEWPOINT; `mesh`
+  // without --sensor takes it (the same bytes as giving it), and --sensor
+  // overrides it.
+  const test::TempDir dir;
+  const fs::path scan = dir / "scan.pcd";
+  ASSERT_EQ(run_svkit("synth lidar --seed 2 --sensor 6,-4,0 -q -o " + q(scan)).exit_code, 0);
+  ASSERT_EQ(read_point_cloud(scan).sensor_origin, std::optional<Eigen::Vector3d>(Eigen::Vector3d(6, -4, 0)));
+  const auto run = [&](const std::string& name, const std::string& extra) {
+    const auto r = run_svkit("mesh " + q(scan) + " -o " + q(dir / (name + ".ply")) + " --report " +
+                             q(dir / (name + ".json")) + " -q" + extra);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(test::read_file(dir / (name + ".json")));
+  };
+  const nlohmann::json dflt = run("default", ""), given = run("given", " --sensor 6,-4,0"),
+                       origin = run("origin", " --sensor 0,0,0");
+  EXPECT_EQ(dflt["sensor_from"], "file");
+  EXPECT_EQ(given["sensor_from"], "option");
+  EXPECT_EQ(dflt["sensor"], nlohmann::json({6.0, -4.0, 0.0}));
+  EXPECT_FALSE(dflt["params"].contains("sensor"));
+  EXPECT_EQ(given["params"]["sensor"], nlohmann::json({6.0, -4.0, 0.0}));
+  EXPECT_EQ(test::read_file(dir / "default.ply"), test::read_file(dir / "given.ply"));
+  EXPECT_NE(test::read_file(dir / "default.ply"), test::read_file(dir / "origin.ply"));
+  // Seen from the right place, the near points are covered (the 90 %).
+  EXPECT_GE(dflt["coverage"]["within_12m"]["share"].get<double>(), 0.9);
+  // A file without a sensor pose (PLY) meshes from the origin.
+  const fs::path ply = dir / "scan.ply";
+  ASSERT_EQ(run_svkit("convert -q " + q(scan) + " -o " + q(ply)).exit_code, 0);
+  const auto r = run_svkit("mesh " + q(ply) + " -o " + q(dir / "p.ply") + " --report " + q(dir / "p.json") + " -q");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json p = nlohmann::json::parse(test::read_file(dir / "p.json"));
+  EXPECT_EQ(p["sensor_from"], "default");
+  EXPECT_EQ(test::read_file(dir / "p.ply"), test::read_file(dir / "origin.ply"));
 }
 
 TEST(MeshCli, ErrorsMapToExitCodes) {

@@ -209,6 +209,39 @@ TEST(SegmentCli, ThreadCountDoesNotChangeTheLabels) {
   EXPECT_EQ(read_labels(dir / "1.txt"), read_labels(dir / "2.txt"));
 }
 
+TEST(SegmentCli, AMovedSceneWithItsSensorOriginGivesTheSameLabels) {
+  // test16 moved by (1e6, -2e6, 5e5) with its PCD VIEWPOINT moved along: the
+  // camera comes with the file, so the labels are those of the original
+  // scene. Looking from the old origin (--viewpoint 0,0,0, the behaviour
+  // before the sensor origin was read) orients the normals differently and
+  // changes the instances.
+  const test::TempDir dir;
+  const fs::path in = test::data_path("tabletop/test16.pcd");
+  PointCloud moved = read_point_cloud(in);
+  const Eigen::Vector3d offset(1e6, -2e6, 5e5);
+  for (Eigen::Vector3d& p : moved.positions) p += offset;
+  moved.sensor_origin = offset;
+  write_point_cloud(dir / "moved.pcd", moved);
+  const auto segment = [&](const fs::path& cloud, const std::string& name, const std::string& extra) {
+    const auto r = run_svkit("segment " + q(cloud) + " -o " + q(dir / (name + ".ply")) + " --labels " +
+                             q(dir / (name + ".txt")) + " --report " + q(dir / (name + ".json")) +
+                             " --voxel 0.0075 --seed 0.03 --quiet" + extra);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return std::make_pair(read_labels(dir / (name + ".txt")),
+                          nlohmann::json::parse(test::read_file(dir / (name + ".json"))));
+  };
+  const auto [original, original_report] = segment(in, "original", "");
+  const auto [same, same_report] = segment(dir / "moved.pcd", "moved", "");
+  const auto [old_view, old_report] = segment(dir / "moved.pcd", "old", " --viewpoint 0,0,0");
+  EXPECT_EQ(original_report["viewpoint_from"], "file");
+  EXPECT_EQ(same_report["viewpoint_from"], "file");
+  EXPECT_EQ(old_report["viewpoint_from"], "option");
+  EXPECT_EQ(same_report["viewpoint"], nlohmann::json({1e6, -2e6, 5e5}));
+  EXPECT_EQ(original, same);
+  EXPECT_EQ(original_report["instances"], same_report["instances"]);
+  EXPECT_NE(original, old_view);
+}
+
 TEST(SegmentCli, BadArgumentsExitWithUsageOrIoErrors) {
   const test::TempDir dir;
   const std::string in = q(test::data_path("tabletop/test16.pcd"));

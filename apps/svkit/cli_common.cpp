@@ -76,6 +76,24 @@ Eigen::Vector3d parse_vector3(const std::string& text, const std::string& option
   return v;
 }
 
+void ViewpointOption::check(const std::string& option) const {
+  if (!text.empty()) (void)parse_vector3(text, option);
+}
+
+Eigen::Vector3d ViewpointOption::resolve(const PointCloud& cloud) const {
+  if (!text.empty()) return parse_vector3(text, "viewpoint");
+  return cloud.sensor_origin.value_or(Eigen::Vector3d::Zero());
+}
+
+const char* ViewpointOption::source(const PointCloud& cloud) const {
+  return !text.empty() ? "option" : cloud.sensor_origin ? "file" : "default";
+}
+
+void add_viewpoint_option(CLI::App& cmd, ViewpointOption& o, const std::string& name, const std::string& what) {
+  cmd.add_option(name, o.text, what + "; default: the input's sensor origin (PCD VIEWPOINT), else 0,0,0")
+      ->type_name("X,Y,Z");
+}
+
 std::pair<long long, double> parse_int_number(const std::string& text, const std::string& option) {
   const auto parts = split_commas(text);
   std::pair<long long, double> r{};

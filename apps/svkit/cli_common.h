@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "svkit/io.h"
+#include "svkit/point_cloud.h"
 #include "svkit/progress.h"
 #include "svkit/velodyne.h"
 
@@ -27,6 +28,23 @@ inline constexpr int kExitAlgorithm = 3;
 /// "X,Y,Z" -> vector of three finite numbers; throws svkit::InvalidArgument
 /// naming `option` and the offending text.
 Eigen::Vector3d parse_vector3(const std::string& text, const std::string& option);
+
+/// A viewpoint / sensor position option (--viewpoint, --sensor, ...). Left
+/// out, it defaults to the sensor origin the input file records (a PCD
+/// file's VIEWPOINT; svkit's synthetic scans write theirs), else the origin.
+struct ViewpointOption {
+  std::string text;  ///< as given; empty = left out
+  /// Throws svkit::InvalidArgument (a usage error) when the text is not X,Y,Z;
+  /// call it before reading any input.
+  void check(const std::string& option) const;
+  /// The position to use for `cloud`.
+  [[nodiscard]] Eigen::Vector3d resolve(const PointCloud& cloud) const;
+  /// Where resolve(cloud) comes from: "option", "file" or "default".
+  [[nodiscard]] const char* source(const PointCloud& cloud) const;
+};
+/// Adds `name` (e.g. "--viewpoint") with `what` as its help text, followed by
+/// the default rule above.
+void add_viewpoint_option(CLI::App& cmd, ViewpointOption& o, const std::string& name, const std::string& what);
 
 /// "A,B" -> (integer, number), e.g. "--sor 6,1.0"; throws svkit::InvalidArgument
 /// naming `option` and the offending text.

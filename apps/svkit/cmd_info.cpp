@@ -208,6 +208,7 @@ void run_info(const InfoOptions& o) {
     j["width"] = cloud.width;
     j["height"] = cloud.height;
     j["attributes"] = attributes_of(cloud);
+    j["sensor_origin"] = cloud.sensor_origin ? to_json(*cloud.sensor_origin) : nlohmann::ordered_json(nullptr);
     if (box.empty) {
       j["bounding_box"] = nullptr;
     } else {
@@ -235,6 +236,7 @@ void run_info(const InfoOptions& o) {
   } else {
     out << "no\n";
   }
+  if (cloud.sensor_origin) out << "sensor origin   " << vec3(*cloud.sensor_origin) << "\n";
   if (box.empty) {
     out << "bounding box    empty\n";
   } else {

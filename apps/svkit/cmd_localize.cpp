@@ -31,7 +31,7 @@ using Json = nlohmann::ordered_json;
 struct LocalizeOptions {
   CommonOptions common;
   std::string scene, labels, part, output;
-  std::string viewpoint = "0,0,0";
+  ViewpointOption viewpoint;
   std::size_t mesh_samples = 50000;
   LocalizeParams params;
   bool segment = false;        ///< --segment: labels from segment_instances instead of --labels
@@ -48,7 +48,7 @@ void run_localize(LocalizeOptions& o) {
   if (!o.segment && o.labels.empty())
     throw InvalidArgument("localize: give --labels L.txt (per-point instance labels) or --segment");
   if (o.segment) o.segment_params.validate();
-  o.params.viewpoint = parse_vector3(o.viewpoint, "--viewpoint");
+  o.viewpoint.check("--viewpoint");
   if (o.mesh_samples < 1 || o.mesh_samples > 10'000'000)
     throw InvalidArgument("localize: --mesh-samples must be in [1, 10000000], got " + std::to_string(o.mesh_samples));
   o.params.validate();
@@ -56,6 +56,8 @@ void run_localize(LocalizeOptions& o) {
   const ReadOptions ropt = read_options(o.common);
   const auto start = std::chrono::steady_clock::now();
   const PointCloud scene = read_point_cloud(o.scene, ropt);
+  o.params.viewpoint = o.viewpoint.resolve(scene);
+  o.segment_params.viewpoint = o.params.viewpoint;  // --segment looks from the same camera
   // One label per stored point (invalid points of the file are not stored).
   std::vector<std::int32_t> labels(scene.size());
   double segment_ms = 0.0;
@@ -110,6 +112,8 @@ void run_localize(LocalizeOptions& o) {
   rep["high_registration_rate"] = r.high_registration_rate;
   rep["total_ms"] = ms_since(start);
   rep["voxel"] = r.voxel_size;
+  rep["viewpoint"] = to_json(o.params.viewpoint);
+  rep["viewpoint_from"] = o.viewpoint.source(scene);
   if (o.segment) {
     rep["segment_ms"] = segment_ms;
     rep["segment_instances"] = segment_instances_found;
@@ -162,7 +166,7 @@ void add_localize_command(CLI::App& app) {
   cmd->add_option("--iterations", rp.sac_ia.max_iterations, "SAC-IA samples drawn per instance, >= 1")
       ->capture_default_str();
   cmd->add_option("--icp-iterations", rp.icp.max_iterations, "ICP iterations, >= 1")->capture_default_str();
-  cmd->add_option("--viewpoint", o->viewpoint, "Sensor position X,Y,Z: segment normals face it")->capture_default_str();
+  add_viewpoint_option(*cmd, o->viewpoint, "--viewpoint", "Sensor position X,Y,Z: segment normals face it");
   cmd->add_option("--high-match-mse", o->params.high_match_mse,
                   "fitness_mse below this is a high match [units^2] (S2: 1.2 mm^2)")
       ->capture_default_str();

@@ -49,7 +49,7 @@ struct MeshOptions {
   std::string output;
   std::string report;
   std::string supervoxels;
-  std::string sensor = "0,0,0";
+  ViewpointOption sensor;  ///< --sensor; left out: each input's sensor origin, else 0,0,0
   std::string projection = "spherical";
   LidarMeshParams params;
   // Captures (.pcap / .pcapng).
@@ -149,28 +149,32 @@ Json frame_report(const LidarMeshResult& r, const MeshCoverage* coverage, const 
   return j;
 }
 
-Json params_report(const LidarMeshParams& p) {
-  return Json{{"voxel", p.voxel_size},
-              {"normal_k", p.normal_k},
-              {"sensor", to_json(p.sensor)},
-              {"min_range", p.min_range},
-              {"seed", p.seed_size},
-              {"seed_min_fraction", p.seed_min_fraction},
-              {"seed_min_voxels", p.seed_min_voxels},
-              {"seed_levels", p.seed_levels},
-              {"seed_split_fill", p.seed_split_fill},
-              {"spatial_weight", p.spatial_weight},
-              {"normal_weight", p.normal_weight},
-              {"reach_factor", p.reach_factor},
-              {"k_initial", p.k_initial},
-              {"k_step", p.k_step},
-              {"k_max", p.k_max},
-              {"reliable_factor", p.reliable_factor},
-              {"projection", std::string(to_string(p.projection))},
-              {"max_edge", p.max_edge},
-              {"max_normal_deviation_deg", p.max_normal_deviation_deg},
-              {"sharp_threshold", p.sharp_threshold},
-              {"sharp_min_voxels", p.sharp_min_voxels}};
+// `p.sensor` is reported only when --sensor gave it (each frame reports the
+// one it used).
+Json params_report(const LidarMeshParams& p, bool sensor_given) {
+  Json j{{"voxel", p.voxel_size},
+         {"normal_k", p.normal_k},
+         {"sensor", to_json(p.sensor)},
+         {"min_range", p.min_range},
+         {"seed", p.seed_size},
+         {"seed_min_fraction", p.seed_min_fraction},
+         {"seed_min_voxels", p.seed_min_voxels},
+         {"seed_levels", p.seed_levels},
+         {"seed_split_fill", p.seed_split_fill},
+         {"spatial_weight", p.spatial_weight},
+         {"normal_weight", p.normal_weight},
+         {"reach_factor", p.reach_factor},
+         {"k_initial", p.k_initial},
+         {"k_step", p.k_step},
+         {"k_max", p.k_max},
+         {"reliable_factor", p.reliable_factor},
+         {"projection", std::string(to_string(p.projection))},
+         {"max_edge", p.max_edge},
+         {"max_normal_deviation_deg", p.max_normal_deviation_deg},
+         {"sharp_threshold", p.sharp_threshold},
+         {"sharp_min_voxels", p.sharp_min_voxels}};
+  if (!sensor_given) j.erase("sensor");
+  return j;
 }
 
 struct FrameJob {
@@ -189,7 +193,9 @@ struct FrameOutput {
 FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool want_labels, bool want_report,
                           const ProgressCallback& progress) {
   FrameOutput out;
-  LidarMeshResult r = reconstruct_lidar_frame(cloud, o.params, progress);
+  LidarMeshParams params = o.params;
+  params.sensor = o.sensor.resolve(cloud);
+  LidarMeshResult r = reconstruct_lidar_frame(cloud, params, progress);
   if (want_labels) {
     // One line per point of the file: "supervoxel_id sharp" (-1 0 for
     // invalid points and points in no supervoxel).
@@ -206,15 +212,15 @@ FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool wa
   }
   if (want_report) {
     CoverageParams cp;
-    cp.sensor = o.params.sensor;
+    cp.sensor = params.sensor;
     cp.threshold = 0.2;
     cp.band_width = 5.0;
     // No-returns (within min_range of the sensor) are not points of a surface.
     std::vector<Eigen::Vector3d> valid;
     valid.reserve(cloud.size());
-    const double min_sq = o.params.min_range * o.params.min_range;
+    const double min_sq = params.min_range * params.min_range;
     for (const auto& p : cloud.positions)
-      if (p.allFinite() && (p - o.params.sensor).squaredNorm() >= min_sq) valid.push_back(p);
+      if (p.allFinite() && (p - params.sensor).squaredNorm() >= min_sq) valid.push_back(p);
     // Distances once, for both coverage figures.
     const std::vector<double> dist = distances_to_mesh(r.mesh, valid);
     const MeshCoverage cov = mesh_coverage(valid, dist, cp);
@@ -224,6 +230,8 @@ FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool wa
     near.max_range = 12.0;
     const MeshCoverage c12 = mesh_coverage(valid, dist, near);
     out.report["coverage"]["within_12m"] = Json{{"points", c12.points}, {"covered", c12.covered}, {"share", c12.share()}};
+    out.report["sensor"] = to_json(params.sensor);
+    out.report["sensor_from"] = o.sensor.source(cloud);
   }
   out.mesh = std::move(r.mesh);
   return out;
@@ -462,7 +470,7 @@ void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions
     Json report;
     report["capture"] = capture_report(reader);
     report["frames"] = std::move(frames);
-    report["params"] = params_report(o.params);
+    report["params"] = params_report(o.params, !o.sensor.text.empty());
     report["threads"] = static_cast<int>(workers);
     report["wall_ms"] = wall;
     report["frames_per_second"] = wall > 0 ? 1000.0 * double(written) / wall : 0.0;
@@ -480,7 +488,7 @@ void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions
 }
 
 void run_mesh(MeshOptions& o) {
-  o.params.sensor = parse_vector3(o.sensor, "--sensor");
+  if (!o.sensor.text.empty()) o.params.sensor = parse_vector3(o.sensor.text, "--sensor");
   o.params.projection = parse_projection(o.projection);
   o.params.validate();
   const ThreadLimit threads(o.common.threads);
@@ -569,7 +577,7 @@ void run_mesh(MeshOptions& o) {
       for (auto& j : jobs) frames.push_back(std::move(j.report));
       report["frames"] = std::move(frames);
     }
-    report["params"] = params_report(o.params);
+    report["params"] = params_report(o.params, !o.sensor.text.empty());
     report["threads"] = o.common.threads > 0 ? o.common.threads : hardware_threads();
     report["wall_ms"] = ms_since(start);
     write_json(o.report, report);
@@ -602,8 +610,7 @@ void add_mesh_command(CLI::App& app) {
   cmd->add_option("--sharp-threshold", o->params.sharp_threshold,
                   "Sharp when |sum of member normals| < T x members, in [0, 1]")
       ->capture_default_str();
-  cmd->add_option("--sensor", o->sensor, "Sensor position X,Y,Z [m] (normals and faces face it)")
-      ->capture_default_str();
+  add_viewpoint_option(*cmd, o->sensor, "--sensor", "Sensor position X,Y,Z [m] (normals and faces face it)");
   cmd->add_option("--projection", o->projection,
                   "Triangulation domain: spherical (directions from the sensor, meshes walls too) or xy (ground "
                   "plane, S1)")

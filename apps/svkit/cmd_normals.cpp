@@ -23,7 +23,7 @@ struct NormalsOptions {
   int k = NormalParams{}.k;
   double radius = NormalParams{}.radius;
   std::string method = "pca";
-  std::string viewpoint = "0,0,0";
+  ViewpointOption viewpoint;
 };
 
 void run_normals(const NormalsOptions& o) {
@@ -32,7 +32,7 @@ void run_normals(const NormalsOptions& o) {
   params.k = o.k;
   params.radius = o.radius;
   params.method = o.method == "jet" ? NormalMethod::Jet : NormalMethod::Pca;
-  params.viewpoint = parse_vector3(o.viewpoint, "--viewpoint");
+  o.viewpoint.check("--viewpoint");
   params.validate();
   const ReadOptions ropt = read_options(o.common);
   const WriteOptions wopt = write_options(o.common);
@@ -46,6 +46,7 @@ void run_normals(const NormalsOptions& o) {
 
   ProgressBar bar("normals", o.common.quiet);
   PointCloud cloud = read_point_cloud(o.input, ropt);
+  params.viewpoint = o.viewpoint.resolve(cloud);
   bar.update(0.2);
   cloud.normals = estimate_normals(cloud.positions, params);
   bar.update(0.9);
@@ -75,9 +76,7 @@ void add_normals_command(CLI::App& app) {
   cmd->add_option("--method", o->method, "pca (covariance eigenvector) or jet (CGAL jet fitting, slower)")
       ->check(CLI::IsMember({"pca", "jet"}))
       ->capture_default_str();
-  cmd->add_option("--viewpoint", o->viewpoint, "X,Y,Z [input units]: normals face this point (the sensor)")
-      ->type_name("X,Y,Z")
-      ->capture_default_str();
+  add_viewpoint_option(*cmd, o->viewpoint, "--viewpoint", "X,Y,Z [input units]: normals face this point (the sensor)");
   add_input_format_option(*cmd, o->common);
   add_output_options(*cmd, o->common);
   add_threads_option(*cmd, o->common);

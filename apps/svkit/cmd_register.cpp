@@ -30,8 +30,8 @@ using Json = nlohmann::ordered_json;
 struct RegisterOptions {
   CommonOptions common;
   std::string source, target, output, report, initial;
-  std::string source_viewpoint = "0,0,0";
-  std::string target_viewpoint = "0,0,0";
+  ViewpointOption source_viewpoint;
+  ViewpointOption target_viewpoint;
   std::string method = "plane";
   std::string loss = "truncated";
   std::size_t mesh_samples = 50000;
@@ -87,8 +87,8 @@ void write_pose(const fs::path& path, const Eigen::Matrix4d& m) {
 }
 
 void run_register(RegisterOptions& o) {
-  o.params.source_viewpoint = parse_vector3(o.source_viewpoint, "--source-viewpoint");
-  o.params.target_viewpoint = parse_vector3(o.target_viewpoint, "--target-viewpoint");
+  o.source_viewpoint.check("--source-viewpoint");
+  o.target_viewpoint.check("--target-viewpoint");
   if (o.method == "plane") o.params.icp.method = IcpMethod::PointToPlane;
   else if (o.method == "point") o.params.icp.method = IcpMethod::PointToPoint;
   else throw InvalidArgument("register: --icp must be 'plane' or 'point', got '" + o.method + "'");
@@ -104,6 +104,8 @@ void run_register(RegisterOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   const PointCloud source = read_cloud_or_mesh(o.source, ropt, o.mesh_samples);
   const PointCloud target = read_cloud_or_mesh(o.target, ropt, o.mesh_samples);
+  o.params.source_viewpoint = o.source_viewpoint.resolve(source);
+  o.params.target_viewpoint = o.target_viewpoint.resolve(target);
   if (source.size() < 3 || target.size() < 3)
     throw InvalidArgument("register: " + o.source + " has " + std::to_string(source.size()) + " and " + o.target +
                           " " + std::to_string(target.size()) + " valid points; at least 3 each are needed");
@@ -122,6 +124,8 @@ void run_register(RegisterOptions& o) {
     if (!r.message.empty()) rep["message"] = r.message;
     rep["source_points"] = source.size();
     rep["target_points"] = target.size();
+    rep["source_viewpoint"] = to_json(o.params.source_viewpoint);
+    rep["target_viewpoint"] = to_json(o.params.target_viewpoint);
     rep["source_voxels"] = r.source_points;
     rep["target_voxels"] = r.target_points;
     rep["source_keypoints"] = r.source_keypoints;
@@ -204,10 +208,8 @@ void add_register_command(CLI::App& app) {
   cmd->add_option("--icp", o->method, "ICP error: plane (point-to-plane) or point")->capture_default_str();
   cmd->add_flag("--icp-only", o->params.icp_only, "Skip FPFH and SAC-IA: ICP from --initial (or the identity)");
   cmd->add_option("--initial", o->initial, "Initial pose file (4x4 row-major) for --icp-only");
-  cmd->add_option("--source-viewpoint", o->source_viewpoint, "Computed source normals face X,Y,Z")
-      ->capture_default_str();
-  cmd->add_option("--target-viewpoint", o->target_viewpoint, "Computed target normals face X,Y,Z")
-      ->capture_default_str();
+  add_viewpoint_option(*cmd, o->source_viewpoint, "--source-viewpoint", "Computed source normals face X,Y,Z");
+  add_viewpoint_option(*cmd, o->target_viewpoint, "--target-viewpoint", "Computed target normals face X,Y,Z");
   cmd->add_option("--mesh-samples", o->mesh_samples, "Points sampled on a mesh input, 1..10000000")
       ->capture_default_str();
   cmd->add_option("--report", o->report, "JSON report: pose, fitness, SAC-IA and ICP figures, settings, timing_ms");

@@ -35,6 +35,7 @@ struct SegmentOptions {
   bool no_rejoin = false;
   bool no_bridge = false;
   bool no_junction = false;
+  ViewpointOption viewpoint;
   SegmentParams params;
 };
 
@@ -92,11 +93,13 @@ void run_segment(SegmentOptions& o) {
   o.params.bridge.enabled = !o.no_bridge;
   o.params.bridge.junctions = !o.no_junction;
   o.params.validate();
+  o.viewpoint.check("--viewpoint");
   const ThreadLimit threads(o.common.threads);
   const auto start = std::chrono::steady_clock::now();
 
   FileInfo info;
   PointCloud cloud = read_point_cloud(o.input, read_options(o.common), &info);
+  o.params.viewpoint = o.viewpoint.resolve(cloud);
   const double read_ms = ms_since(start);
   const SegmentResult r = segment_instances(cloud, o.params);
 
@@ -121,6 +124,8 @@ void run_segment(SegmentOptions& o) {
     j["input"] = o.input;
     j["output"] = o.output;
     j["points"] = r.points;
+    j["viewpoint"] = to_json(o.params.viewpoint);
+    j["viewpoint_from"] = o.viewpoint.source(cloud);
     j["file_points"] = cloud.file_points();
     j["voxels"] = r.voxels;
     j["plane_found"] = r.plane_found;
@@ -194,6 +199,9 @@ void add_segment_command(CLI::App& app) {
   cmd->add_flag("--no-junction", o->no_junction,
                "Bridge straight cylinders only: do not join the run and the branch of a tee whose junction is hidden "
                "behind a nearer object");
+  add_viewpoint_option(*cmd, o->viewpoint, "--viewpoint",
+                       "Camera position X,Y,Z: normals face it (at the origin in the plane of the table: a point high "
+                       "above the table instead)");
   cmd->add_option("--report", o->report, "JSON report: counts and milliseconds per stage");
   add_input_format_option(*cmd, o->common);
   add_threads_option(*cmd, o->common);

@@ -7,6 +7,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -43,6 +44,11 @@ struct PointCloud {
   /// the file is unorganised.
   std::uint32_t width = 0;
   std::uint32_t height = 0;
+  /// Position of the sensor that captured the points, in the points' frame,
+  /// when the file records one (the translation of a PCD file's VIEWPOINT;
+  /// svkit's synthetic scans set it). The commands take it as the default of
+  /// their viewpoint / sensor option (doc/formats.md).
+  std::optional<Eigen::Vector3d> sensor_origin;
 
   [[nodiscard]] std::size_t size() const { return positions.size(); }
   [[nodiscard]] bool empty() const { return positions.empty(); }
@@ -59,8 +65,8 @@ struct PointCloud {
   [[nodiscard]] std::size_t index_in_file(std::size_t i) const { return file_index.empty() ? i : file_index[i]; }
 
   /// Throws svkit::InvalidArgument when an attribute's length differs from
-  /// size(), a file index is out of range or not increasing, or a position is
-  /// not finite.
+  /// size(), a file index is out of range or not increasing, or a position or
+  /// the sensor origin is not finite.
   void validate() const;
 };
 

@@ -178,7 +178,8 @@ struct SynthLidarParams {
 /// One synthetic revolution with its ground truth.
 struct SynthLidarFrame {
   /// positions, intensity [0, 255] (Lambertian: reflectivity x |cos incidence|),
-  /// ring (laser index, 0 = lowest) and labels (= object id of each point).
+  /// ring (laser index, 0 = lowest) and labels (= object id of each point);
+  /// sensor_origin = the sensor position (written as a PCD file's VIEWPOINT).
   PointCloud cloud;
   std::vector<SynthClass> object_class;  ///< class per object id (same as scene.object_classes())
   SynthScene scene;                      ///< the exact ground truth

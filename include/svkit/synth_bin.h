@@ -83,7 +83,8 @@ struct BinTemplate {
 
 struct SynthBinScene {
   /// Organised image_width x image_height cloud (pixels without a return are
-  /// left out, file_index/width/height keep the layout), labels per point.
+  /// left out, file_index/width/height keep the layout), labels per point;
+  /// sensor_origin = the camera (written as a PCD file's VIEWPOINT).
   PointCloud cloud;
   std::vector<Eigen::Matrix4d> poses;     ///< poses[k-1]: template -> scene of part k
   std::vector<double> visible_fraction;   ///< share of part k's surface seen by the camera
