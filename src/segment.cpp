@@ -8,6 +8,7 @@
 #include <sstream>
 #include <string>
 
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 #include "svkit/normals.h"
@@ -18,18 +19,10 @@
 namespace svkit {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using detail::Clock;
+using detail::ms_since;
 
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(12);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 12); }
 
 // Connected components of the voxel graph (the Euclidean baseline), ids by
 // lowest node.

@@ -17,18 +17,14 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/segment.h"
 
 namespace svkit {
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(12);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 12); }
 
 double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   const double na = a.norm(), nb = b.norm();

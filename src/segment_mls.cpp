@@ -16,18 +16,14 @@
 #include <Eigen/Eigenvalues>
 
 #include "parallel_internal.h"
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/segment.h"
 
 namespace svkit {
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(12);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 12); }
 
 struct PatchFit {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();

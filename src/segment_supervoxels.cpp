@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string>
 
+#include "text_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 #include "svkit/segment.h"
@@ -18,12 +19,7 @@
 namespace svkit {
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(12);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 12); }
 
 }  // namespace
 

@@ -27,6 +27,7 @@
 #include <CGAL/Triangulation_on_sphere_vertex_base_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
+#include "text_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -166,12 +167,7 @@ std::size_t split_bow_ties(std::vector<Tri>& faces, std::size_t vertex_count, st
   return bow_ties;
 }
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 10); }
 
 }  // namespace
 

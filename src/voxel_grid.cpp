@@ -17,6 +17,7 @@
 #include <string>
 
 #include "parallel_internal.h"
+#include "text_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -66,12 +67,7 @@ Box bounds(std::span<const Eigen::Vector3d> points) {
       });
 }
 
-std::string to_str(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
+using detail::format_number;
 
 // Sorts values by their bits [shift, shift + bits) with an LSD radix sort
 // (each pass stable). The bits below `shift` carry a payload (here a slot);
@@ -182,7 +178,7 @@ class CellTable {
 
 void VoxelGridParams::validate() const {
   if (!(voxel_size > 0.0) || !std::isfinite(voxel_size))
-    throw InvalidArgument("voxel_size must be finite and > 0, got " + to_str(voxel_size));
+    throw InvalidArgument("voxel_size must be finite and > 0, got " + format_number(voxel_size));
 }
 
 std::int64_t Voxels::find(const Eigen::Vector3i& c) const {
@@ -212,9 +208,9 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
   for (int a = 0; a < 3; ++a) {
     const double span = (box.hi[a] - origin[a]) / s;
     if (!(span < static_cast<double>(kAxisCells))) {
-      throw InvalidArgument("voxel_grid: the cloud spans " + to_str(box.hi[a] - origin[a]) + " along axis " +
-                            "xyz"[a] + ", which at voxel_size " + to_str(s) + " needs more than 2^21 voxels; use " +
-                            "voxel_size >= " + to_str((box.hi[a] - origin[a]) / static_cast<double>(kAxisCells - 1)));
+      throw InvalidArgument("voxel_grid: the cloud spans " + format_number(box.hi[a] - origin[a]) + " along axis " +
+                            "xyz"[a] + ", which at voxel_size " + format_number(s) + " needs more than 2^21 voxels; use " +
+                            "voxel_size >= " + format_number((box.hi[a] - origin[a]) / static_cast<double>(kAxisCells - 1)));
     }
     cells[a] = static_cast<std::int64_t>(std::floor(span)) + 1;
   }
