@@ -3,11 +3,15 @@
 // Spherical domain: CGAL::Delaunay_triangulation_on_sphere_2 with
 // Projection_on_sphere_traits_3 centred at the sensor, so the predicates work
 // on the centres' directions and the triangulation has no seam. Xy domain:
-// CGAL::Delaunay_triangulation_2 on the centres' x, y. Both are built by
-// inserting the centres one by one in id order (no spatial sort with a
-// random shuffle), so the triangulation of degenerate (co-circular) inputs is
-// the same on every run. Coordinates are taken relative to the sensor, so a
-// frame far from the origin keeps its precision.
+// CGAL::Delaunay_triangulation_2 on the centres' x, y. Both decide
+// co-circular cases by a symbolic perturbation over the points' order, so the
+// triangulation does not depend on the insertion order; the spherical one
+// inserts the centres in Hilbert order on the sphere (no random shuffle: the
+// same order on every run), which keeps each insertion's walk from the
+// previous vertex short, the xy one in id order. The faces are then listed in
+// one canonical order (by their vertex ids), not in CGAL's storage order.
+// Coordinates are taken relative to the sensor, so a frame far from the
+// origin keeps its precision.
 #include "svkit/surface.h"
 
 #include <algorithm>
@@ -26,6 +30,7 @@
 #include <CGAL/Triangulation_on_sphere_face_base_2.h>
 #include <CGAL/Triangulation_on_sphere_vertex_base_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
+#include <CGAL/spatial_sort_on_sphere.h>
 
 #include "text_internal.h"
 #include "svkit/error.h"
@@ -60,21 +65,42 @@ struct Candidates {
   std::size_t merged = 0, at_sensor = 0;
 };
 
+// A centre's unit direction from the sensor and its id, for CGAL's Hilbert
+// sort on the sphere (which reads the coordinates through x(), y(), z()).
+struct Direction : K::Point_3 {
+  Direction(const Eigen::Vector3d& d, std::uint32_t i) : K::Point_3(d.x(), d.y(), d.z()), id(i) {}
+  std::uint32_t id;
+};
+
 Candidates sphere_faces(std::span<const Eigen::Vector3d> rel) {
   Candidates out;
-  SphereTraits traits(K::Point_3(0, 0, 0), 1.0);
-  SphereDt dt(traits);
-  SphereDt::Face_handle hint;
+  std::vector<Direction> order;
+  order.reserve(rel.size());
   for (std::size_t i = 0; i < rel.size(); ++i) {
-    const Eigen::Vector3d& p = rel[i];
-    if (p.squaredNorm() == 0.0) {
+    if (rel[i].squaredNorm() == 0.0) {
       ++out.at_sensor;
       continue;
     }
+    order.emplace_back(rel[i].normalized(), static_cast<std::uint32_t>(i));
+  }
+  CGAL::spatial_sort_on_sphere(order.begin(), order.end(), K(), 1.0, K::Point_3(0, 0, 0));
+  SphereTraits traits(K::Point_3(0, 0, 0), 1.0);
+  SphereDt dt(traits);
+  SphereDt::Face_handle hint;
+  for (const Direction& d : order) {
+    const std::size_t i = d.id;
+    const Eigen::Vector3d& p = rel[i];  // the predicates see the centre itself, as before the sort
     const std::size_t before = dt.number_of_vertices();
     const SphereDt::Vertex_handle v = dt.insert(SphereTraits::Point_on_sphere_2(K::Point_3(p.x(), p.y(), p.z())), hint);
-    if (v == SphereDt::Vertex_handle() || dt.number_of_vertices() == before) {
-      ++out.merged;  // too close to an existing direction: merged into it
+    if (v == SphereDt::Vertex_handle()) {
+      ++out.merged;
+      continue;
+    }
+    if (dt.number_of_vertices() == before) {
+      // Too close to an existing direction: merged into it. The group keeps
+      // its lowest id, as insertion in id order would.
+      ++out.merged;
+      v->info() = std::min(v->info(), static_cast<std::uint32_t>(i));
       continue;
     }
     v->info() = static_cast<std::uint32_t>(i);
@@ -214,6 +240,10 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
   if (n < 3) return out;
 
   Candidates cand = params.projection == Projection::Spherical ? sphere_faces(rel) : plane_faces(rel);
+  // Canonical order: each face starts at its smallest id (same orientation),
+  // faces sorted by their ids.
+  for (Tri& f : cand.faces) std::rotate(f.begin(), std::min_element(f.begin(), f.end()), f.end());
+  std::sort(cand.faces.begin(), cand.faces.end());
   out.delaunay_faces = cand.faces.size();
   out.merged_centres = cand.merged;
   out.centres_at_sensor = cand.at_sensor;

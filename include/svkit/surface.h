@@ -79,7 +79,8 @@ struct DualTriangulation {
 
 /// Triangulates `centres` (one per supervoxel) and keeps the triangles whose
 /// edges are in `adjacency` (same indexing) and no longer than max_edge.
-/// O(S log S). Deterministic: centres are inserted in id order.
+/// O(S log S). Deterministic: the triangulation does not depend on the insertion
+/// order (symbolic perturbation), and the faces come in a canonical order.
 /// `normals` (one unit normal per centre, or empty) feed the corner-normal
 /// test of max_normal_deviation_deg.
 [[nodiscard]] DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres,
