@@ -10,6 +10,7 @@
 #include "svkit/lidar_mesh.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -61,12 +62,15 @@ void pca_normal(std::size_t i, std::span<const Eigen::Vector3d> pts, std::span<c
   const Eigen::Vector3d& p = pts[i];
   const Eigen::Vector3d to_view = viewpoint - p;
   Eigen::Vector3d nrm = to_view.squaredNorm() > 0.0 ? Eigen::Vector3d(to_view.normalized()) : Eigen::Vector3d::UnitZ();
-  // Local coordinates relative to the point (precision far from the origin).
+  // Local coordinates relative to the point (precision far from the origin),
+  // kept for the covariance pass (others <= 255, LidarMeshParams::validate).
+  std::array<Eigen::Vector3d, 256> local;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   std::size_t count = 1;
   for (std::size_t j = 0; j < others; ++j) {
     if (row[j] == i) break;  // padding: no more neighbours
-    mean += pts[row[j]] - p;
+    local[j] = pts[row[j]] - p;
+    mean += local[j];
     ++count;
   }
   if (count >= 3) {
@@ -79,7 +83,7 @@ void pca_normal(std::size_t i, std::span<const Eigen::Vector3d> pts, std::span<c
     };
     cov.setZero();
     add_outer(mean);  // the point itself, at local 0
-    for (std::size_t j = 0; j + 1 < count; ++j) add_outer(pts[row[j]] - p - mean);
+    for (std::size_t j = 0; j + 1 < count; ++j) add_outer(local[j] - mean);
     for (int c = 0; c < 3; ++c)
       for (int r = c; r < 3; ++r) cov(r, c) /= double(count);
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;

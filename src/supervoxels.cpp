@@ -6,7 +6,8 @@
 //  - growth: per expansion, bids (candidate, supervoxel, D) are collected in
 //    supervoxel order and resolved by (D, id), so the order is defined;
 //  - adjacency: touching pairs by one sweep over the sorted voxel keys,
-//    reliable pairs through a grid of the centres, then one sort.
+//    reliable pairs through a grid of the centres, each list sorted by a
+//    counting pass over the smaller id.
 #include "svkit/supervoxels.h"
 
 #include <algorithm>
@@ -48,6 +49,28 @@ void check_normals(const Voxels& voxels, std::span<const Eigen::Vector3f> normal
 
 std::uint64_t pack_key(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
   return x | (y << kAxisBits) | (z << (2 * kAxisBits));
+}
+
+// Sorts pairs a << 32 | b (a < b < ns) ascending and drops repeats, without
+// a comparison sort of the whole list: a counting pass by a (dense in
+// [0, ns)), then each a's short list of b sorted.
+void sort_pairs(std::vector<std::uint64_t>& pairs, std::size_t ns) {
+  std::vector<std::uint32_t> start(ns + 1, 0);
+  for (const std::uint64_t p : pairs) ++start[(p >> 32) + 1];
+  for (std::size_t a = 0; a < ns; ++a) start[a + 1] += start[a];
+  std::vector<std::uint32_t> larger(pairs.size());
+  {
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (const std::uint64_t p : pairs) larger[fill[p >> 32]++] = static_cast<std::uint32_t>(p & 0xffffffffu);
+  }
+  std::size_t o = 0;
+  for (std::size_t a = 0; a < ns; ++a) {
+    const auto b = larger.begin() + start[a], e = larger.begin() + start[a + 1];
+    std::sort(b, e);
+    for (auto it = b; it != e; ++it)
+      if (it == b || *it != it[-1]) pairs[o++] = std::uint64_t(a) << 32 | *it;
+  }
+  pairs.resize(o);
 }
 
 }  // namespace
@@ -152,15 +175,24 @@ SupervoxelSeeds seed_variable_scale(const Voxels& voxels, std::span<const Eigen:
   });
   const std::size_t w = std::min<std::size_t>(static_cast<std::size_t>(params.range_window), cubes.size());
   std::vector<double> reference(cubes.size());
+  // The window [lo, lo + w) of ranks only slides forward, one rank at a
+  // time: its counts are kept sorted, one count replaced per step.
   std::vector<std::uint32_t> window(w);
+  for (std::size_t j = 0; j < w; ++j) window[j] = cubes[by_range[j]].count;
+  std::sort(window.begin(), window.end());
+  std::size_t window_lo = 0;
   for (std::size_t r = 0; r < by_range.size(); ++r) {
     std::size_t lo = r >= w / 2 ? r - w / 2 : 0;
     lo = std::min(lo, by_range.size() - w);
-    for (std::size_t j = 0; j < w; ++j) window[j] = cubes[by_range[lo + j]].count;
-    std::nth_element(window.begin(), window.begin() + static_cast<std::ptrdiff_t>(w / 2), window.end());
+    for (; window_lo < lo; ++window_lo) {
+      auto p = static_cast<std::size_t>(
+          std::lower_bound(window.begin(), window.end(), cubes[by_range[window_lo]].count) - window.begin());
+      window[p] = cubes[by_range[window_lo + w]].count;
+      for (; p + 1 < w && window[p + 1] < window[p]; ++p) std::swap(window[p], window[p + 1]);
+      for (; p > 0 && window[p - 1] > window[p]; --p) std::swap(window[p - 1], window[p]);
+    }
     double med = window[w / 2];
-    if (w % 2 == 0)
-      med = 0.5 * (med + *std::max_element(window.begin(), window.begin() + static_cast<std::ptrdiff_t>(w / 2)));
+    if (w % 2 == 0) med = 0.5 * (med + window[w / 2 - 1]);  // the largest of the lower half
     reference[by_range[r]] = med;
   }
 
@@ -294,7 +326,12 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
   std::vector<Eigen::Vector3d> snormal(ns);
   std::vector<std::uint32_t> count(ns, 0);
   std::vector<Eigen::Matrix3d> outer(ns, Eigen::Matrix3d::Zero());  // sum of (p - seed)(p - seed)^T
-  std::vector<std::vector<std::uint32_t>> open(ns);
+  // Open members (those that may still bid), grouped by active supervoxel:
+  // active[i]'s are open[open_begin[i] .. open_begin[i + 1]), in the order
+  // they joined (kept members first, then the new ones). One flat list, so
+  // the growth allocates nothing per supervoxel.
+  std::vector<std::uint32_t> open;
+  open.reserve(ns);
   std::vector<std::uint8_t> scan_from(n, 0);  // k_max <= 255 checked below
 
   if (params.k_max > 255) throw InvalidArgument("k_max must be <= 255, got " + std::to_string(params.k_max));
@@ -311,7 +348,7 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
     snormal[s] = seeds.normals[s].cast<double>().normalized();
     if (!snormal[s].allFinite()) snormal[s] = normals[v].cast<double>();
     count[s] = 1;
-    open[s].push_back(v);
+    open.push_back(v);
   }
   std::size_t assigned = ns;
 
@@ -335,14 +372,16 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
   std::vector<std::uint32_t> fresh;     // new members, grouped by supervoxel
   std::vector<std::uint32_t> fresh_sv;  // the supervoxels of the groups, ascending
   std::vector<std::uint32_t> fresh_begin;
-  std::vector<std::uint32_t> still_open;
+  std::vector<std::uint32_t> kept;        // still-open members of each active supervoxel, grouped
+  std::vector<std::uint32_t> kept_begin;  // like open_begin
 
   // Supervoxels with open members, ascending. One without any can never
   // grow again (it bids only from open members), so each expansion visits
   // only these: the work per expansion follows the frontier, not the number
   // of supervoxels.
-  std::vector<std::uint32_t> active(ns);
+  std::vector<std::uint32_t> active(ns), open_begin(ns + 1), next_active;
   for (std::size_t s = 0; s < ns; ++s) active[s] = static_cast<std::uint32_t>(s);
+  for (std::size_t s = 0; s <= ns; ++s) open_begin[s] = static_cast<std::uint32_t>(s);
 
   int idle = 0;
   int t = 1;
@@ -350,11 +389,15 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
     const int K = std::min(params.k_max, params.k_initial + (t - 1) * params.k_step);
     const bool last_k = K == params.k_max;
     bids.clear();
-    for (const std::uint32_t s : active) {
-      still_open.clear();
+    kept.clear();
+    kept_begin.clear();
+    for (std::size_t ai = 0; ai < active.size(); ++ai) {
+      const std::uint32_t s = active[ai];
+      kept_begin.push_back(static_cast<std::uint32_t>(kept.size()));
       const Eigen::Vector3d& c = centre[s];
       const Eigen::Vector3d& ns_ = snormal[s];
-      for (const std::uint32_t m : open[s]) {
+      for (std::uint32_t oi = open_begin[ai]; oi < open_begin[ai + 1]; ++oi) {
+        const std::uint32_t m = open[oi];
         const auto row = lists.row(m);
         bool bid = false;
         int j = scan_from[m];
@@ -371,10 +414,10 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
           bid = true;
         }
         // A member stays open while K can still grow or it still bids.
-        if (bid || (!last_k && scan_from[m] < params.k_max)) still_open.push_back(m);
+        if (bid || (!last_k && scan_from[m] < params.k_max)) kept.push_back(m);
       }
-      open[s].swap(still_open);
     }
+    kept_begin.push_back(static_cast<std::uint32_t>(kept.size()));
     // Resolve: each voxel to the smallest (D, id).
     for (const Bid& b : bids) {
       if (b.d2 < best_d[b.voxel] || (b.d2 == best_d[b.voxel] && b.sv < best_s[b.voxel])) {
@@ -399,7 +442,7 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
     const std::size_t added = fresh.size();
     fresh_begin.push_back(static_cast<std::uint32_t>(added));
     for (const Bid& b : bids) best_d[b.voxel] = std::numeric_limits<double>::infinity();
-    // Update centres, normals, widths; new members open.
+    // Update centres and normals (the new members join the open lists below).
     for (std::size_t g = 0; g < fresh_sv.size(); ++g) {
       const std::uint32_t s = fresh_sv[g];
       const std::uint32_t b = fresh_begin[g], e = fresh_begin[g + 1];
@@ -410,15 +453,32 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
         outer[s].noalias() += q * q.transpose();
         psum[s] += local[v];
         nsum[s] += normals[v].cast<double>();
-        open[s].push_back(v);
       }
       count[s] += e - b;
       centre[s] = psum[s] / double(count[s]);
       const double len = nsum[s].norm();
       if (len > 0.0) snormal[s] = nsum[s] / len;
     }
-    active.erase(std::remove_if(active.begin(), active.end(), [&](std::uint32_t s) { return open[s].empty(); }),
-                 active.end());
+    // The next open lists: per active supervoxel its kept members, then its
+    // new ones (fresh_sv is ascending, a subsequence of active); supervoxels
+    // left without any drop out.
+    open.clear();
+    next_active.clear();
+    std::size_t g = 0;
+    for (std::size_t ai = 0; ai < active.size(); ++ai) {
+      const std::uint32_t s = active[ai];
+      const auto begin = static_cast<std::uint32_t>(open.size());
+      open.insert(open.end(), kept.begin() + kept_begin[ai], kept.begin() + kept_begin[ai + 1]);
+      if (g < fresh_sv.size() && fresh_sv[g] == s) {
+        open.insert(open.end(), fresh.begin() + fresh_begin[g], fresh.begin() + fresh_begin[g + 1]);
+        ++g;
+      }
+      if (open.size() == begin) continue;
+      open_begin[next_active.size()] = begin;
+      next_active.push_back(s);
+    }
+    open_begin[next_active.size()] = static_cast<std::uint32_t>(open.size());
+    active.swap(next_active);
     assigned += added;
     idle = added == 0 ? idle + 1 : 0;
     if (progress && !progress(double(assigned) / double(n))) throw Cancelled();
@@ -482,48 +542,55 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
   SupervoxelAdjacency adj;
   if (ns == 0) return adj;
 
-  // Touching pairs: the 13 "forward" offsets of the 26-neighbourhood, as 5
-  // rows of voxel keys. Voxels come in ascending key order (x fastest), so
-  // each row's first candidate only moves forward: one sweep, no hashing.
+  // Touching pairs: the 13 "forward" offsets of the 26-neighbourhood: x + 1
+  // in the voxel's own line of keys (same y, z), x - 1 .. x + 1 in 4 other
+  // lines. Voxels come in ascending key order (x fastest), so lines come in
+  // ascending (z, y) and each neighbour line's start only moves forward: one
+  // sweep, no hashing; within a pair of lines, both sides ascend in x.
   std::vector<std::uint64_t> pairs;  // a << 32 | b, a < b
   const auto find_touching = [&] {
     const auto& keys = voxels.keys;
+    const auto& label = sv.voxel_labels;
     if (keys.size() != n || voxels.coords.size() != n)
       throw InvalidArgument("supervoxel_adjacency: voxel keys or coordinates missing");
+    for (std::size_t v = 1; v < n; ++v)
+      if (keys[v] <= keys[v - 1]) throw InvalidArgument("supervoxel_adjacency: voxel keys are not ascending");
+    const auto add = [&](std::int32_t a, std::int32_t b) {
+      if (a < 0 || b < 0 || b == a) return;
+      const std::uint64_t p = std::uint64_t(std::min(a, b)) << 32 | std::uint64_t(std::max(a, b));
+      // Neighbouring voxels mostly repeat the last pair: skip it here
+      // (sort_pairs below would drop it anyway).
+      if (pairs.empty() || pairs.back() != p) pairs.push_back(p);
+    };
     struct Row {
       int dy, dz;
-      bool forward_only;  // the voxel's own row: only x + 1
     };
-    static constexpr Row kRows[5] = {{0, 0, true}, {1, 0, false}, {-1, 1, false}, {0, 1, false}, {1, 1, false}};
-    std::size_t at[5] = {0, 0, 0, 0, 0};
+    static constexpr Row kRows[4] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+    std::size_t at[4] = {0, 0, 0, 0};
     const auto limit = static_cast<std::int64_t>(kAxisMask);
-    for (std::size_t v = 0; v < n; ++v) {
-      if (v > 0 && keys[v] <= keys[v - 1]) throw InvalidArgument("supervoxel_adjacency: voxel keys are not ascending");
-      const std::int32_t a = sv.voxel_labels[v];
-      const Eigen::Vector3i& c = voxels.coords[v];
-      for (int r = 0; r < 5; ++r) {
+    for (std::size_t lb = 0, le = 0; lb < n; lb = le) {
+      const std::uint64_t line = keys[lb] >> kAxisBits;
+      for (le = lb + 1; le < n && (keys[le] >> kAxisBits) == line; ++le)
+        if (keys[le] == keys[le - 1] + 1) add(label[le - 1], label[le]);  // x + 1
+      const Eigen::Vector3i& c = voxels.coords[lb];
+      for (int r = 0; r < 4; ++r) {
         const std::int64_t y = c.y() + kRows[r].dy, z = c.z() + kRows[r].dz;
         if (y < 0 || z < 0 || y > limit || z > limit) continue;
-        const std::int64_t x0 = kRows[r].forward_only ? c.x() + 1 : std::max<std::int64_t>(c.x() - 1, 0);
-        const std::int64_t x1 = std::min<std::int64_t>(c.x() + 1, limit);
-        if (x0 > x1) continue;
-        const std::uint64_t lo = pack_key(std::uint64_t(x0), std::uint64_t(y), std::uint64_t(z));
-        const std::uint64_t hi = pack_key(std::uint64_t(x1), std::uint64_t(y), std::uint64_t(z));
         std::size_t& j = at[r];
-        while (j < n && keys[j] < lo) ++j;
-        if (a < 0) continue;
-        for (std::size_t u = j; u < n && keys[u] <= hi; ++u) {
-          const std::int32_t b = sv.voxel_labels[u];
-          if (b < 0 || b == a) continue;
-          const auto p0 = static_cast<std::uint64_t>(std::min(a, b)), p1 = static_cast<std::uint64_t>(std::max(a, b));
-          // Neighbouring voxels mostly repeat the last pair: skip it here
-          // (sort + unique below would drop it anyway).
-          if (pairs.empty() || pairs.back() != (p0 << 32 | p1)) pairs.push_back(p0 << 32 | p1);
+        const std::uint64_t row_first = pack_key(0, std::uint64_t(y), std::uint64_t(z));
+        while (j < n && keys[j] < row_first) ++j;
+        if (j == n || (keys[j] >> kAxisBits) != (row_first >> kAxisBits)) continue;  // no voxel in that line
+        std::size_t u0 = j;
+        for (std::size_t v = lb; v < le; ++v) {
+          const std::int64_t x = voxels.coords[v].x();
+          const std::uint64_t lo = pack_key(std::uint64_t(std::max<std::int64_t>(x - 1, 0)), std::uint64_t(y), std::uint64_t(z));
+          const std::uint64_t hi = pack_key(std::uint64_t(std::min<std::int64_t>(x + 1, limit)), std::uint64_t(y), std::uint64_t(z));
+          while (u0 < n && keys[u0] < lo) ++u0;
+          for (std::size_t u = u0; u < n && keys[u] <= hi; ++u) add(label[v], label[u]);
         }
       }
     }
-    std::sort(pairs.begin(), pairs.end());
-    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+    sort_pairs(pairs, ns);
   };
   // Reliable pairs: centres within reliable_factor x mean width.
   std::vector<std::uint64_t> reliable;
@@ -556,53 +623,69 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
                             std::uint64_t(cell_of(sv.centres[a], 2))),
                    static_cast<std::uint32_t>(a)};
     std::sort(bucket.begin(), bucket.end());
+    // The centres, widths and ids in bucket order: the candidate loop reads
+    // them contiguously.
+    struct Entry {
+      Eigen::Vector3d c;
+      double w;
+      std::uint32_t id;
+    };
+    std::vector<std::uint64_t> key(ns);
+    std::vector<Entry> entry(ns);
+    for (std::size_t i = 0; i < ns; ++i) {
+      const std::uint32_t a = bucket[i].second;
+      key[i] = bucket[i].first;
+      entry[i] = {sv.centres[a], double(sv.widths[a]), a};
+    }
     const double max_sin = std::sin(params.max_gap_slope_deg * std::numbers::pi / 180.0);
     const bool slope_test = params.max_gap_slope_deg < 90.0;
-    // Searches in bucket order: the first key of each of the 25 rows then
-    // only moves forward, so each row keeps a cursor (one sweep, no binary
-    // searches). Only the cells meeting the box of half-edge radius[a] (a
-    // hair wider, against rounding) around the centre are visited: a pair
+    // Searches in bucket order: the first key of each of the 25 rows around
+    // the centre's cube then only moves forward, so each row keeps a cursor
+    // (one sweep, no binary searches; a row's cursor catches up when the row
+    // is next visited). Only the cells meeting the box of half-edge radius[a]
+    // (a hair wider, against rounding) around the centre are visited: a pair
     // searched from a is at most radius[a] apart. Pairs already touching are
     // removed after the sort; the order found is irrelevant.
     const auto cell_at = [&](double v, int axis) { return static_cast<std::int64_t>(std::floor((v - lo[axis]) / grid)); };
     std::size_t at[25] = {};
     for (std::size_t i = 0; i < ns; ++i) {
-      const std::uint32_t a = bucket[i].second;
-      const double wa = sv.widths[a];
-      const Eigen::Vector3d& ca = sv.centres[a];
-      const std::int64_t cx = cell_of(ca, 0), cy = cell_of(ca, 1), cz = cell_of(ca, 2);
+      const Entry& ea = entry[i];
+      const std::uint32_t a = ea.id;
+      const double wa = ea.w;
+      const Eigen::Vector3d& ca = ea.c;
+      // The bucket key holds the centre's cube (cell_of of each axis).
+      const std::int64_t cc[3] = {std::int64_t(key[i] & kAxisMask), std::int64_t((key[i] >> kAxisBits) & kAxisMask),
+                                  std::int64_t((key[i] >> (2 * kAxisBits)) & kAxisMask)};
       const double r = radius[a] * (1.0 + 1e-6) + 1e-6 * grid;
       std::int64_t box_lo[3], box_hi[3];
-      const std::int64_t cc[3] = {cx, cy, cz};
       for (int ax = 0; ax < 3; ++ax) {
         box_lo[ax] = std::max(cell_at(ca[ax] - r, ax), cc[ax] - 2);
         box_hi[ax] = std::min(cell_at(ca[ax] + r, ax), cc[ax] + 2);
       }
+      if (box_hi[0] < 0) continue;
+      const std::uint64_t x_first = std::uint64_t(std::max<std::int64_t>(cc[0] - 2, 0));
       const std::uint64_t x_lo = std::uint64_t(std::max<std::int64_t>(box_lo[0], 0));
-      int row = 0;
-      for (std::int64_t dz = -2; dz <= 2; ++dz)
-        for (std::int64_t dy = -2; dy <= 2; ++dy, ++row) {
-          const std::int64_t y = cy + dy, z = cz + dz;
-          if (y < 0 || z < 0) continue;
+      for (std::int64_t z = std::max<std::int64_t>(box_lo[2], 0); z <= box_hi[2]; ++z)
+        for (std::int64_t y = std::max<std::int64_t>(box_lo[1], 0); y <= box_hi[1]; ++y) {
           // Cells x - 2 .. x + 2 of a row are contiguous in key order.
-          const std::uint64_t first = pack_key(std::uint64_t(std::max<std::int64_t>(cx - 2, 0)), std::uint64_t(y), std::uint64_t(z));
-          std::size_t& k = at[row];
-          while (k < ns && bucket[k].first < first) ++k;
-          if (y < box_lo[1] || y > box_hi[1] || z < box_lo[2] || z > box_hi[2] || box_hi[0] < 0) continue;
+          std::size_t& k = at[(z - cc[2] + 2) * 5 + (y - cc[1] + 2)];
+          const std::uint64_t first = pack_key(x_first, std::uint64_t(y), std::uint64_t(z));
+          while (k < ns && key[k] < first) ++k;
           const std::uint64_t from = pack_key(x_lo, std::uint64_t(y), std::uint64_t(z));
           // (rows never wrap: cx + 2 stays below 2^21 by the grid size)
           const std::uint64_t last = pack_key(std::uint64_t(box_hi[0]), std::uint64_t(y), std::uint64_t(z));
           std::size_t u = k;
-          while (u < ns && bucket[u].first < from) ++u;
-          for (; u < ns && bucket[u].first <= last; ++u) {
-            const std::uint32_t b = bucket[u].second;
-            const double wb = sv.widths[b];
+          while (u < ns && key[u] < from) ++u;
+          for (; u < ns && key[u] <= last; ++u) {
+            const Entry& eb = entry[u];
+            const std::uint32_t b = eb.id;
+            const double wb = eb.w;
             if (b == a || wb > wa || (wb == wa && b < a)) continue;
             const double lim = std::min(params.reliable_factor * 0.5 * (wa + wb), params.max_distance);
-            const double d2 = (sv.centres[b] - ca).squaredNorm();
+            const double d2 = (eb.c - ca).squaredNorm();
             if (d2 > lim * lim) continue;
             if (slope_test && d2 > 0.0) {
-              const Eigen::Vector3d d = (sv.centres[b] - ca) / std::sqrt(d2);
+              const Eigen::Vector3d d = (eb.c - ca) / std::sqrt(d2);
               if (std::abs(d.dot(sv.normals[a].cast<double>())) > max_sin ||
                   std::abs(d.dot(sv.normals[b].cast<double>())) > max_sin)
                 continue;
@@ -611,7 +694,7 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
           }
         }
     }
-    std::sort(reliable.begin(), reliable.end());
+    sort_pairs(reliable, ns);  // each pair is found once: nothing dropped
   };
   // The two searches are independent: run them side by side.
   detail::parallel_invoke(find_touching, find_reliable);
