@@ -7,6 +7,13 @@
 //                        real frames, each under five rigid motions (rotation
 //                        about z + translation far enough apart that the copies
 //                        never share a voxel), concatenated (~10x the points)
+//   *_cold:              the same with the cores' private caches emptied before
+//                        each run (a 32 MB buffer written, not timed): the
+//                        input and the pipeline's arrays then come from L3 /
+//                        memory, as a new frame from a sensor does. The warm
+//                        cases rerun one frame whose whole working set (about
+//                        1 MB) stays in the 4 MB L2 of this machine, which the
+//                        ten merged frames (about 50 MB) cannot.
 // Arg = threads (svkit::ThreadLimit). Loading and merging are not timed. The
 // counters give the points, the mesh figures and the mean timing_ms per stage.
 // Linked alone (bench_mesh) and, with -DSVKIT_BENCH_PCL=ON, with the PCL peers
@@ -15,6 +22,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -69,13 +77,29 @@ const svkit::PointCloud& merged10() {
   return c;
 }
 
-void run_mesh(benchmark::State& state, const svkit::PointCloud& cloud) {
+// Writes a buffer of 8x the L2 size of this machine, one byte per cache line,
+// so that the data of the previous run leaves the private caches.
+void evict_private_caches() {
+  static std::vector<unsigned char> buffer(32u << 20);
+  static unsigned char round = 0;
+  ++round;
+  for (std::size_t i = 0; i < buffer.size(); i += 64) buffer[i] = round;
+  benchmark::DoNotOptimize(buffer.data());
+  benchmark::ClobberMemory();
+}
+
+void run_mesh(benchmark::State& state, const svkit::PointCloud& cloud, bool cold = false) {
   const int threads = static_cast<int>(state.range(0));
   const svkit::ThreadLimit limit(threads);
   svkit::LidarMeshTiming sum;
   std::size_t faces = 0, supervoxels = 0, voxels = 0;
   double runs = 0;
   for (auto _ : state) {
+    if (cold) {
+      state.PauseTiming();
+      evict_private_caches();
+      state.ResumeTiming();
+    }
     const svkit::LidarMeshResult r = svkit::reconstruct_lidar_frame(cloud);
     benchmark::DoNotOptimize(r.mesh.faces.data());
     faces = r.faces;
@@ -112,6 +136,9 @@ void svkit_mesh_real(benchmark::State& state) { run_mesh(state, real_frame()); }
 void svkit_mesh_real_b(benchmark::State& state) { run_mesh(state, real_frame_b()); }
 void svkit_mesh_synth(benchmark::State& state) { run_mesh(state, synth_frame()); }
 void svkit_mesh_merged10(benchmark::State& state) { run_mesh(state, merged10()); }
+void svkit_mesh_real_cold(benchmark::State& state) { run_mesh(state, real_frame(), true); }
+void svkit_mesh_real_b_cold(benchmark::State& state) { run_mesh(state, real_frame_b(), true); }
+void svkit_mesh_merged10_cold(benchmark::State& state) { run_mesh(state, merged10(), true); }
 
 }  // namespace
 
@@ -119,3 +146,6 @@ BENCHMARK(svkit_mesh_real)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRe
 BENCHMARK(svkit_mesh_real_b)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_synth)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_merged10)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(svkit_mesh_real_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(svkit_mesh_real_b_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(svkit_mesh_merged10_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
