@@ -14,29 +14,24 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <string>
 
 #include <Eigen/Eigenvalues>
 
 #include "svkit/error.h"
+#include "text_internal.h"
 #include "svkit/neighbors.h"
 #include "svkit/voxel_grid.h"
 
 namespace svkit {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using detail::Clock;
 double ms_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 10); }
 
 // A neighbourhood is degenerate (coincident or collinear voxels) when its
 // middle eigenvalue is below this share of the largest; same rule as normals.h.
@@ -212,7 +207,6 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   out.voxels = voxels.size();
   report(0.1);
 
-  const NeighborIndex index(voxels.centroids);
   const std::size_t list_k = std::max<std::size_t>(static_cast<std::size_t>(params.k_max),
                                                    static_cast<std::size_t>(params.normal_k - 1));
   // Each voxel's normal is computed as soon as its row is filled, while its
@@ -221,9 +215,15 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   vn.normals.resize(voxels.size());
   vn.planar.assign(voxels.size(), 0);
   const std::size_t others = std::min(static_cast<std::size_t>(params.normal_k) - 1, list_k);
-  const NeighborLists lists = neighbor_lists(index, list_k, [&](std::size_t i, std::span<const std::uint32_t> row) {
-    pca_normal(i, voxels.centroids, row, others, params.sensor, vn);
-  });
+  // The index (three copies of the centres and a tree) is dropped once the
+  // lists are filled: the later stages allocate into its memory instead of
+  // fresh pages (a page fault costs about as much as a 4 KB memcpy here).
+  const NeighborLists lists = [&] {
+    const NeighborIndex index(voxels.centroids);
+    return neighbor_lists(index, list_k, [&](std::size_t i, std::span<const std::uint32_t> row) {
+      pca_normal(i, voxels.centroids, row, others, params.sensor, vn);
+    });
+  }();
   const std::vector<Eigen::Vector3f>& normals = vn.normals;
   Clock::time_point t2 = Clock::now();
   tm.normals = ms_between(t1, t2);

@@ -1,5 +1,7 @@
 #include "svkit/parallel.h"
 
+#include <algorithm>
+#include <limits>
 #include <string>
 
 #include "parallel_internal.h"
@@ -15,6 +17,7 @@
 #else
 #include <tbb/global_control.h>
 #include <tbb/info.h>
+#include <tbb/task_arena.h>
 #endif
 
 namespace svkit {
@@ -54,6 +57,8 @@ std::size_t planned_workers(std::size_t chunks) {
   const auto n = static_cast<std::size_t>(limit > 0 ? limit : hardware_threads());
   return std::max<std::size_t>(1, std::min(n, chunks));
 }
+
+std::size_t available_workers() { return planned_workers(std::numeric_limits<std::size_t>::max()); }
 
 void run_chunks(std::size_t chunks, std::size_t workers,
                 const std::function<void(std::size_t chunk, std::size_t worker)>& body) {
@@ -111,6 +116,16 @@ ThreadLimit::ThreadLimit(int threads) { impl_ = std::make_unique<Impl>(checked_t
 ThreadLimit::~ThreadLimit() = default;
 
 int hardware_threads() { return tbb::info::default_concurrency(); }
+
+namespace detail {
+
+std::size_t available_workers() {
+  const std::size_t limit = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
+  const auto arena = static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
+  return std::max<std::size_t>(1, std::min(limit, arena));
+}
+
+}  // namespace detail
 
 #endif
 

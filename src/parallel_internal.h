@@ -29,6 +29,12 @@
 
 namespace svkit::detail {
 
+/// Workers a parallel loop started here can use now (svkit::ThreadLimit, the
+/// hardware, the enclosing task arena; 1 inside a std::thread worker). For
+/// choosing between a sequential and a parallel algorithm, never for
+/// splitting work: results must not depend on it.
+[[nodiscard]] std::size_t available_workers();
+
 /// Half-open index range [begin, end) with a grain: subranges handed to a
 /// worker hold at most `grain` indices (at least 1).
 template <class T = std::size_t>

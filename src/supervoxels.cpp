@@ -15,13 +15,13 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
-#include <sstream>
 #include <string>
 
 #include <Eigen/Eigenvalues>
 
 #include "parallel_internal.h"
 #include "svkit/error.h"
+#include "text_internal.h"
 #include "svkit/neighbors.h"
 
 namespace svkit {
@@ -30,12 +30,7 @@ namespace {
 constexpr int kAxisBits = 21;  // voxel key layout of voxel_grid.h
 constexpr std::uint64_t kAxisMask = (std::uint64_t{1} << kAxisBits) - 1;
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 10); }
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw InvalidArgument(what);
@@ -317,9 +312,11 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
   if (ns == 0) return out;
 
   // Local coordinates (relative to the grid origin) keep sums accurate far
-  // from the origin.
-  std::vector<Eigen::Vector3d> local(n);
-  for (std::size_t v = 0; v < n; ++v) local[v] = voxels.centroids[v] - voxels.origin;
+  // from the origin; computed where needed (the same bits as a stored copy,
+  // without its n x 24 bytes).
+  const auto local = [&centroids = voxels.centroids, origin = voxels.origin](std::size_t v) -> Eigen::Vector3d {
+    return centroids[v] - origin;
+  };
 
   std::vector<std::int32_t>& label = out.voxel_labels;
   std::vector<Eigen::Vector3d> psum(ns), nsum(ns), centre(ns);
@@ -342,8 +339,8 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
     if (label[v] != Supervoxels::kUnassigned)
       throw InvalidArgument("grow_supervoxels: voxel " + std::to_string(v) + " seeds twice");
     label[v] = static_cast<std::int32_t>(s);
-    psum[s] = local[v];
-    centre[s] = local[v];
+    psum[s] = local(v);
+    centre[s] = local(v);
     nsum[s] = normals[v].cast<double>();
     snormal[s] = seeds.normals[s].cast<double>().normalized();
     if (!snormal[s].allFinite()) snormal[s] = normals[v].cast<double>();
@@ -407,7 +404,7 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
         for (; j < K; ++j) {
           const std::uint32_t q = row[j];
           if (label[q] != Supervoxels::kUnassigned) continue;
-          const double ds2 = (local[q] - c).squaredNorm();
+          const double ds2 = (local(q) - c).squaredNorm();
           if (ds2 > reach_sq[s]) continue;
           const double dn = 1.0 - ns_.dot(normals[q].cast<double>());
           bids.push_back(Bid{q, static_cast<std::uint32_t>(s), wspace[s] * ds2 + wnormal * dn * dn});
@@ -446,12 +443,12 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
     for (std::size_t g = 0; g < fresh_sv.size(); ++g) {
       const std::uint32_t s = fresh_sv[g];
       const std::uint32_t b = fresh_begin[g], e = fresh_begin[g + 1];
-      const Eigen::Vector3d& base = local[seeds.voxels[s]];
+      const Eigen::Vector3d base = local(seeds.voxels[s]);
       for (std::uint32_t i = b; i < e; ++i) {
         const std::uint32_t v = fresh[i];
-        const Eigen::Vector3d q = local[v] - base;
+        const Eigen::Vector3d q = local(v) - base;
         outer[s].noalias() += q * q.transpose();
-        psum[s] += local[v];
+        psum[s] += local(v);
         nsum[s] += normals[v].cast<double>();
       }
       count[s] += e - b;
@@ -496,7 +493,7 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
     out.normals[s] = snormal[s].cast<float>();
     // Variance-equivalent length along the principal axis: sqrt(12 lambda_1)
     // of the members' covariance (relative to the seed voxel for precision).
-    const Eigen::Vector3d m = centre[s] - local[seeds.voxels[s]];
+    const Eigen::Vector3d m = centre[s] - local(seeds.voxels[s]);
     const Eigen::Matrix3d cov = outer[s] / double(count[s]) - m * m.transpose();
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
     es.computeDirect(cov, Eigen::EigenvaluesOnly);

@@ -56,7 +56,7 @@ Box bounds(std::span<const Eigen::Vector3d> points) {
     }
     return b;
   };
-  if (points.size() < kParallelPoints) return scan({0, points.size()}, Box{});
+  if (points.size() < kParallelPoints || detail::available_workers() < 2) return scan({0, points.size()}, Box{});
   return detail::parallel_reduce(
       detail::Range<std::size_t>(0, points.size(), kGrain), Box{}, scan,
       [](Box a, const Box& b) {
@@ -234,7 +234,9 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
   // accumulated in input order; afterwards only the distinct cells are sorted
   // (radix on the cell number), giving each slot its rank = voxel index.
   std::vector<Acc> acc;
-  acc.reserve(std::min<std::size_t>(n, 1u << 16));
+  // Room for a cell per 4 points (LiDAR frames at 0.2 m have one per 8-10):
+  // reserving touches no memory, regrowing copies all of it.
+  acc.reserve(std::min(n, n / 4 + 4096));
   std::vector<std::uint32_t>& slot_of = out.point_to_voxel;  // first the slot, later the voxel
   slot_of.resize(n);
   std::vector<std::uint64_t> slot_cell;  // cell number per slot
@@ -245,11 +247,26 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
     std::uint32_t* const slot_out = slot_of.data();
     const Eigen::Vector3d* const pts = points.data();
     const Eigen::Vector3d o = origin;
+    // The cells met lately, direct-mapped by hash: a scan returns to the
+    // cells of the last few sweeps over and over, and this small table stays
+    // in the L1 cache where the main one (a few MB for a million points)
+    // would miss on every lookup.
+    constexpr int kRecentBits = 10;
+    std::array<std::uint64_t, std::size_t{1} << kRecentBits> recent_cell;
+    std::array<std::uint32_t, std::size_t{1} << kRecentBits> recent_slot;
+    recent_cell.fill(~std::uint64_t{0});
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint64_t c = cell_at(i);
       if (c != last_cell) {  // consecutive points often share a cell
         last_cell = c;
-        last = table.slot(c, acc);
+        const std::size_t r = static_cast<std::size_t>((c * 0x9E3779B97F4A7C15ull) >> (64 - kRecentBits));
+        if (recent_cell[r] == c) {
+          last = recent_slot[r];
+        } else {
+          last = table.slot(c, acc);
+          recent_cell[r] = c;
+          recent_slot[r] = last;
+        }
         sum = &acc[last];
       }
       slot_out[i] = last;
@@ -267,7 +284,7 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
       run(CellTable<WideEntry>(n), cell_at);
     }
   };
-  if (n < kParallelPoints) {
+  if (n < kParallelPoints || detail::available_workers() < 2) {
     run_with([&](std::size_t i) { return cell_of(points[i]); });
   } else {
     std::vector<std::uint64_t> cell(n);
