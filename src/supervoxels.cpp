@@ -552,12 +552,20 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
       throw InvalidArgument("supervoxel_adjacency: voxel keys or coordinates missing");
     for (std::size_t v = 1; v < n; ++v)
       if (keys[v] <= keys[v - 1]) throw InvalidArgument("supervoxel_adjacency: voxel keys are not ascending");
+    // Neighbouring voxels mostly repeat a pair met shortly before: a small
+    // direct-mapped table of the pairs added lately drops most repeats here
+    // (sort_pairs below drops the rest), so the list stays a few times the
+    // number of distinct pairs instead of one entry per touching voxel pair.
+    constexpr int kRecentBits = 9;
+    std::array<std::uint64_t, std::size_t{1} << kRecentBits> recent;
+    recent.fill(~std::uint64_t{0});  // no pair: a < b < 2^31
     const auto add = [&](std::int32_t a, std::int32_t b) {
       if (a < 0 || b < 0 || b == a) return;
       const std::uint64_t p = std::uint64_t(std::min(a, b)) << 32 | std::uint64_t(std::max(a, b));
-      // Neighbouring voxels mostly repeat the last pair: skip it here
-      // (sort_pairs below would drop it anyway).
-      if (pairs.empty() || pairs.back() != p) pairs.push_back(p);
+      std::uint64_t& slot = recent[static_cast<std::size_t>((p * 0x9E3779B97F4A7C15ull) >> (64 - kRecentBits))];
+      if (slot == p) return;
+      slot = p;
+      pairs.push_back(p);
     };
     struct Row {
       int dy, dz;

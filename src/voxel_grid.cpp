@@ -128,7 +128,7 @@ class CellTable {
  public:
   explicit CellTable(std::size_t points) {
     std::size_t cap = 4096;
-    while (cap < points / 2 && cap < (std::size_t{1} << 20)) cap <<= 1;  // room for ~n/8 cells before growing
+    while (cap < points / 4 && cap < (std::size_t{1} << 20)) cap <<= 1;  // room for ~n/8 cells before growing
     resize(cap);
   }
 
@@ -144,7 +144,7 @@ class CellTable {
     const auto s = static_cast<std::uint32_t>(acc.size());
     table_[at] = Entry::make(cell, s);
     acc.emplace_back();
-    if (acc.size() * 4 > table_.size()) grow();
+    if (acc.size() * 2 > table_.size()) grow();
     return s;
   }
 
