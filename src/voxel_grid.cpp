@@ -120,15 +120,17 @@ struct WideEntry {
   static WideEntry make(std::uint64_t cell, std::uint32_t slot) { return {cell, slot}; }
 };
 
-// Open addressing with linear probing, kept at most a quarter full (probe
-// chains of ~1.1 entries; at half load the HDL-32E frame took 1.4 and
-// measurably longer).
+// Open addressing with linear probing, kept at most half full. Probed about
+// once per voxel only (the recent-cell table in front answers the rest: on
+// the HDL-32E frame 8.5 k lookups reach it for 7.9 k voxels and 63 k cell
+// changes), so its size matters more than its probe chains: half the memory
+// of a quarter-full table, and 4% faster on ten merged frames.
 template <class Entry>
 class CellTable {
  public:
   explicit CellTable(std::size_t points) {
     std::size_t cap = 4096;
-    while (cap < points / 4 && cap < (std::size_t{1} << 20)) cap <<= 1;  // room for ~n/8 cells before growing
+    while (cap < points / 4 && cap < (std::size_t{1} << 20)) cap <<= 1;  // room for n/8 cells before growing
     resize(cap);
   }
 
