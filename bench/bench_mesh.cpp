@@ -14,12 +14,17 @@
 //                        cases rerun one frame whose whole working set (about
 //                        1 MB) stays in the 4 MB L2 of this machine, which the
 //                        ten merged frames (about 50 MB) cannot.
+//   svkit_mesh_growth_triples: real (a), real_b (b) and merged10 timed back to
+//                        back in each iteration; counters merged10 / a and
+//                        merged10 / (5 a + 5 b), medians over the iterations
 // Arg = threads (svkit::ThreadLimit). Loading and merging are not timed. The
 // counters give the points, the mesh figures and the mean timing_ms per stage.
 // Linked alone (bench_mesh) and, with -DSVKIT_BENCH_PCL=ON, with the PCL peers
 // of pcl_peer_mesh.cpp in one binary (bench_pcl_mesh).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -132,6 +137,50 @@ void run_mesh(benchmark::State& state, const svkit::PointCloud& cloud, bool cold
   }
 }
 
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  if (v.size() % 2 == 1) return *mid;
+  return 0.5 * (*mid + *std::max_element(v.begin(), mid));
+}
+
+// The linear-growth ratio measured in triples: each iteration times frame a,
+// frame b and the ten merged frames back to back (the order reversed every
+// other iteration), so the three see nearly the same host speed, which
+// drifts over seconds here; separate cases see it at different times. The
+// counters are the medians over the iterations of merged10 / a and of
+// merged10 / (5 a + 5 b), and of the three times.
+void svkit_mesh_growth_triples(benchmark::State& state) {
+  const svkit::ThreadLimit limit(static_cast<int>(state.range(0)));
+  const svkit::PointCloud* const clouds[3] = {&real_frame(), &real_frame_b(), &merged10()};
+  std::vector<double> times[3], over_a, over_ab;
+  bool reverse = false;
+  for (auto _ : state) {
+    double t[3] = {};
+    for (int j = 0; j < 3; ++j) {
+      const int c = reverse ? 2 - j : j;
+      const auto start = std::chrono::steady_clock::now();
+      {
+        const svkit::LidarMeshResult r = svkit::reconstruct_lidar_frame(*clouds[c]);
+        benchmark::DoNotOptimize(r.mesh.faces.data());
+      }
+      t[c] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    }
+    reverse = !reverse;
+    for (int c = 0; c < 3; ++c) times[c].push_back(t[c]);
+    over_a.push_back(t[2] / t[0]);
+    over_ab.push_back(t[2] / (5.0 * t[0] + 5.0 * t[1]));
+  }
+  state.counters["threads"] = static_cast<double>(state.range(0));
+  state.counters["triples"] = static_cast<double>(over_a.size());
+  state.counters["ms_a"] = median_of(times[0]);
+  state.counters["ms_b"] = median_of(times[1]);
+  state.counters["ms_merged10"] = median_of(times[2]);
+  state.counters["merged10_over_a"] = median_of(over_a);
+  state.counters["merged10_over_5a5b"] = median_of(over_ab);
+}
+
 void svkit_mesh_real(benchmark::State& state) { run_mesh(state, real_frame()); }
 void svkit_mesh_real_b(benchmark::State& state) { run_mesh(state, real_frame_b()); }
 void svkit_mesh_synth(benchmark::State& state) { run_mesh(state, synth_frame()); }
@@ -149,3 +198,5 @@ BENCHMARK(svkit_mesh_merged10)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->U
 BENCHMARK(svkit_mesh_real_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_real_b_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_merged10_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+// About 0.45 s per triple: 6 s gives 12-14 triples per repetition.
+BENCHMARK(svkit_mesh_growth_triples)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(6.0);
