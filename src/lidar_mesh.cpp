@@ -19,9 +19,9 @@
 #include <Eigen/Eigenvalues>
 
 #include "svkit/error.h"
-#include "text_internal.h"
 #include "svkit/neighbors.h"
 #include "svkit/voxel_grid.h"
+#include "text_internal.h"
 
 namespace svkit {
 namespace {

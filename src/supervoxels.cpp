@@ -21,8 +21,8 @@
 
 #include "parallel_internal.h"
 #include "svkit/error.h"
-#include "text_internal.h"
 #include "svkit/neighbors.h"
+#include "text_internal.h"
 
 namespace svkit {
 namespace {

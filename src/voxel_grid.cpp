@@ -237,8 +237,10 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
   // (radix on the cell number), giving each slot its rank = voxel index.
   std::vector<Acc> acc;
   // Room for a cell per 4 points (LiDAR frames at 0.2 m have one per 8-10):
-  // reserving touches no memory, regrowing copies all of it.
-  acc.reserve(std::min(n, n / 4 + 4096));
+  // reserving touches no memory, regrowing copies all of it. At most 2^21
+  // cells (64 MB of address space) up front: a system that does not
+  // overcommit must not refuse a billion-point cloud over a reservation.
+  acc.reserve(std::min({n, n / 4 + 4096, std::size_t{1} << 21}));
   std::vector<std::uint32_t>& slot_of = out.point_to_voxel;  // first the slot, later the voxel
   slot_of.resize(n);
   std::vector<std::uint64_t> slot_cell;  // cell number per slot
