@@ -198,5 +198,5 @@ BENCHMARK(svkit_mesh_merged10)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->U
 BENCHMARK(svkit_mesh_real_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_real_b_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_merged10_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-// About 0.45 s per triple: 6 s gives 12-14 triples per repetition.
+// 0.25-0.45 s per triple here: 6 s gives 15-24 triples per repetition.
 BENCHMARK(svkit_mesh_growth_triples)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(6.0);

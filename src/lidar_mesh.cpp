@@ -209,8 +209,9 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
 
   const std::size_t list_k = std::max<std::size_t>(static_cast<std::size_t>(params.k_max),
                                                    static_cast<std::size_t>(params.normal_k - 1));
-  // Each voxel's normal is computed as soon as its row is filled, while its
-  // neighbours are still in the cache from the kNN search.
+  // Each voxel's normal is computed as soon as its row is filled, while the
+  // row is still in the cache (a separate pass over the rows in voxel order
+  // measured the same on one and on ten frames).
   VoxelNormals vn;
   vn.normals.resize(voxels.size());
   vn.planar.assign(voxels.size(), 0);

@@ -10,7 +10,6 @@
 #include <numbers>
 #include <numeric>
 #include <optional>
-#include <sstream>
 #include <string>
 
 #include <Eigen/Cholesky>

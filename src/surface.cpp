@@ -18,7 +18,6 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
-#include <sstream>
 #include <string>
 
 #include <Eigen/Geometry>

@@ -13,7 +13,6 @@
 #include <bit>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <string>
 
 #include "parallel_internal.h"
