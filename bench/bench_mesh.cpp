@@ -16,7 +16,9 @@
 //                        ten merged frames (about 50 MB) cannot.
 //   svkit_mesh_growth_triples: real (a), real_b (b) and merged10 timed back to
 //                        back in each iteration; counters merged10 / a and
-//                        merged10 / (5 a + 5 b), medians over the iterations
+//                        merged10 / (5 a + 5 b), medians over the iterations;
+//                        second Arg 1: each input through its own
+//                        LidarMeshWorkspace (a stream of such frames)
 // Arg = threads (svkit::ThreadLimit). Loading and merging are not timed. The
 // counters give the points, the mesh figures and the mean timing_ms per stage.
 // Linked alone (bench_mesh) and, with -DSVKIT_BENCH_PCL=ON, with the PCL peers
@@ -153,7 +155,10 @@ double median_of(std::vector<double> v) {
 // merged10 / (5 a + 5 b), and of the three times.
 void svkit_mesh_growth_triples(benchmark::State& state) {
   const svkit::ThreadLimit limit(static_cast<int>(state.range(0)));
+  const bool workspace = state.range(1) != 0;
   const svkit::PointCloud* const clouds[3] = {&real_frame(), &real_frame_b(), &merged10()};
+  // With workspaces: one per input, as for three streams of such frames.
+  svkit::LidarMeshWorkspace ws[3];
   std::vector<double> times[3], over_a, over_ab;
   bool reverse = false;
   for (auto _ : state) {
@@ -162,7 +167,8 @@ void svkit_mesh_growth_triples(benchmark::State& state) {
       const int c = reverse ? 2 - j : j;
       const auto start = std::chrono::steady_clock::now();
       {
-        const svkit::LidarMeshResult r = svkit::reconstruct_lidar_frame(*clouds[c]);
+        const svkit::LidarMeshResult r = workspace ? svkit::reconstruct_lidar_frame(*clouds[c], {}, ws[c])
+                                                   : svkit::reconstruct_lidar_frame(*clouds[c]);
         benchmark::DoNotOptimize(r.mesh.faces.data());
       }
       t[c] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
@@ -173,6 +179,7 @@ void svkit_mesh_growth_triples(benchmark::State& state) {
     over_ab.push_back(t[2] / (5.0 * t[0] + 5.0 * t[1]));
   }
   state.counters["threads"] = static_cast<double>(state.range(0));
+  state.counters["workspace"] = workspace ? 1.0 : 0.0;
   state.counters["triples"] = static_cast<double>(over_a.size());
   state.counters["ms_a"] = median_of(times[0]);
   state.counters["ms_b"] = median_of(times[1]);
@@ -199,4 +206,4 @@ BENCHMARK(svkit_mesh_real_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->
 BENCHMARK(svkit_mesh_real_b_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_merged10_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 // 0.25-0.45 s per triple here: 6 s gives 15-24 triples per repetition.
-BENCHMARK(svkit_mesh_growth_triples)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(6.0);
+BENCHMARK(svkit_mesh_growth_triples)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(6.0);

@@ -1,12 +1,13 @@
 // reconstruct_lidar_frame: S1 steps 1-6 composed of the library stages.
 //
-// One NeighborIndex over the voxel centroids serves the whole pipeline: its
+// One kd-tree over the voxel centroids serves the whole pipeline: its
 // k-nearest lists are computed once (in parallel) and feed both the normals
 // (PCA over the first normal_k - 1 neighbours plus the voxel) and the growth
 // (incremental K up to k_max), so the frame is searched once; each normal is
 // computed right after its list is filled. Everything else
 // is sequential over small arrays or writes per-index slots: identical
-// results for any thread count.
+// results for any thread count. The largest working buffers live in a
+// LidarMeshWorkspace: the caller's, kept between frames, or one for the call.
 #include "svkit/lidar_mesh.h"
 
 #include <algorithm>
@@ -19,9 +20,9 @@
 #include <Eigen/Eigenvalues>
 
 #include "svkit/error.h"
-#include "svkit/neighbors.h"
 #include "svkit/voxel_grid.h"
 #include "text_internal.h"
+#include "workspace_internal.h"
 
 namespace svkit {
 namespace {
@@ -95,6 +96,35 @@ void pca_normal(std::size_t i, std::span<const Eigen::Vector3d> pts, std::span<c
 
 }  // namespace
 
+struct LidarMeshWorkspace::Impl {
+  std::vector<std::uint32_t> finite;  // usable point -> cloud index (when some are not)
+  std::vector<Eigen::Vector3d> kept;  // the usable points (when some are not)
+  Voxels voxels;
+  detail::VoxelGridScratch voxel_scratch;
+  detail::KnnScratch knn;
+  NeighborLists lists;
+  VoxelNormals vn;
+  detail::GrowScratch grow;
+
+  [[nodiscard]] std::size_t capacity_bytes() const {
+    using detail::capacity_bytes;
+    return capacity_bytes(finite) + capacity_bytes(kept) + capacity_bytes(voxels.centroids) +
+           capacity_bytes(voxels.coords) + capacity_bytes(voxels.keys) + capacity_bytes(voxels.counts) +
+           capacity_bytes(voxels.point_to_voxel) + voxel_scratch.capacity_bytes() + knn.capacity_bytes() +
+           capacity_bytes(lists.indices) + capacity_bytes(vn.normals) + capacity_bytes(vn.planar) +
+           grow.capacity_bytes();
+  }
+};
+
+LidarMeshWorkspace::LidarMeshWorkspace() : impl_(std::make_unique<Impl>()) {}
+LidarMeshWorkspace::~LidarMeshWorkspace() = default;
+LidarMeshWorkspace::LidarMeshWorkspace(LidarMeshWorkspace&&) noexcept = default;
+LidarMeshWorkspace& LidarMeshWorkspace::operator=(LidarMeshWorkspace&&) noexcept = default;
+
+std::size_t LidarMeshWorkspace::capacity_bytes() const { return impl_ ? impl_->capacity_bytes() : 0; }
+
+void LidarMeshWorkspace::release() { impl_ = std::make_unique<Impl>(); }
+
 void LidarMeshParams::validate() const {
   const auto fail = [](const std::string& m) { throw InvalidArgument(m); };
   if (!(voxel_size > 0.0) || !std::isfinite(voxel_size)) fail("voxel size must be finite and > 0, got " + num(voxel_size));
@@ -162,8 +192,13 @@ SharpParams LidarMeshParams::sharp_params() const {
   return p;
 }
 
-LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
-                                        const ProgressCallback& progress) {
+namespace {
+
+// The pipeline. `transient`: ws lives for this call only, so the voxel grid's
+// and the kd-tree's buffers are freed as soon as their stage is done (the
+// later stages then allocate into their memory, as with plain locals).
+LidarMeshResult run_pipeline(const PointCloud& cloud, const LidarMeshParams& params, LidarMeshWorkspace::Impl& ws,
+                             bool transient, const ProgressCallback& progress) {
   params.validate();
   const auto report = [&](double f) {
     if (progress && !progress(f)) throw Cancelled();
@@ -178,14 +213,16 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   const auto usable = [&](const Eigen::Vector3d& p) {
     return p.allFinite() && (p - params.sensor).squaredNorm() >= min_range_sq;
   };
-  std::vector<std::uint32_t> finite;
+  std::vector<std::uint32_t>& finite = ws.finite;
+  finite.clear();
   bool all_finite = true;
   for (const auto& p : cloud.positions)
     if (!usable(p)) {
       all_finite = false;
       break;
     }
-  std::vector<Eigen::Vector3d> kept;
+  std::vector<Eigen::Vector3d>& kept = ws.kept;
+  kept.clear();
   if (!all_finite) {
     finite.reserve(cloud.size());
     kept.reserve(cloud.size());
@@ -201,7 +238,9 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
 
   VoxelGridParams vp;
   vp.voxel_size = params.voxel_size;
-  const Voxels voxels = voxel_grid(pts, vp);
+  detail::voxel_grid(pts, vp, ws.voxels, ws.voxel_scratch);
+  const Voxels& voxels = ws.voxels;
+  if (transient) ws.voxel_scratch = {};
   Clock::time_point t1 = Clock::now();
   tm.voxel = ms_between(t0, t1);
   out.voxels = voxels.size();
@@ -212,19 +251,17 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   // Each voxel's normal is computed as soon as its row is filled, while the
   // row is still in the cache (a separate pass over the rows in voxel order
   // measured the same on one and on ten frames).
-  VoxelNormals vn;
-  vn.normals.resize(voxels.size());
+  VoxelNormals& vn = ws.vn;
+  vn.normals.resize(voxels.size());  // every slot written below
   vn.planar.assign(voxels.size(), 0);
   const std::size_t others = std::min(static_cast<std::size_t>(params.normal_k) - 1, list_k);
-  // The index (three copies of the centres and a tree) is dropped once the
-  // lists are filled: the later stages allocate into its memory instead of
-  // fresh pages (a page fault costs about as much as a 4 KB memcpy here).
-  const NeighborLists lists = [&] {
-    const NeighborIndex index(voxels.centroids);
-    return neighbor_lists(index, list_k, [&](std::size_t i, std::span<const std::uint32_t> row) {
-      pca_normal(i, voxels.centroids, row, others, params.sensor, vn);
-    });
-  }();
+  // The same lists as neighbor_lists(NeighborIndex(centroids), ...), bit for
+  // bit, with the tree in the workspace (and no copies of the centres).
+  detail::neighbor_lists(voxels.centroids, list_k, [&](std::size_t i, std::span<const std::uint32_t> row) {
+    pca_normal(i, voxels.centroids, row, others, params.sensor, vn);
+  }, ws.lists, ws.knn);
+  const NeighborLists& lists = ws.lists;
+  if (transient) ws.knn = {};
   const std::vector<Eigen::Vector3f>& normals = vn.normals;
   Clock::time_point t2 = Clock::now();
   tm.normals = ms_between(t1, t2);
@@ -239,7 +276,8 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   // Step 3: growth.
   const ProgressCallback grow_progress = progress ? ProgressCallback([&](double f) { return progress(0.45 + 0.3 * f); })
                                                   : ProgressCallback();
-  out.supervoxels = grow_supervoxels(voxels, normals, lists, seeds, params.grow_params(), grow_progress);
+  out.supervoxels = detail::grow_supervoxels(voxels, normals, lists, seeds, params.grow_params(), grow_progress, ws.grow);
+  if (transient) ws.grow = {};
   Supervoxels& sv = out.supervoxels;
   Clock::time_point t4 = Clock::now();
   tm.clustering = ms_between(t3, t4);
@@ -325,6 +363,20 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   tm.pipeline = ms_between(t0, Clock::now());
   report(1.0);
   return out;
+}
+
+}  // namespace
+
+LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
+                                        const ProgressCallback& progress) {
+  LidarMeshWorkspace::Impl ws;
+  return run_pipeline(cloud, params, ws, true, progress);
+}
+
+LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
+                                        LidarMeshWorkspace& workspace, const ProgressCallback& progress) {
+  if (!workspace.impl_) workspace.impl_ = std::make_unique<LidarMeshWorkspace::Impl>();  // moved from
+  return run_pipeline(cloud, params, *workspace.impl_, false, progress);
 }
 
 }  // namespace svkit

@@ -18,6 +18,7 @@
 #include <nanoflann.hpp>
 
 #include "parallel_internal.h"
+#include "workspace_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -189,13 +190,15 @@ class RadiusSet {
 // Distinct positions in order of first appearance, and their groups (left
 // empty when all points are distinct). An open-addressing hash table of the
 // coordinates' bit patterns: O(N) expected, no allocation per point.
-void deduplicate(const std::vector<Eigen::Vector3d>& pts, std::vector<Eigen::Vector3d>& unique, Groups& groups) {
+// `table`, `id` and `fill` are working buffers (their capacity is reused).
+void deduplicate(std::span<const Eigen::Vector3d> pts, std::vector<Eigen::Vector3d>& unique, Groups& groups,
+                 std::vector<std::uint32_t>& table, std::vector<std::uint32_t>& id, std::vector<std::uint32_t>& fill) {
   const std::size_t n = pts.size();
   std::size_t cap = 16;
   while (cap < 2 * n) cap <<= 1;
   constexpr std::uint32_t kEmpty = std::numeric_limits<std::uint32_t>::max();
-  std::vector<std::uint32_t> table(cap, kEmpty);  // unique id per slot
-  std::vector<std::uint32_t> id(n);
+  table.assign(cap, kEmpty);  // unique id per slot
+  id.resize(n);
   unique.clear();
   unique.reserve(n);
   auto bits = [](double v) { return std::bit_cast<std::uint64_t>(v + 0.0); };  // -0.0 -> +0.0
@@ -213,13 +216,14 @@ void deduplicate(const std::vector<Eigen::Vector3d>& pts, std::vector<Eigen::Vec
     }
     id[i] = table[slot];
   }
-  groups = {};
+  groups.start.clear();
+  groups.members.clear();
   if (unique.size() == n) return;
   groups.start.assign(unique.size() + 1, 0);
   for (const auto g : id) ++groups.start[g + 1];
   for (std::size_t g = 0; g < unique.size(); ++g) groups.start[g + 1] += groups.start[g];
   groups.members.resize(n);
-  std::vector<std::uint32_t> fill(groups.start.begin(), groups.start.end() - 1);
+  fill.assign(groups.start.begin(), groups.start.end() - 1);
   for (std::size_t i = 0; i < n; ++i) groups.members[fill[id[i]]++] = static_cast<std::uint32_t>(i);
 }
 
@@ -237,6 +241,24 @@ struct BatchTree {
 
 void check_query(const Eigen::Vector3d& q) {
   if (!q.allFinite()) throw InvalidArgument("neighbour query point is not finite");
+}
+
+void check_size(std::size_t n) {
+  if (n >= std::numeric_limits<std::uint32_t>::max())
+    throw InvalidArgument("NeighborIndex: " + std::to_string(n) + " points exceed the 32-bit index range");
+}
+
+// The centre of the points' bounding box (recentred coordinates are then
+// differences of nearby doubles); throws on a non-finite point.
+Eigen::Vector3d checked_centre(std::span<const Eigen::Vector3d> points) {
+  Eigen::Vector3d lo = points[0], hi = points[0];
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite())
+      throw InvalidArgument("NeighborIndex: point " + std::to_string(i) + " has a non-finite coordinate");
+    lo = lo.cwiseMin(points[i]);
+    hi = hi.cwiseMax(points[i]);
+  }
+  return 0.5 * (lo + hi);
 }
 
 }  // namespace
@@ -457,26 +479,42 @@ class LeafBatch {
   double bound_ = std::numeric_limits<double>::max();
 };
 
+// The tree over t.pts (filled): t.order, t.nodes and t.leaves are rebuilt
+// (their capacity reused).
+void build_batch_tree(BatchTree& t) {
+  t.order.resize(t.pts.size());
+  for (std::size_t j = 0; j < t.order.size(); ++j) t.order[j] = static_cast<std::uint32_t>(j);
+  t.nodes.clear();
+  t.leaves.clear();
+  // Leaves hold 5-10 points on scans (about n / 7 leaves, 2 n / 7 nodes):
+  // room for n / 2 nodes, since reserving touches no memory and regrowing
+  // copies them all, and a 2 n worst-case reservation would ask a system that
+  // does not overcommit for 128 bytes of address space per point.
+  t.nodes.reserve(t.pts.size() / 2 + 64);
+  build_batch_node(t, 0, static_cast<std::uint32_t>(t.pts.size()));
+}
+
+// k >= 1 nearest of every tree point, one traversal per leaf, in parallel.
+void batched_knn(const BatchTree& t, const Groups& groups, std::size_t k, const NeighborIndex::KnnVisitor& visit) {
+  detail::parallel_for(detail::Range<std::size_t>(0, t.leaves.size(), 16),
+                       [&](const detail::Range<std::size_t>& range) {
+                         LeafBatch batch(t.nodes, t.pts, t.order, groups, k);
+                         for (std::size_t l = range.begin(); l != range.end(); ++l) batch.run(t.leaves[l], visit);
+                       });
+}
+
 }  // namespace
 
 NeighborIndex::NeighborIndex() : impl_(std::make_unique<Impl>()) {}
 
 NeighborIndex::NeighborIndex(std::span<const Eigen::Vector3d> points) : impl_(std::make_unique<Impl>()) {
-  if (points.size() >= std::numeric_limits<std::uint32_t>::max())
-    throw InvalidArgument("NeighborIndex: " + std::to_string(points.size()) + " points exceed the 32-bit index range");
+  check_size(points.size());
   Impl& m = *impl_;
   m.original.assign(points.begin(), points.end());
   if (points.empty()) return;
-  Eigen::Vector3d lo = points[0], hi = points[0];
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    if (!points[i].allFinite())
-      throw InvalidArgument("NeighborIndex: point " + std::to_string(i) + " has a non-finite coordinate");
-    lo = lo.cwiseMin(points[i]);
-    hi = hi.cwiseMax(points[i]);
-  }
-  // The box centre: recentred coordinates are differences of nearby doubles.
-  m.centre = 0.5 * (lo + hi);
-  deduplicate(m.original, m.local.pts, m.groups);
+  m.centre = checked_centre(points);
+  std::vector<std::uint32_t> table, id, fill;
+  deduplicate(m.original, m.local.pts, m.groups, table, id, fill);
   for (auto& p : m.local.pts) p -= m.centre;
 }
 
@@ -490,9 +528,7 @@ const Tree& NeighborIndex::Impl::kd_tree() {
 const BatchTree& NeighborIndex::Impl::batch_tree() {
   std::call_once(batch_once, [this] {
     batch.pts = local.pts;
-    batch.order.resize(local.pts.size());
-    for (std::size_t j = 0; j < batch.order.size(); ++j) batch.order[j] = static_cast<std::uint32_t>(j);
-    build_batch_node(batch, 0, static_cast<std::uint32_t>(batch.pts.size()));
+    build_batch_tree(batch);
   });
   return batch;
 }
@@ -559,13 +595,51 @@ void NeighborIndex::knn_all(std::size_t k, const KnnVisitor& visit) const {
     for (std::size_t i = 0; i < size(); ++i) visit(i, {}, {});
     return;
   }
-  const BatchTree& t = impl_->batch_tree();
-  detail::parallel_for(detail::Range<std::size_t>(0, t.leaves.size(), 16),
-                    [&](const detail::Range<std::size_t>& range) {
-                      LeafBatch batch(t.nodes, t.pts, t.order, impl_->groups, n);
-                      for (std::size_t l = range.begin(); l != range.end(); ++l) batch.run(t.leaves[l], visit);
-                    });
+  batched_knn(impl_->batch_tree(), impl_->groups, n, visit);
 }
+
+namespace detail {
+
+struct KnnScratch::Impl {
+  BatchTree batch;  // its pts: the distinct recentred points, then in tree order
+  Groups groups;
+  std::vector<std::uint32_t> table, id, fill;
+};
+
+KnnScratch::KnnScratch() : impl(std::make_unique<Impl>()) {}
+KnnScratch::~KnnScratch() = default;
+KnnScratch::KnnScratch(KnnScratch&&) noexcept = default;
+KnnScratch& KnnScratch::operator=(KnnScratch&&) noexcept = default;
+
+std::size_t KnnScratch::capacity_bytes() const {
+  const Impl& s = *impl;
+  return detail::capacity_bytes(s.batch.pts) + detail::capacity_bytes(s.batch.order) +
+         detail::capacity_bytes(s.batch.nodes) + detail::capacity_bytes(s.batch.leaves) +
+         detail::capacity_bytes(s.groups.start) + detail::capacity_bytes(s.groups.members) +
+         detail::capacity_bytes(s.table) + detail::capacity_bytes(s.id) + detail::capacity_bytes(s.fill);
+}
+
+// The same steps as NeighborIndex(points) then knn_all(k, visit): the same
+// centre, distinct points, tree and search, without the index's copy of the
+// input and of the distinct points (the tree is built on them in place).
+void knn_all(std::span<const Eigen::Vector3d> points, std::size_t k, const NeighborIndex::KnnVisitor& visit,
+             KnnScratch& scratch) {
+  check_size(points.size());
+  if (points.empty()) return;
+  KnnScratch::Impl& s = *scratch.impl;
+  const Eigen::Vector3d centre = checked_centre(points);
+  deduplicate(points, s.batch.pts, s.groups, s.table, s.id, s.fill);
+  for (auto& p : s.batch.pts) p -= centre;
+  const std::size_t n = std::min(k, points.size());
+  if (n == 0) {
+    for (std::size_t i = 0; i < points.size(); ++i) visit(i, {}, {});
+    return;
+  }
+  build_batch_tree(s.batch);
+  batched_knn(s.batch, s.groups, n, visit);
+}
+
+}  // namespace detail
 
 double median_spacing(const NeighborIndex& index, std::size_t max_samples) {
   const std::size_t n = index.size();

@@ -23,6 +23,7 @@
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 #include "text_internal.h"
+#include "workspace_internal.h"
 
 namespace svkit {
 namespace {
@@ -74,15 +75,22 @@ void sort_pairs(std::vector<std::uint64_t>& pairs, std::size_t ns) {
 
 NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k) { return neighbor_lists(index, k, {}); }
 
-NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k, const NeighborRowVisitor& visit_row) {
-  NeighborLists out;
-  const std::size_t n = index.size();
+namespace {
+
+// Fills out (n rows of k) from knn_all(k + 1, ...), which `search` runs: it
+// gives knn(points()[i], k + 1) for every i, bit for bit, with one tree
+// traversal per kd-tree leaf instead of one per point. Every row is written
+// whole, so out's old contents (a reused buffer) never show.
+template <class Search>
+void fill_lists(std::size_t n, std::size_t k, const NeighborRowVisitor& visit_row, NeighborLists& out,
+                const Search& search) {
   out.k = k;
-  if (k == 0 || n == 0) return out;
+  if (k == 0 || n == 0) {
+    out.indices.clear();
+    return;
+  }
   out.indices.resize(n * k);
-  // knn_all gives knn(points()[i], k + 1) for every i, bit for bit, with one
-  // tree traversal per kd-tree leaf instead of one per point.
-  index.knn_all(k + 1, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double>) {
+  search(k + 1, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double>) {
     std::uint32_t* row = out.indices.data() + i * k;
     std::size_t m = 0;
     if (idx.size() == k + 1 && idx[0] == i) {  // the usual case: i itself first
@@ -95,7 +103,22 @@ NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k, const Ne
     for (; m < k; ++m) row[m] = static_cast<std::uint32_t>(i);
     if (visit_row) visit_row(i, std::span<const std::uint32_t>(row, k));
   });
+}
+
+}  // namespace
+
+NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k, const NeighborRowVisitor& visit_row) {
+  NeighborLists out;
+  fill_lists(index.size(), k, visit_row, out,
+             [&](std::size_t kk, const NeighborIndex::KnnVisitor& visit) { index.knn_all(kk, visit); });
   return out;
+}
+
+void detail::neighbor_lists(std::span<const Eigen::Vector3d> points, std::size_t k, const NeighborRowVisitor& visit_row,
+                            NeighborLists& out, KnnScratch& scratch) {
+  fill_lists(points.size(), k, visit_row, out, [&](std::size_t kk, const NeighborIndex::KnnVisitor& visit) {
+    detail::knn_all(points, kk, visit, scratch);
+  });
 }
 
 // ---------------------------------------------------------------------------
@@ -292,6 +315,13 @@ void GrowParams::validate() const {
 Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
                              const NeighborLists& lists, const SupervoxelSeeds& seeds, const GrowParams& params,
                              const ProgressCallback& progress) {
+  detail::GrowScratch scratch;
+  return detail::grow_supervoxels(voxels, normals, lists, seeds, params, progress, scratch);
+}
+
+Supervoxels detail::grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
+                                     const NeighborLists& lists, const SupervoxelSeeds& seeds,
+                                     const GrowParams& params, const ProgressCallback& progress, GrowScratch& w) {
   params.validate();
   check_normals(voxels, normals, "grow_supervoxels");
   const std::size_t n = voxels.size();
@@ -319,17 +349,29 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
   };
 
   std::vector<std::int32_t>& label = out.voxel_labels;
-  std::vector<Eigen::Vector3d> psum(ns), nsum(ns), centre(ns);
-  std::vector<Eigen::Vector3d> snormal(ns);
-  std::vector<std::uint32_t> count(ns, 0);
-  std::vector<Eigen::Matrix3d> outer(ns, Eigen::Matrix3d::Zero());  // sum of (p - seed)(p - seed)^T
+  // The working arrays live in `w` (their capacity reused); each starts as a
+  // fresh local would (the sums, centres and normals are all set per seed).
+  std::vector<Eigen::Vector3d>& psum = w.psum;
+  std::vector<Eigen::Vector3d>& nsum = w.nsum;
+  std::vector<Eigen::Vector3d>& centre = w.centre;
+  std::vector<Eigen::Vector3d>& snormal = w.snormal;
+  psum.resize(ns);
+  nsum.resize(ns);
+  centre.resize(ns);
+  snormal.resize(ns);
+  std::vector<std::uint32_t>& count = w.count;
+  count.assign(ns, 0);
+  std::vector<Eigen::Matrix3d>& outer = w.outer;  // sum of (p - seed)(p - seed)^T
+  outer.assign(ns, Eigen::Matrix3d::Zero());
   // Open members (those that may still bid), grouped by active supervoxel:
   // active[i]'s are open[open_begin[i] .. open_begin[i + 1]), in the order
   // they joined (kept members first, then the new ones). One flat list, so
   // the growth allocates nothing per supervoxel.
-  std::vector<std::uint32_t> open;
+  std::vector<std::uint32_t>& open = w.open;
+  open.clear();
   open.reserve(ns);
-  std::vector<std::uint8_t> scan_from(n, 0);  // k_max <= 255 checked below
+  std::vector<std::uint8_t>& scan_from = w.scan_from;  // k_max <= 255 checked below
+  scan_from.assign(n, 0);
 
   if (params.k_max > 255) throw InvalidArgument("k_max must be <= 255, got " + std::to_string(params.k_max));
 
@@ -350,7 +392,10 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
   std::size_t assigned = ns;
 
   // Per supervoxel: R_seed = its seed cell's edge (variable scale).
-  std::vector<double> reach_sq(ns), wspace(ns);
+  std::vector<double>& reach_sq = w.reach_sq;
+  std::vector<double>& wspace = w.wspace;
+  reach_sq.resize(ns);
+  wspace.resize(ns);
   for (std::size_t s = 0; s < ns; ++s) {
     const double R = seeds.sizes.size() == ns ? double(seeds.sizes[s]) : seeds.seed_size;
     reach_sq[s] = std::pow(params.reach_factor * R, 2);
@@ -358,25 +403,34 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
   }
   const double wnormal = params.normal_weight;
 
-  struct Bid {
-    std::uint32_t voxel;
-    std::uint32_t sv;
-    double d2;  // D^2: the same order as D
-  };
-  std::vector<Bid> bids;
-  std::vector<double> best_d(n, std::numeric_limits<double>::infinity());
-  std::vector<std::uint32_t> best_s(n, 0);
-  std::vector<std::uint32_t> fresh;     // new members, grouped by supervoxel
-  std::vector<std::uint32_t> fresh_sv;  // the supervoxels of the groups, ascending
-  std::vector<std::uint32_t> fresh_begin;
-  std::vector<std::uint32_t> kept;        // still-open members of each active supervoxel, grouped
-  std::vector<std::uint32_t> kept_begin;  // like open_begin
+  using Bid = GrowScratch::Bid;
+  std::vector<Bid>& bids = w.bids;
+  bids.clear();
+  std::vector<double>& best_d = w.best_d;
+  best_d.assign(n, std::numeric_limits<double>::infinity());
+  std::vector<std::uint32_t>& best_s = w.best_s;
+  best_s.assign(n, 0);
+  std::vector<std::uint32_t>& fresh = w.fresh;        // new members, grouped by supervoxel
+  std::vector<std::uint32_t>& fresh_sv = w.fresh_sv;  // the supervoxels of the groups, ascending
+  std::vector<std::uint32_t>& fresh_begin = w.fresh_begin;
+  std::vector<std::uint32_t>& kept = w.kept;              // still-open members of each active supervoxel, grouped
+  std::vector<std::uint32_t>& kept_begin = w.kept_begin;  // like open_begin
+  fresh.clear();
+  fresh_sv.clear();
+  fresh_begin.clear();
+  kept.clear();
+  kept_begin.clear();
 
   // Supervoxels with open members, ascending. One without any can never
   // grow again (it bids only from open members), so each expansion visits
   // only these: the work per expansion follows the frontier, not the number
   // of supervoxels.
-  std::vector<std::uint32_t> active(ns), open_begin(ns + 1), next_active;
+  std::vector<std::uint32_t>& active = w.active;
+  std::vector<std::uint32_t>& open_begin = w.open_begin;
+  std::vector<std::uint32_t>& next_active = w.next_active;
+  active.resize(ns);
+  open_begin.resize(ns + 1);
+  next_active.clear();
   for (std::size_t s = 0; s < ns; ++s) active[s] = static_cast<std::uint32_t>(s);
   for (std::size_t s = 0; s <= ns; ++s) open_begin[s] = static_cast<std::uint32_t>(s);
 
@@ -396,7 +450,7 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
       for (std::uint32_t oi = open_begin[ai]; oi < open_begin[ai + 1]; ++oi) {
         const std::uint32_t m = open[oi];
         const auto row = lists.row(m);
-        bool bid = false;
+        bool out_of_reach = false;  // an unassigned candidate too far from the centre (for now)
         int j = scan_from[m];
         // Skip the assigned prefix for good: labels never go back.
         while (j < K && label[row[j]] != Supervoxels::kUnassigned) ++j;
@@ -405,13 +459,19 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
           const std::uint32_t q = row[j];
           if (label[q] != Supervoxels::kUnassigned) continue;
           const double ds2 = (local(q) - c).squaredNorm();
-          if (ds2 > reach_sq[s]) continue;
+          if (ds2 > reach_sq[s]) {
+            out_of_reach = true;
+            continue;
+          }
           const double dn = 1.0 - ns_.dot(normals[q].cast<double>());
           bids.push_back(Bid{q, static_cast<std::uint32_t>(s), wspace[s] * ds2 + wnormal * dn * dn});
-          bid = true;
         }
-        // A member stays open while K can still grow or it still bids.
-        if (bid || (!last_k && scan_from[m] < params.k_max)) kept.push_back(m);
+        // A member stays open while K can still grow or a candidate may come
+        // into reach as the centre moves. Every voxel bid on is assigned in
+        // this expansion, so a member whose candidates all got a bid would
+        // find none next time: it closes now (the same bids, one row read
+        // fewer per member).
+        if (out_of_reach || (!last_k && scan_from[m] < params.k_max)) kept.push_back(m);
       }
     }
     kept_begin.push_back(static_cast<std::uint32_t>(kept.size()));

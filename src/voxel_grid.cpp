@@ -17,6 +17,7 @@
 
 #include "parallel_internal.h"
 #include "text_internal.h"
+#include "workspace_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -70,15 +71,17 @@ using detail::format_number;
 
 // Sorts values by their bits [shift, shift + bits) with an LSD radix sort
 // (each pass stable). The bits below `shift` carry a payload (here a slot);
-// above shift + bits the values are zero.
-void radix_sort(std::vector<std::uint64_t>& v, int shift, int bits) {
+// above shift + bits the values are zero. `tmp` and `count` are working
+// buffers (their capacity is reused).
+void radix_sort(std::vector<std::uint64_t>& v, int shift, int bits, std::vector<std::uint64_t>& tmp,
+                std::vector<std::size_t>& count) {
   if (bits <= 0 || v.size() < 2) return;
   const int passes = (bits + 10) / 11;
   const int digit = (bits + passes - 1) / passes;
   const std::size_t buckets = std::size_t{1} << digit;
   const std::uint64_t mask = buckets - 1;
-  std::vector<std::uint64_t> tmp(v.size());
-  std::vector<std::size_t> count(buckets);
+  tmp.resize(v.size());
+  count.resize(buckets);
   for (int pass = 0; pass < passes; ++pass) {
     const int s = shift + pass * digit;
     std::fill(count.begin(), count.end(), 0);
@@ -127,7 +130,8 @@ struct WideEntry {
 template <class Entry>
 class CellTable {
  public:
-  explicit CellTable(std::size_t points) {
+  // `storage` holds the table (its capacity is reused).
+  CellTable(std::size_t points, std::vector<Entry>& storage) : table_(storage) {
     std::size_t cap = 4096;
     while (cap < points / 4 && cap < (std::size_t{1} << 20)) cap <<= 1;  // room for n/8 cells before growing
     resize(cap);
@@ -161,7 +165,7 @@ class CellTable {
     shift_ = 64 - std::bit_width(mask_);
   }
   [[gnu::noinline]] void grow() {
-    std::vector<Entry> old = std::move(table_);
+    const std::vector<Entry> old = std::move(table_);  // table_ keeps a valid, empty vector
     resize(old.size() * 2);
     for (const Entry& e : old) {
       if (e.empty()) continue;
@@ -170,12 +174,39 @@ class CellTable {
       table_[at] = e;
     }
   }
-  std::vector<Entry> table_;
+  std::vector<Entry>& table_;
   std::size_t mask_ = 0;
   int shift_ = 64;
 };
 
 }  // namespace
+
+namespace detail {
+
+struct VoxelGridScratch::Impl {
+  std::vector<Acc> acc;
+  std::vector<PackedEntry> packed;
+  std::vector<WideEntry> wide;
+  std::vector<std::uint64_t> slot_cell, cell, order, tmp;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> wide_order;
+  std::vector<std::uint32_t> by_key, rank;
+  std::vector<std::size_t> count;
+};
+
+VoxelGridScratch::VoxelGridScratch() : impl(std::make_unique<Impl>()) {}
+VoxelGridScratch::~VoxelGridScratch() = default;
+VoxelGridScratch::VoxelGridScratch(VoxelGridScratch&&) noexcept = default;
+VoxelGridScratch& VoxelGridScratch::operator=(VoxelGridScratch&&) noexcept = default;
+
+std::size_t VoxelGridScratch::capacity_bytes() const {
+  const Impl& w = *impl;
+  return detail::capacity_bytes(w.acc) + detail::capacity_bytes(w.packed) + detail::capacity_bytes(w.wide) +
+         detail::capacity_bytes(w.slot_cell) + detail::capacity_bytes(w.cell) + detail::capacity_bytes(w.order) +
+         detail::capacity_bytes(w.tmp) + detail::capacity_bytes(w.wide_order) + detail::capacity_bytes(w.by_key) +
+         detail::capacity_bytes(w.rank) + detail::capacity_bytes(w.count);
+}
+
+}  // namespace detail
 
 void VoxelGridParams::validate() const {
   if (!(voxel_size > 0.0) || !std::isfinite(voxel_size))
@@ -192,11 +223,25 @@ std::int64_t Voxels::find(const Eigen::Vector3i& c) const {
 }
 
 Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams& params) {
-  params.validate();
   Voxels out;
+  detail::VoxelGridScratch scratch;
+  detail::voxel_grid(points, params, out, scratch);
+  return out;
+}
+
+void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams& params, Voxels& out,
+                        VoxelGridScratch& scratch) {
+  params.validate();
+  VoxelGridScratch::Impl& w = *scratch.impl;
   out.voxel_size = params.voxel_size;
+  out.origin = Eigen::Vector3d::Zero();
+  out.centroids.clear();
+  out.coords.clear();
+  out.keys.clear();
+  out.counts.clear();
+  out.point_to_voxel.clear();
   const std::size_t n = points.size();
-  if (n == 0) return out;
+  if (n == 0) return;
   if (n >= std::numeric_limits<std::uint32_t>::max())
     throw InvalidArgument("voxel_grid: " + std::to_string(n) + " points exceed the 32-bit index range");
 
@@ -234,7 +279,8 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
   // Occupied cells in order of first appearance, with their member sums
   // accumulated in input order; afterwards only the distinct cells are sorted
   // (radix on the cell number), giving each slot its rank = voxel index.
-  std::vector<Acc> acc;
+  std::vector<Acc>& acc = w.acc;
+  acc.clear();
   // Room for a cell per 4 points (LiDAR frames at 0.2 m have one per 8-10):
   // reserving touches no memory, regrowing copies all of it. At most 2^21
   // cells (64 MB of address space) up front: a system that does not
@@ -242,7 +288,7 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
   acc.reserve(std::min({n, n / 4 + 4096, std::size_t{1} << 21}));
   std::vector<std::uint32_t>& slot_of = out.point_to_voxel;  // first the slot, later the voxel
   slot_of.resize(n);
-  std::vector<std::uint64_t> slot_cell;  // cell number per slot
+  std::vector<std::uint64_t>& slot_cell = w.slot_cell;  // cell number per slot
   auto run = [&](auto table, auto&& cell_at) {
     std::uint64_t last_cell = ~std::uint64_t{0};  // no cell number (< 2^63)
     std::uint32_t last = 0;
@@ -282,15 +328,16 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
   };
   auto run_with = [&](auto&& cell_at) {
     if (cell_bits <= 32) {
-      run(CellTable<PackedEntry>(n), cell_at);
+      run(CellTable<PackedEntry>(n, w.packed), cell_at);
     } else {
-      run(CellTable<WideEntry>(n), cell_at);
+      run(CellTable<WideEntry>(n, w.wide), cell_at);
     }
   };
   if (n < kParallelPoints || detail::available_workers() < 2) {
     run_with([&](std::size_t i) { return cell_of(points[i]); });
   } else {
-    std::vector<std::uint64_t> cell(n);
+    std::vector<std::uint64_t>& cell = w.cell;
+    cell.resize(n);
     detail::parallel_for(detail::Range<std::size_t>(0, n, kGrain), [&](const detail::Range<std::size_t>& r) {
       for (std::size_t i = r.begin(); i != r.end(); ++i) cell[i] = cell_of(points[i]);
     });
@@ -298,14 +345,17 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
   }
 
   const std::size_t voxels = acc.size();
-  std::vector<std::uint32_t> by_key(voxels);  // voxel index -> slot
+  std::vector<std::uint32_t>& by_key = w.by_key;  // voxel index -> slot
+  by_key.resize(voxels);
   if (cell_bits <= 32) {
-    std::vector<std::uint64_t> order(voxels);  // cell << 32 | slot
+    std::vector<std::uint64_t>& order = w.order;  // cell << 32 | slot
+    order.resize(voxels);
     for (std::size_t k = 0; k < voxels; ++k) order[k] = slot_cell[k] << 32 | k;
-    radix_sort(order, 32, cell_bits);
+    radix_sort(order, 32, cell_bits, w.tmp, w.count);
     for (std::size_t v = 0; v < voxels; ++v) by_key[v] = static_cast<std::uint32_t>(order[v]);
   } else {
-    std::vector<std::pair<std::uint64_t, std::uint32_t>> order(voxels);
+    std::vector<std::pair<std::uint64_t, std::uint32_t>>& order = w.wide_order;
+    order.resize(voxels);
     for (std::size_t k = 0; k < voxels; ++k) order[k] = {slot_cell[k], static_cast<std::uint32_t>(k)};
     std::sort(order.begin(), order.end());
     for (std::size_t v = 0; v < voxels; ++v) by_key[v] = order[v].second;
@@ -316,7 +366,8 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
   out.coords.resize(voxels);
   out.keys.resize(voxels);
   out.counts.resize(voxels);
-  std::vector<std::uint32_t> rank(voxels);  // slot -> voxel index
+  std::vector<std::uint32_t>& rank = w.rank;  // slot -> voxel index
+  rank.resize(voxels);
   for (std::size_t v = 0; v < voxels; ++v) {
     const std::uint32_t k = by_key[v];
     rank[k] = static_cast<std::uint32_t>(v);
@@ -330,7 +381,6 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
     out.keys[v] = x | (y << kAxisBits) | (z << (2 * kAxisBits));
   }
   for (auto& v : slot_of) v = rank[v];
-  return out;
 }
 
 PointCloud downsample(const PointCloud& cloud, const Voxels& voxels) {

@@ -150,6 +150,31 @@ TEST_F(RealFrames, MeshIsCleanAndCoversTheNearRange) {
   }
 }
 
+// Everything a frame's result holds, compared exactly (the mesh through its
+// PLY bytes).
+void expect_same_result(const LidarMeshResult& a, const LidarMeshResult& b, const std::string& what) {
+  SCOPED_TRACE(what);
+  EXPECT_EQ(a.point_supervoxel, b.point_supervoxel);
+  EXPECT_EQ(a.point_sharp, b.point_sharp);
+  EXPECT_EQ(a.supervoxels.voxel_labels, b.supervoxels.voxel_labels);
+  EXPECT_EQ(a.supervoxels.widths, b.supervoxels.widths);
+  EXPECT_EQ(a.supervoxels.adjacency.neighbors, b.supervoxels.adjacency.neighbors);
+  EXPECT_EQ(a.sharp.sharp, b.sharp.sharp);
+  EXPECT_EQ(a.mesh.faces, b.mesh.faces);
+  EXPECT_EQ(a.points, b.points);
+  EXPECT_EQ(a.invalid_points, b.invalid_points);
+  EXPECT_EQ(a.voxels, b.voxels);
+  EXPECT_EQ(a.seeds, b.seeds);
+  EXPECT_EQ(a.unassigned_voxels, b.unassigned_voxels);
+  EXPECT_EQ(a.edges, b.edges);
+  EXPECT_EQ(a.boundary_edges, b.boundary_edges);
+  EXPECT_EQ(a.max_edge, b.max_edge);
+  const test::TempDir dir;
+  write_mesh(dir / "a.ply", a.mesh);
+  write_mesh(dir / "b.ply", b.mesh);
+  EXPECT_EQ(test::read_file(dir / "a.ply"), test::read_file(dir / "b.ply"));
+}
+
 TEST_F(RealFrames, SameOutputBytesForOneAndEightThreads) {
   const Frame& f = frames()[0];
   LidarMeshResult one, eight;
@@ -161,12 +186,51 @@ TEST_F(RealFrames, SameOutputBytesForOneAndEightThreads) {
     const ThreadLimit t(8);
     eight = reconstruct_lidar_frame(f.cloud);
   }
-  EXPECT_EQ(one.point_supervoxel, eight.point_supervoxel);
-  EXPECT_EQ(one.point_sharp, eight.point_sharp);
-  const test::TempDir dir;
-  write_mesh(dir / "one.ply", one.mesh);
-  write_mesh(dir / "eight.ply", eight.mesh);
-  EXPECT_EQ(test::read_file(dir / "one.ply"), test::read_file(dir / "eight.ply"));
+  expect_same_result(one, eight, "1 and 8 threads");
+}
+
+// One workspace through frames of very different sizes and kinds (the
+// large, then tiny and degenerate ones, then large again), each result equal
+// to the one without a workspace: nothing of an earlier frame leaks into a
+// later one.
+TEST_F(RealFrames, WorkspaceGivesTheSameResultsFrameAfterFrame) {
+  SynthSceneParams sp;
+  sp.seed = 2;
+  const PointCloud synth = synth_lidar_frame(sp).cloud;
+  PointCloud two = frames()[0].cloud;  // both real frames, the second 150 m away
+  for (const auto& q : frames()[1].cloud.positions) two.positions.push_back(q + Eigen::Vector3d(150.0, 0.0, 0.0));
+  PointCloud invalid;  // NaN, Inf and no-returns among valid points
+  for (int i = 0; i < 50; ++i)
+    for (int j = 0; j < 50; ++j) {
+      invalid.positions.emplace_back(3.0 + 0.04 * i, -1.0 + 0.04 * j, -1.8);
+      if ((i + j) % 7 == 0) invalid.positions.emplace_back(std::nan(""), 0.0, 0.0);
+      if ((i + j) % 11 == 0) invalid.positions.emplace_back(0.0, 0.0, 0.0);
+    }
+  PointCloud three;
+  three.positions = {{3, 0, -1}, {3, 0.1, -1}, {3.1, 0, -1}};
+  const PointCloud empty;
+  const std::vector<std::pair<const PointCloud*, std::string>> sequence = {
+      {&two, "two frames"}, {&frames()[0].cloud, "real a"}, {&three, "three points"}, {&empty, "empty"},
+      {&synth, "synthetic"}, {&invalid, "invalid points"}, {&two, "two frames again"},
+      {&frames()[1].cloud, "real b"}};
+  LidarMeshWorkspace ws;
+  EXPECT_EQ(ws.capacity_bytes(), 0u);
+  std::size_t held_after_two = 0;
+  for (const auto& [cloud, what] : sequence) {
+    const LidarMeshResult with = reconstruct_lidar_frame(*cloud, {}, ws);
+    expect_same_result(with, reconstruct_lidar_frame(*cloud), what);
+    if (what == "two frames") held_after_two = ws.capacity_bytes();
+  }
+  // The buffers grew to the largest frame and stayed (a kd-tree, lists and
+  // hash table for ~16 k voxels: well over 1 MB).
+  EXPECT_GT(held_after_two, std::size_t{1} << 20);
+  EXPECT_GE(ws.capacity_bytes(), held_after_two);
+  ws.release();
+  EXPECT_EQ(ws.capacity_bytes(), 0u);
+  // Moved from, a workspace still works (it starts empty).
+  LidarMeshWorkspace other = std::move(ws);
+  expect_same_result(reconstruct_lidar_frame(frames()[0].cloud, {}, ws), frames()[0].result, "moved-from");
+  expect_same_result(reconstruct_lidar_frame(frames()[0].cloud, {}, other), frames()[0].result, "moved-to");
 }
 
 // Input and sensor translated together: the voxel grid (anchored at the

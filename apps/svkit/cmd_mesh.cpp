@@ -189,13 +189,16 @@ struct FrameOutput {
   Json report;
 };
 
-// Reconstructs one loaded frame; nothing is written.
+// Reconstructs one loaded frame; nothing is written. A worker meshing frame
+// after frame keeps its buffers in `ws` (the same result as without); a
+// single frame goes without one (its buffers are freed stage by stage).
 FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool want_labels, bool want_report,
-                          const ProgressCallback& progress) {
+                          const ProgressCallback& progress, LidarMeshWorkspace* ws) {
   FrameOutput out;
   LidarMeshParams params = o.params;
   params.sensor = o.sensor.resolve(cloud);
-  LidarMeshResult r = reconstruct_lidar_frame(cloud, params, progress);
+  LidarMeshResult r =
+      ws ? reconstruct_lidar_frame(cloud, params, *ws, progress) : reconstruct_lidar_frame(cloud, params, progress);
   if (want_labels) {
     // One line per point of the file: "supervoxel_id sharp" (-1 0 for
     // invalid points and points in no supervoxel).
@@ -244,9 +247,9 @@ void write_frame(const FrameJob& job, const FrameOutput& out, const WriteOptions
 
 // One frame file: read, reconstruct, write the mesh (and labels), fill the report.
 void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
-               bool want_report, const ProgressCallback& progress) {
+               bool want_report, const ProgressCallback& progress, LidarMeshWorkspace* ws) {
   const PointCloud cloud = read_point_cloud(job.input, ropt);
-  FrameOutput out = compute_frame(cloud, o, !job.labels.empty(), want_report, progress);
+  FrameOutput out = compute_frame(cloud, o, !job.labels.empty(), want_report, progress, ws);
   write_frame(job, out, wopt);
   if (want_report) {
     job.report = std::move(out.report);
@@ -401,6 +404,7 @@ void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions
   };
 
   const auto worker = [&] {
+    LidarMeshWorkspace ws;
     std::unique_lock lock(m);
     while (true) {
       work_cv.wait(lock, [&] { return !todo.empty() || eof; });
@@ -409,7 +413,7 @@ void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions
       todo.pop_front();
       lock.unlock();
       try {
-        slot->out = compute_frame(slot->frame.cloud, o, want_labels, want_report, {});
+        slot->out = compute_frame(slot->frame.cloud, o, want_labels, want_report, {}, &ws);
       } catch (...) {
         slot->error = std::current_exception();
       }
@@ -540,7 +544,7 @@ void run_mesh(MeshOptions& o) {
 
   ProgressBar bar(batch ? "mesh " + std::to_string(jobs.size()) + " frames" : "mesh", o.common.quiet);
   if (!batch) {
-    run_frame(jobs[0], o, ropt, wopt, want_report, bar.callback());
+    run_frame(jobs[0], o, ropt, wopt, want_report, bar.callback(), nullptr);
   } else {
     // Frames in parallel on plain threads (each frame's stages use the
     // library's own thread pool, limited by --threads as well). The first
@@ -550,9 +554,10 @@ void run_mesh(MeshOptions& o) {
     std::atomic<std::size_t> next{0}, done{0};
     std::vector<std::exception_ptr> errors(jobs.size());
     const auto work = [&] {
+      LidarMeshWorkspace ws;
       for (std::size_t i = next++; i < jobs.size(); i = next++) {
         try {
-          run_frame(jobs[i], o, ropt, wopt, want_report, {});
+          run_frame(jobs[i], o, ropt, wopt, want_report, {}, &ws);
         } catch (...) {
           errors[i] = std::current_exception();
         }

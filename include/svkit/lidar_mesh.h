@@ -14,6 +14,7 @@
 /// \endcode
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -116,12 +117,57 @@ struct LidarMeshResult {
   LidarMeshTiming timing_ms;
 };
 
+/// Memory kept from one reconstruct_lidar_frame() call to the next, for a
+/// stream of frames. The pipeline's largest working buffers (voxel grid hash
+/// table and sums, kd-tree, neighbour lists, normals) stay allocated in it,
+/// so after the first frame a frame of the same size reuses them instead of
+/// faulting in fresh pages (glibc gives large freed blocks back to the system
+/// after every call; see doc/benchmarks.md for what that costs). The results
+/// are the same bit for bit with and without a workspace. It grows to the
+/// largest frame seen; release() gives the memory back. One workspace per
+/// thread: a call uses it exclusively.
+///
+/// \code
+///   svkit::LidarMeshWorkspace ws;
+///   for (const auto& frame : frames) {
+///     const svkit::LidarMeshResult r = svkit::reconstruct_lidar_frame(frame, params, ws);
+///     ...
+///   }
+/// \endcode
+class LidarMeshWorkspace {
+ public:
+  LidarMeshWorkspace();
+  ~LidarMeshWorkspace();
+  LidarMeshWorkspace(LidarMeshWorkspace&&) noexcept;
+  LidarMeshWorkspace& operator=(LidarMeshWorkspace&&) noexcept;
+  LidarMeshWorkspace(const LidarMeshWorkspace&) = delete;
+  LidarMeshWorkspace& operator=(const LidarMeshWorkspace&) = delete;
+
+  /// Bytes held between calls (the capacity of the kept buffers).
+  [[nodiscard]] std::size_t capacity_bytes() const;
+  /// Frees the kept buffers; the next call allocates them afresh.
+  void release();
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+  friend LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
+                                                 LidarMeshWorkspace& workspace, const ProgressCallback& progress);
+};
+
 /// Runs steps 1-6 on one frame. Points with a non-finite coordinate or within
 /// min_range of the sensor are skipped (and get -1 / 0 per point). An empty or tiny frame gives an empty,
 /// valid mesh. `progress` gets the fraction done; returning false cancels
 /// (svkit::Cancelled). Parallel where it pays; the result is identical for any
 /// thread count.
 [[nodiscard]] LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params = {},
+                                                      const ProgressCallback& progress = {});
+
+/// The same, with the working buffers kept in `workspace` between calls (the
+/// same result, bit for bit).
+[[nodiscard]] LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
+                                                      LidarMeshWorkspace& workspace,
                                                       const ProgressCallback& progress = {});
 
 }  // namespace svkit

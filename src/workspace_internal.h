@@ -1,0 +1,93 @@
+#pragma once
+// Private: buffers that the LiDAR mesh pipeline keeps from one frame to the
+// next (svkit::LidarMeshWorkspace). Each stage that takes one fills it as it
+// would fill fresh local vectors, so the results are the same bit for bit;
+// only the memory is reused (no page faults for it after the first frame).
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "svkit/neighbors.h"
+#include "svkit/supervoxels.h"
+#include "svkit/voxel_grid.h"
+
+namespace svkit::detail {
+
+/// Bytes of memory a vector holds.
+template <class T>
+[[nodiscard]] std::size_t capacity_bytes(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T);
+}
+
+/// The kd-tree, the duplicate groups and the hash table of knn_all (opaque).
+struct KnnScratch {
+  KnnScratch();
+  ~KnnScratch();
+  KnnScratch(KnnScratch&&) noexcept;
+  KnnScratch& operator=(KnnScratch&&) noexcept;
+  [[nodiscard]] std::size_t capacity_bytes() const;
+  struct Impl;
+  std::unique_ptr<Impl> impl;
+};
+
+/// NeighborIndex(points).knn_all(k, visit), with the same calls in the same
+/// order and the same neighbours bit for bit, its buffers in `scratch`.
+void knn_all(std::span<const Eigen::Vector3d> points, std::size_t k, const NeighborIndex::KnnVisitor& visit,
+             KnnScratch& scratch);
+
+/// neighbor_lists(NeighborIndex(points), k, visit_row) into `out` (its
+/// capacity reused), the index's buffers in `scratch`.
+void neighbor_lists(std::span<const Eigen::Vector3d> points, std::size_t k, const NeighborRowVisitor& visit_row,
+                    NeighborLists& out, KnnScratch& scratch);
+
+/// The working arrays of grow_supervoxels.
+struct GrowScratch {
+  struct Bid {
+    std::uint32_t voxel;
+    std::uint32_t sv;
+    double d2;  // D^2: the same order as D
+  };
+  std::vector<Eigen::Vector3d> psum, nsum, centre, snormal;
+  std::vector<Eigen::Matrix3d> outer;
+  std::vector<double> reach_sq, wspace, best_d;
+  std::vector<Bid> bids;
+  std::vector<std::uint32_t> count, open, best_s, fresh, fresh_sv, fresh_begin, kept, kept_begin, active,
+      open_begin, next_active;
+  std::vector<std::uint8_t> scan_from;
+
+  [[nodiscard]] std::size_t capacity_bytes() const {
+    std::size_t b = 0;
+    for (const auto* v : {&psum, &nsum, &centre, &snormal}) b += detail::capacity_bytes(*v);
+    for (const auto* v : {&reach_sq, &wspace, &best_d}) b += detail::capacity_bytes(*v);
+    for (const auto* v : {&count, &open, &best_s, &fresh, &fresh_sv, &fresh_begin, &kept, &kept_begin, &active,
+                          &open_begin, &next_active})
+      b += detail::capacity_bytes(*v);
+    return b + detail::capacity_bytes(outer) + detail::capacity_bytes(bids) + detail::capacity_bytes(scan_from);
+  }
+};
+
+/// grow_supervoxels(...) with its working arrays in `scratch`.
+Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector3f> normals, const NeighborLists& lists,
+                             const SupervoxelSeeds& seeds, const GrowParams& params, const ProgressCallback& progress,
+                             GrowScratch& scratch);
+
+/// The hash table, accumulators and sort buffers of voxel_grid (opaque).
+struct VoxelGridScratch {
+  VoxelGridScratch();
+  ~VoxelGridScratch();
+  VoxelGridScratch(VoxelGridScratch&&) noexcept;
+  VoxelGridScratch& operator=(VoxelGridScratch&&) noexcept;
+  [[nodiscard]] std::size_t capacity_bytes() const;
+  struct Impl;
+  std::unique_ptr<Impl> impl;
+};
+
+/// voxel_grid(points, params) into `out` (its capacity reused).
+void voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams& params, Voxels& out,
+                VoxelGridScratch& scratch);
+
+}  // namespace svkit::detail
