@@ -238,6 +238,7 @@ LidarMeshResult run_pipeline(const PointCloud& cloud, const LidarMeshParams& par
 
   VoxelGridParams vp;
   vp.voxel_size = params.voxel_size;
+  ws.voxel_scratch.keep = !transient;
   detail::voxel_grid(pts, vp, ws.voxels, ws.voxel_scratch);
   const Voxels& voxels = ws.voxels;
   if (transient) ws.voxel_scratch = {};

@@ -342,6 +342,7 @@ void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGrid
       for (std::size_t i = r.begin(); i != r.end(); ++i) cell[i] = cell_of(points[i]);
     });
     run_with([&](std::size_t i) { return cell[i]; });
+    if (!scratch.keep) std::vector<std::uint64_t>().swap(cell);  // 8 bytes per point
   }
 
   const std::size_t voxels = acc.size();
@@ -352,6 +353,7 @@ void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGrid
     order.resize(voxels);
     for (std::size_t k = 0; k < voxels; ++k) order[k] = slot_cell[k] << 32 | k;
     radix_sort(order, 32, cell_bits, w.tmp, w.count);
+    if (!scratch.keep) std::vector<std::uint64_t>().swap(w.tmp);
     for (std::size_t v = 0; v < voxels; ++v) by_key[v] = static_cast<std::uint32_t>(order[v]);
   } else {
     std::vector<std::pair<std::uint64_t, std::uint32_t>>& order = w.wide_order;

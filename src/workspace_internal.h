@@ -82,6 +82,10 @@ struct VoxelGridScratch {
   VoxelGridScratch(VoxelGridScratch&&) noexcept;
   VoxelGridScratch& operator=(VoxelGridScratch&&) noexcept;
   [[nodiscard]] std::size_t capacity_bytes() const;
+  /// false: the per-point cell numbers and the sort's spare buffer are freed
+  /// as soon as they are used, as locals would be (lower peak for a single
+  /// call); true: kept for the next call.
+  bool keep = false;
   struct Impl;
   std::unique_ptr<Impl> impl;
 };

@@ -197,8 +197,13 @@ TEST_F(RealFrames, WorkspaceGivesTheSameResultsFrameAfterFrame) {
   SynthSceneParams sp;
   sp.seed = 2;
   const PointCloud synth = synth_lidar_frame(sp).cloud;
-  PointCloud two = frames()[0].cloud;  // both real frames, the second 150 m away
-  for (const auto& q : frames()[1].cloud.positions) two.positions.push_back(q + Eigen::Vector3d(150.0, 0.0, 0.0));
+  // Both real frames twice, 150 m apart: 277 k points, above the voxel grid's
+  // 2^18 threshold for its parallel pass (taken with two or more workers).
+  PointCloud four = frames()[0].cloud;
+  for (int copy = 1; copy < 4; ++copy)
+    for (const auto& q : frames()[copy % 2].cloud.positions)
+      four.positions.push_back(q + Eigen::Vector3d(150.0 * copy, 0.0, 0.0));
+  ASSERT_GT(four.size(), std::size_t{1} << 18);
   PointCloud invalid;  // NaN, Inf and no-returns among valid points
   for (int i = 0; i < 50; ++i)
     for (int j = 0; j < 50; ++j) {
@@ -210,21 +215,21 @@ TEST_F(RealFrames, WorkspaceGivesTheSameResultsFrameAfterFrame) {
   three.positions = {{3, 0, -1}, {3, 0.1, -1}, {3.1, 0, -1}};
   const PointCloud empty;
   const std::vector<std::pair<const PointCloud*, std::string>> sequence = {
-      {&two, "two frames"}, {&frames()[0].cloud, "real a"}, {&three, "three points"}, {&empty, "empty"},
-      {&synth, "synthetic"}, {&invalid, "invalid points"}, {&two, "two frames again"},
+      {&four, "four frames"}, {&frames()[0].cloud, "real a"}, {&three, "three points"}, {&empty, "empty"},
+      {&synth, "synthetic"}, {&invalid, "invalid points"}, {&four, "four frames again"},
       {&frames()[1].cloud, "real b"}};
   LidarMeshWorkspace ws;
   EXPECT_EQ(ws.capacity_bytes(), 0u);
-  std::size_t held_after_two = 0;
+  std::size_t held_after_four = 0;
   for (const auto& [cloud, what] : sequence) {
     const LidarMeshResult with = reconstruct_lidar_frame(*cloud, {}, ws);
     expect_same_result(with, reconstruct_lidar_frame(*cloud), what);
-    if (what == "two frames") held_after_two = ws.capacity_bytes();
+    if (what == "four frames") held_after_four = ws.capacity_bytes();
   }
   // The buffers grew to the largest frame and stayed (a kd-tree, lists and
-  // hash table for ~16 k voxels: well over 1 MB).
-  EXPECT_GT(held_after_two, std::size_t{1} << 20);
-  EXPECT_GE(ws.capacity_bytes(), held_after_two);
+  // hash table for ~32 k voxels: well over 1 MB).
+  EXPECT_GT(held_after_four, std::size_t{1} << 20);
+  EXPECT_GE(ws.capacity_bytes(), held_after_four);
   ws.release();
   EXPECT_EQ(ws.capacity_bytes(), 0u);
   // Moved from, a workspace still works (it starts empty).
