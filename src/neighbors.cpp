@@ -5,6 +5,8 @@
 // kd-tree was made by measurement: see doc/stages.md, "Neighbour search".
 // knn_all() searches its own kd-tree (tight node boxes, one traversal per
 // leaf for all of the leaf's points); each tree is built on first use.
+// detail::knn_all runs the same search with the buffers in a caller's
+// KnnScratch, without an index (the LiDAR pipeline's workspace).
 #include "svkit/neighbors.h"
 
 #include <algorithm>
@@ -486,9 +488,10 @@ void build_batch_tree(BatchTree& t) {
   for (std::size_t j = 0; j < t.order.size(); ++j) t.order[j] = static_cast<std::uint32_t>(j);
   t.nodes.clear();
   t.leaves.clear();
-  // Leaves hold 5-10 points on scans (about n / 7 leaves, 2 n / 7 nodes):
-  // room for n / 2 nodes, since reserving touches no memory and regrowing
-  // copies them all, and a 2 n worst-case reservation would ask a system that
+  // On the HDL-32E frames a leaf holds 6.8 points on average (1-10), which
+  // makes 0.29 n nodes, for voxel centres at 0.05-0.2 m and for the raw
+  // points alike. Room for n / 2: reserving touches no memory, and regrowing
+  // copies every node. A worst-case 2 n reservation would ask a system that
   // does not overcommit for 128 bytes of address space per point.
   t.nodes.reserve(t.pts.size() / 2 + 64);
   build_batch_node(t, 0, static_cast<std::uint32_t>(t.pts.size()));
@@ -612,6 +615,7 @@ KnnScratch::KnnScratch(KnnScratch&&) noexcept = default;
 KnnScratch& KnnScratch::operator=(KnnScratch&&) noexcept = default;
 
 std::size_t KnnScratch::capacity_bytes() const {
+  if (!impl) return 0;  // moved from
   const Impl& s = *impl;
   return detail::capacity_bytes(s.batch.pts) + detail::capacity_bytes(s.batch.order) +
          detail::capacity_bytes(s.batch.nodes) + detail::capacity_bytes(s.batch.leaves) +
@@ -626,6 +630,7 @@ void knn_all(std::span<const Eigen::Vector3d> points, std::size_t k, const Neigh
              KnnScratch& scratch) {
   check_size(points.size());
   if (points.empty()) return;
+  if (!scratch.impl) scratch.impl = std::make_unique<KnnScratch::Impl>();  // moved from
   KnnScratch::Impl& s = *scratch.impl;
   const Eigen::Vector3d centre = checked_centre(points);
   deduplicate(points, s.batch.pts, s.groups, s.table, s.id, s.fill);

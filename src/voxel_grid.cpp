@@ -199,6 +199,7 @@ VoxelGridScratch::VoxelGridScratch(VoxelGridScratch&&) noexcept = default;
 VoxelGridScratch& VoxelGridScratch::operator=(VoxelGridScratch&&) noexcept = default;
 
 std::size_t VoxelGridScratch::capacity_bytes() const {
+  if (!impl) return 0;  // moved from
   const Impl& w = *impl;
   return detail::capacity_bytes(w.acc) + detail::capacity_bytes(w.packed) + detail::capacity_bytes(w.wide) +
          detail::capacity_bytes(w.slot_cell) + detail::capacity_bytes(w.cell) + detail::capacity_bytes(w.order) +
@@ -232,6 +233,7 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
 void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams& params, Voxels& out,
                         VoxelGridScratch& scratch) {
   params.validate();
+  if (!scratch.impl) scratch.impl = std::make_unique<VoxelGridScratch::Impl>();  // moved from
   VoxelGridScratch::Impl& w = *scratch.impl;
   out.voxel_size = params.voxel_size;
   out.origin = Eigen::Vector3d::Zero();
