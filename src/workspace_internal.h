@@ -34,8 +34,9 @@ struct KnnScratch {
   std::unique_ptr<Impl> impl;
 };
 
-/// NeighborIndex(points).knn_all(k, visit), with the same calls in the same
-/// order and the same neighbours bit for bit, its buffers in `scratch`.
+/// NeighborIndex(points).knn_all(k, visit): one visit per point with the same
+/// neighbours bit for bit (in parallel, in no fixed order, as there), its
+/// buffers in `scratch`.
 void knn_all(std::span<const Eigen::Vector3d> points, std::size_t k, const NeighborIndex::KnnVisitor& visit,
              KnnScratch& scratch);
 

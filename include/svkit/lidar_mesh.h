@@ -119,7 +119,8 @@ struct LidarMeshResult {
 
 /// Memory kept from one reconstruct_lidar_frame() call to the next, for a
 /// stream of frames. The pipeline's largest working buffers (voxel grid hash
-/// table and sums, kd-tree, neighbour lists, normals) stay allocated in it,
+/// table and sums, kd-tree, neighbour lists, normals, the growth's arrays)
+/// stay allocated in it,
 /// so after the first frame a frame of the same size reuses them instead of
 /// faulting in fresh pages (glibc gives large freed blocks back to the system
 /// after every call; see doc/benchmarks.md for what that costs). The results
