@@ -21,6 +21,7 @@
 
 #include "svkit/error.h"
 #include "svkit/voxel_grid.h"
+#include "parallel_internal.h"
 #include "text_internal.h"
 #include "workspace_internal.h"
 
@@ -43,6 +44,10 @@ constexpr double kDegenerate = 1e-12;
 // the synthetic HDL-32E frames: a ring alone gives ratios below 1e-3 (noise /
 // extent), ground spanning two rings 0.05 and more.
 constexpr double kLinear = 0.01;
+
+// From this many input points the usable-point scan runs in parallel (the
+// voxel grid's threshold for its passes over the points).
+constexpr std::size_t kParallelScan = std::size_t{1} << 18;
 
 struct VoxelNormals {
   std::vector<Eigen::Vector3f> normals;
@@ -213,24 +218,71 @@ LidarMeshResult run_pipeline(const PointCloud& cloud, const LidarMeshParams& par
   const auto usable = [&](const Eigen::Vector3d& p) {
     return p.allFinite() && (p - params.sensor).squaredNorm() >= min_range_sq;
   };
+  // The usable points and their bounding box, which the voxel grid then
+  // takes instead of making its own pass over them (on ten merged frames,
+  // 690 k points, a pass over the input is about 1.4 ms).
+  struct Scan {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector3d hi = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+    std::size_t usable = 0;
+    void add(const Eigen::Vector3d& p) {
+      ++usable;
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+  };
+  const std::size_t n_in = cloud.size();
   std::vector<std::uint32_t>& finite = ws.finite;
   finite.clear();
-  bool all_finite = true;
-  for (const auto& p : cloud.positions)
-    if (!usable(p)) {
-      all_finite = false;
-      break;
-    }
   std::vector<Eigen::Vector3d>& kept = ws.kept;
   kept.clear();
-  if (!all_finite) {
-    finite.reserve(cloud.size());
-    kept.reserve(cloud.size());
-    for (std::size_t i = 0; i < cloud.size(); ++i)
+  const auto keep_from = [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i)
       if (usable(cloud.positions[i])) {
         finite.push_back(static_cast<std::uint32_t>(i));
         kept.push_back(cloud.positions[i]);
       }
+  };
+  Scan found;
+  bool all_finite = true;
+  if (n_in < kParallelScan || detail::available_workers() < 2) {
+    // One pass; from the first unusable point on, the usable ones are copied
+    // out as they come (the ones before it all at once).
+    for (std::size_t i = 0; i < n_in; ++i) {
+      const Eigen::Vector3d& p = cloud.positions[i];
+      if (usable(p)) {
+        found.add(p);
+        if (!all_finite) {
+          finite.push_back(static_cast<std::uint32_t>(i));
+          kept.push_back(p);
+        }
+      } else if (all_finite) {
+        all_finite = false;
+        finite.reserve(n_in);
+        kept.reserve(n_in);
+        keep_from(0, i);
+      }
+    }
+  } else {
+    found = detail::parallel_reduce(
+        detail::Range<std::size_t>(0, n_in, 16384), Scan{},
+        [&](const detail::Range<std::size_t>& r, Scan acc) {
+          for (std::size_t i = r.begin(); i != r.end(); ++i)
+            if (usable(cloud.positions[i])) acc.add(cloud.positions[i]);
+          return acc;
+        },
+        [](Scan x, const Scan& y) {
+          x.lo = x.lo.cwiseMin(y.lo);
+          x.hi = x.hi.cwiseMax(y.hi);
+          x.usable += y.usable;
+          return x;
+        });
+    all_finite = found.usable == n_in;
+    if (!all_finite) {
+      finite.reserve(found.usable);
+      kept.reserve(found.usable);
+      keep_from(0, n_in);
+    }
   }
   const std::span<const Eigen::Vector3d> pts = all_finite ? std::span<const Eigen::Vector3d>(cloud.positions) : kept;
   out.points = pts.size();
@@ -239,7 +291,8 @@ LidarMeshResult run_pipeline(const PointCloud& cloud, const LidarMeshParams& par
   VoxelGridParams vp;
   vp.voxel_size = params.voxel_size;
   ws.voxel_scratch.keep = !transient;
-  detail::voxel_grid(pts, vp, ws.voxels, ws.voxel_scratch);
+  const detail::PointBounds box{found.lo, found.hi};  // of the usable points: pts
+  detail::voxel_grid(pts, vp, ws.voxels, ws.voxel_scratch, pts.empty() ? nullptr : &box);
   const Voxels& voxels = ws.voxels;
   if (transient) ws.voxel_scratch = {};
   Clock::time_point t1 = Clock::now();

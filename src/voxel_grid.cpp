@@ -231,7 +231,7 @@ Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams
 }
 
 void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams& params, Voxels& out,
-                        VoxelGridScratch& scratch) {
+                        VoxelGridScratch& scratch, const PointBounds* known) {
   params.validate();
   if (!scratch.impl) scratch.impl = std::make_unique<VoxelGridScratch::Impl>();  // moved from
   VoxelGridScratch::Impl& w = *scratch.impl;
@@ -247,7 +247,13 @@ void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGrid
   if (n >= std::numeric_limits<std::uint32_t>::max())
     throw InvalidArgument("voxel_grid: " + std::to_string(n) + " points exceed the 32-bit index range");
 
-  const Box box = bounds(points);
+  Box box;
+  if (known != nullptr) {
+    box.lo = known->lo;
+    box.hi = known->hi;
+  } else {
+    box = bounds(points);
+  }
   if (box.first_bad != std::numeric_limits<std::size_t>::max())
     throw InvalidArgument("voxel_grid: point " + std::to_string(box.first_bad) + " has a non-finite coordinate");
   const double s = params.voxel_size;

@@ -91,8 +91,15 @@ struct VoxelGridScratch {
   std::unique_ptr<Impl> impl;
 };
 
-/// voxel_grid(points, params) into `out` (its capacity reused).
+/// The bounding box of a set of points.
+struct PointBounds {
+  Eigen::Vector3d lo, hi;
+};
+
+/// voxel_grid(points, params) into `out` (its capacity reused). `known`, when
+/// given, is the bounding box of `points`, which are then all finite (the
+/// caller checked): the grid skips its own pass over them for the box.
 void voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams& params, Voxels& out,
-                VoxelGridScratch& scratch);
+                VoxelGridScratch& scratch, const PointBounds* known = nullptr);
 
 }  // namespace svkit::detail

@@ -128,6 +128,21 @@ class RealFrames : public ::testing::Test {
     static std::vector<Frame> f;
     return f;
   }
+  // The real frames in turn, `copies` of them 150 m apart (four: 277 k
+  // points, above the 2^18 threshold of the parallel passes over the input,
+  // the usable-point scan's and the voxel grid's, taken with two or more
+  // workers). With `usable_only`, without the frames' no-returns: then the
+  // pipeline reads the cloud itself, where otherwise it copies the usable
+  // points out.
+  static PointCloud frames_apart(int copies, bool usable_only) {
+    const double min_range = LidarMeshParams{}.min_range;  // sensor at the origin
+    PointCloud four;
+    for (int copy = 0; copy < copies; ++copy)
+      for (const auto& q : frames()[copy % 2].cloud.positions)
+        if (!usable_only || (q.allFinite() && q.norm() >= min_range))
+          four.positions.push_back(q + Eigen::Vector3d(150.0 * copy, 0.0, 0.0));
+    return four;
+  }
 };
 
 TEST_F(RealFrames, MeshIsCleanAndCoversTheNearRange) {
@@ -176,17 +191,23 @@ void expect_same_result(const LidarMeshResult& a, const LidarMeshResult& b, cons
 }
 
 TEST_F(RealFrames, SameOutputBytesForOneAndEightThreads) {
-  const Frame& f = frames()[0];
-  LidarMeshResult one, eight;
-  {
-    const ThreadLimit t(1);
-    one = reconstruct_lidar_frame(f.cloud);
+  const PointCloud four = frames_apart(4, false);
+  const PointCloud five_usable = frames_apart(5, true);
+  ASSERT_GT(five_usable.size(), std::size_t{1} << 18);
+  const std::vector<std::pair<const PointCloud*, std::string>> inputs = {
+      {&frames()[0].cloud, "real a"}, {&four, "four frames"}, {&five_usable, "five frames, usable points only"}};
+  for (const auto& [cloud, what] : inputs) {
+    LidarMeshResult one, eight;
+    {
+      const ThreadLimit t(1);
+      one = reconstruct_lidar_frame(*cloud);
+    }
+    {
+      const ThreadLimit t(8);
+      eight = reconstruct_lidar_frame(*cloud);
+    }
+    expect_same_result(one, eight, what + ", 1 and 8 threads");
   }
-  {
-    const ThreadLimit t(8);
-    eight = reconstruct_lidar_frame(f.cloud);
-  }
-  expect_same_result(one, eight, "1 and 8 threads");
 }
 
 // One workspace through frames of very different sizes and kinds (the
@@ -197,12 +218,7 @@ TEST_F(RealFrames, WorkspaceGivesTheSameResultsFrameAfterFrame) {
   SynthSceneParams sp;
   sp.seed = 2;
   const PointCloud synth = synth_lidar_frame(sp).cloud;
-  // Both real frames twice, 150 m apart: 277 k points, above the voxel grid's
-  // 2^18 threshold for its parallel pass (taken with two or more workers).
-  PointCloud four = frames()[0].cloud;
-  for (int copy = 1; copy < 4; ++copy)
-    for (const auto& q : frames()[copy % 2].cloud.positions)
-      four.positions.push_back(q + Eigen::Vector3d(150.0 * copy, 0.0, 0.0));
+  const PointCloud four = frames_apart(4, false);
   ASSERT_GT(four.size(), std::size_t{1} << 18);
   PointCloud invalid;  // NaN, Inf and no-returns among valid points
   for (int i = 0; i < 50; ++i)
