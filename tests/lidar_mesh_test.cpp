@@ -136,12 +136,12 @@ class RealFrames : public ::testing::Test {
   // points out.
   static PointCloud frames_apart(int copies, bool usable_only) {
     const double min_range = LidarMeshParams{}.min_range;  // sensor at the origin
-    PointCloud four;
+    PointCloud out;
     for (int copy = 0; copy < copies; ++copy)
       for (const auto& q : frames()[copy % 2].cloud.positions)
         if (!usable_only || (q.allFinite() && q.norm() >= min_range))
-          four.positions.push_back(q + Eigen::Vector3d(150.0 * copy, 0.0, 0.0));
-    return four;
+          out.positions.push_back(q + Eigen::Vector3d(150.0 * copy, 0.0, 0.0));
+    return out;
   }
 };
 
