@@ -45,10 +45,6 @@ constexpr double kDegenerate = 1e-12;
 // extent), ground spanning two rings 0.05 and more.
 constexpr double kLinear = 0.01;
 
-// From this many input points the usable-point scan runs in parallel (the
-// voxel grid's threshold for its passes over the points).
-constexpr std::size_t kParallelScan = std::size_t{1} << 18;
-
 struct VoxelNormals {
   std::vector<Eigen::Vector3f> normals;
   std::vector<std::uint8_t> planar;  // 1 = the neighbourhood spans a surface (not a line)
@@ -233,60 +229,51 @@ LidarMeshResult run_pipeline(const PointCloud& cloud, const LidarMeshParams& par
   };
   // The usable points and their bounding box, which the voxel grid then
   // takes instead of making its own pass over them (on ten merged frames,
-  // 690 k points, a pass over the input is about 1.4 ms).
+  // 644 k points, a pass over the input is about 1.4 ms).
   struct Scan {
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-    Eigen::Vector3d hi = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+    detail::PointBounds box;
     std::size_t usable = 0;
-    void add(const Eigen::Vector3d& p) {
-      ++usable;
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
   };
   const std::size_t n_in = cloud.size();
   std::vector<std::uint32_t>& finite = ws.finite;
   finite.clear();
   std::vector<Eigen::Vector3d>& kept = ws.kept;
   kept.clear();
-  const auto keep_from = [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i)
-      if (usable(cloud.positions[i])) {
-        finite.push_back(static_cast<std::uint32_t>(i));
-        kept.push_back(cloud.positions[i]);
-      }
+  const auto keep = [&](std::size_t i) {
+    finite.push_back(static_cast<std::uint32_t>(i));
+    kept.push_back(cloud.positions[i]);
   };
   Scan found;
   bool all_finite = true;
-  if (n_in < kParallelScan || detail::available_workers() < 2) {
+  if (n_in < detail::kParallelPoints || detail::available_workers() < 2) {
     // One pass; from the first unusable point on, the usable ones are copied
-    // out as they come (the ones before it all at once).
+    // out as they come (the ones before it, all usable, at once).
     for (std::size_t i = 0; i < n_in; ++i) {
       const Eigen::Vector3d& p = cloud.positions[i];
       if (usable(p)) {
-        found.add(p);
-        if (!all_finite) {
-          finite.push_back(static_cast<std::uint32_t>(i));
-          kept.push_back(p);
-        }
+        ++found.usable;
+        found.box.add(p);
+        if (!all_finite) keep(i);
       } else if (all_finite) {
         all_finite = false;
         finite.reserve(n_in);
         kept.reserve(n_in);
-        keep_from(0, i);
+        for (std::size_t j = 0; j < i; ++j) keep(j);
       }
     }
   } else {
     found = detail::parallel_reduce(
-        detail::Range<std::size_t>(0, n_in, 16384), Scan{},
+        detail::Range<std::size_t>(0, n_in, detail::kPointGrain), Scan{},
         [&](const detail::Range<std::size_t>& r, Scan acc) {
           for (std::size_t i = r.begin(); i != r.end(); ++i)
-            if (usable(cloud.positions[i])) acc.add(cloud.positions[i]);
+            if (usable(cloud.positions[i])) {
+              ++acc.usable;
+              acc.box.add(cloud.positions[i]);
+            }
           return acc;
         },
         [](Scan x, const Scan& y) {
-          x.lo = x.lo.cwiseMin(y.lo);
-          x.hi = x.hi.cwiseMax(y.hi);
+          x.box.merge(y.box);
           x.usable += y.usable;
           return x;
         });
@@ -294,7 +281,8 @@ LidarMeshResult run_pipeline(const PointCloud& cloud, const LidarMeshParams& par
     if (!all_finite) {
       finite.reserve(found.usable);
       kept.reserve(found.usable);
-      keep_from(0, n_in);
+      for (std::size_t i = 0; i < n_in; ++i)
+        if (usable(cloud.positions[i])) keep(i);
     }
   }
   const std::span<const Eigen::Vector3d> pts = all_finite ? std::span<const Eigen::Vector3d>(cloud.positions) : kept;
@@ -304,8 +292,8 @@ LidarMeshResult run_pipeline(const PointCloud& cloud, const LidarMeshParams& par
   VoxelGridParams vp;
   vp.voxel_size = params.voxel_size;
   ws.voxel_scratch.keep = !transient;
-  const detail::PointBounds box{found.lo, found.hi};  // of the usable points: pts
-  detail::voxel_grid(pts, vp, ws.voxels, ws.voxel_scratch, pts.empty() ? nullptr : &box);
+  // found.box bounds the usable points: pts.
+  detail::voxel_grid(pts, vp, ws.voxels, ws.voxel_scratch, pts.empty() ? nullptr : &found.box);
   const Voxels& voxels = ws.voxels;
   if (transient) ws.voxel_scratch = {};
   Clock::time_point t1 = Clock::now();

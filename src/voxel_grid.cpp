@@ -25,16 +25,10 @@ namespace {
 
 constexpr int kAxisBits = 21;
 constexpr std::int64_t kAxisCells = std::int64_t{1} << kAxisBits;  // cells per axis
-constexpr std::size_t kGrain = 16384;                               // points per parallel task
-// Below this many points the passes run sequentially: measured on the 69k
-// HDL-32E frame, fusing the key computation into the accumulation pass beats
-// a parallel key pass (fewer passes and allocations). Either way the result
-// is the same, bit for bit.
-constexpr std::size_t kParallelPoints = std::size_t{1} << 18;
+using detail::kParallelPoints;
+constexpr std::size_t kGrain = detail::kPointGrain;  // points per parallel task
 
-struct Box {
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+struct Box : detail::PointBounds {
   std::size_t first_bad = std::numeric_limits<std::size_t>::max();  // first non-finite point
 };
 
@@ -44,8 +38,7 @@ Box bounds(std::span<const Eigen::Vector3d> points) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       const Eigen::Vector3d& p = points[i];
       finite &= std::isfinite(p.x() + p.y() + p.z());
-      b.lo = b.lo.cwiseMin(p);
-      b.hi = b.hi.cwiseMax(p);
+      b.add(p);
     }
     if (!finite) {
       for (std::size_t i = r.begin(); i != r.end(); ++i)
@@ -60,8 +53,7 @@ Box bounds(std::span<const Eigen::Vector3d> points) {
   return detail::parallel_reduce(
       detail::Range<std::size_t>(0, points.size(), kGrain), Box{}, scan,
       [](Box a, const Box& b) {
-        a.lo = a.lo.cwiseMin(b.lo);
-        a.hi = a.hi.cwiseMax(b.hi);
+        a.merge(b);
         a.first_bad = std::min(a.first_bad, b.first_bad);
         return a;
       });
@@ -249,8 +241,7 @@ void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGrid
 
   Box box;
   if (known != nullptr) {
-    box.lo = known->lo;
-    box.hi = known->hi;
+    static_cast<detail::PointBounds&>(box) = *known;
   } else {
     box = bounds(points);
   }

@@ -5,6 +5,7 @@
 // only the memory is reused (no page faults for it after the first frame).
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <span>
 #include <vector>
@@ -91,9 +92,27 @@ struct VoxelGridScratch {
   std::unique_ptr<Impl> impl;
 };
 
-/// The bounding box of a set of points.
+/// Passes over a cloud's points run in parallel, in tasks of kPointGrain
+/// points, from kParallelPoints points on (and with two or more workers).
+/// Below it they run sequentially: measured on the 69k HDL-32E frame,
+/// fusing the key computation into the voxel grid's accumulation pass beats
+/// a parallel key pass (fewer passes and allocations). Either way the
+/// results are the same, bit for bit.
+inline constexpr std::size_t kParallelPoints = std::size_t{1} << 18;
+inline constexpr std::size_t kPointGrain = 16384;
+
+/// The bounding box of a set of points (empty: lo = +inf, hi = -inf).
 struct PointBounds {
-  Eigen::Vector3d lo, hi;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+  void add(const Eigen::Vector3d& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  void merge(const PointBounds& b) {
+    lo = lo.cwiseMin(b.lo);
+    hi = hi.cwiseMax(b.hi);
+  }
 };
 
 /// voxel_grid(points, params) into `out` (its capacity reused). `known`, when
