@@ -7,11 +7,13 @@
 // computed right after its list is filled. Everything else
 // is sequential over small arrays or writes per-index slots: identical
 // results for any thread count. The largest working buffers live in a
-// LidarMeshWorkspace: the caller's, kept between frames, or one for the call.
+// LidarMeshWorkspace: the caller's, the calling thread's cache (plain calls
+// on frames up to lidar_mesh_cache_points()), or one for the call.
 #include "svkit/lidar_mesh.h"
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -422,10 +424,53 @@ LidarMeshResult run_pipeline(const PointCloud& cloud, const LidarMeshParams& par
 
 }  // namespace
 
+namespace {
+
+std::atomic<std::size_t> cache_points{kLidarMeshCachePoints};
+
+// The plain call's buffers for this thread, and whether a call is using them
+// (a call from a progress callback, or a frame of another caller that TBB
+// runs on this thread while the first one waits, must not share them).
+struct ThreadCache {
+  LidarMeshWorkspace::Impl ws;
+  bool busy = false;
+};
+
+ThreadCache& thread_cache() {
+  thread_local ThreadCache cache;
+  return cache;
+}
+
+}  // namespace
+
+std::size_t lidar_mesh_cache_points() { return cache_points.load(std::memory_order_relaxed); }
+void set_lidar_mesh_cache_points(std::size_t points) { cache_points.store(points, std::memory_order_relaxed); }
+std::size_t lidar_mesh_cache_bytes() { return thread_cache().ws.capacity_bytes(); }
+void release_lidar_mesh_cache() {
+  ThreadCache& c = thread_cache();
+  if (!c.busy) c.ws = LidarMeshWorkspace::Impl{};
+}
+
+// Why a cache: glibc keeps a small frame's freed memory in its heap, so a
+// repeated call on it touches no fresh page, but gives a large frame's back
+// to the system (above its trim threshold), so that each call faults all of
+// it in again. On ten merged HDL-32E frames (644 k points, 37 MB of working
+// buffers) that was about 8,000 page faults per call on a 2-vCPU VM, and the
+// call took 261 ms against 190 ms with a workspace: time grew 14.9x for 10x
+// the points (doc/benchmarks.md, session 9).
 LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
                                         const ProgressCallback& progress) {
-  LidarMeshWorkspace::Impl ws;
-  return run_pipeline(cloud, params, ws, true, progress);
+  ThreadCache& c = thread_cache();
+  if (c.busy || cloud.size() > lidar_mesh_cache_points()) {
+    LidarMeshWorkspace::Impl ws;
+    return run_pipeline(cloud, params, ws, true, progress);
+  }
+  c.busy = true;
+  struct Free {
+    ThreadCache& c;
+    ~Free() { c.busy = false; }
+  } free_on_exit{c};
+  return run_pipeline(cloud, params, c.ws, false, progress);
 }
 
 LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <map>
 #include <numbers>
+#include <thread>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -210,10 +211,25 @@ TEST_F(RealFrames, SameOutputBytesForOneAndEightThreads) {
   }
 }
 
+// Sets the plain call's cache limit for a scope (default restored after).
+struct CachePoints {
+  explicit CachePoints(std::size_t points) { set_lidar_mesh_cache_points(points); }
+  ~CachePoints() { set_lidar_mesh_cache_points(kLidarMeshCachePoints); }
+  CachePoints(const CachePoints&) = delete;
+  CachePoints& operator=(const CachePoints&) = delete;
+};
+
+// The plain call without the thread's cache: fresh buffers, freed as it goes.
+LidarMeshResult uncached(const PointCloud& cloud) {
+  const CachePoints off(0);
+  return reconstruct_lidar_frame(cloud);
+}
+
 // One workspace through frames of very different sizes and kinds (the
 // large, then tiny and degenerate ones, then large again), each result equal
-// to the one without a workspace: nothing of an earlier frame leaks into a
-// later one.
+// to the one with fresh buffers, and so is the plain call's, whose thread
+// cache goes through the same sequence: nothing of an earlier frame leaks
+// into a later one.
 TEST_F(RealFrames, WorkspaceGivesTheSameResultsFrameAfterFrame) {
   SynthSceneParams sp;
   sp.seed = 2;
@@ -239,7 +255,9 @@ TEST_F(RealFrames, WorkspaceGivesTheSameResultsFrameAfterFrame) {
   std::size_t held_after_four = 0;
   for (const auto& [cloud, what] : sequence) {
     const LidarMeshResult with = reconstruct_lidar_frame(*cloud, {}, ws);
-    expect_same_result(with, reconstruct_lidar_frame(*cloud), what);
+    const LidarMeshResult fresh = uncached(*cloud);
+    expect_same_result(with, fresh, what);
+    expect_same_result(reconstruct_lidar_frame(*cloud), fresh, what + ", thread cache");
     if (what == "four frames") held_after_four = ws.capacity_bytes();
   }
   // The buffers grew to the largest frame and stayed (a kd-tree, lists and
@@ -252,6 +270,66 @@ TEST_F(RealFrames, WorkspaceGivesTheSameResultsFrameAfterFrame) {
   LidarMeshWorkspace other = std::move(ws);
   expect_same_result(reconstruct_lidar_frame(frames()[0].cloud, {}, ws), frames()[0].result, "moved-from");
   expect_same_result(reconstruct_lidar_frame(frames()[0].cloud, {}, other), frames()[0].result, "moved-to");
+}
+
+// The plain call's thread cache: kept after a call, used again, released on
+// request; not used above the point limit, nor by a call made from within
+// another one (from its progress callback), which then gets its own buffers
+// and changes nothing of the outer call.
+TEST_F(RealFrames, PlainCallKeepsItsBuffersPerThread) {
+  const Frame& a = frames()[0];
+  const Frame& b = frames()[1];
+  release_lidar_mesh_cache();
+  EXPECT_EQ(lidar_mesh_cache_bytes(), 0u);
+  const LidarMeshResult ref_a = uncached(a.cloud);
+  const LidarMeshResult ref_b = uncached(b.cloud);
+  EXPECT_EQ(lidar_mesh_cache_bytes(), 0u) << "the uncached call kept buffers";
+  expect_same_result(reconstruct_lidar_frame(a.cloud), ref_a, "first cached call");
+  const std::size_t held = lidar_mesh_cache_bytes();
+  EXPECT_GT(held, std::size_t{1} << 20);  // kd-tree, lists, hash table of ~8 k voxels
+  expect_same_result(reconstruct_lidar_frame(b.cloud), ref_b, "second cached call");
+  EXPECT_GE(lidar_mesh_cache_bytes(), held / 2);
+
+  // Re-entered from the progress callback: the inner call must not take the
+  // buffers the outer one is using.
+  int inner_calls = 0;
+  const LidarMeshResult outer = reconstruct_lidar_frame(a.cloud, {}, [&](double f) {
+    if (f > 0.3 && inner_calls == 0) {
+      ++inner_calls;
+      expect_same_result(reconstruct_lidar_frame(b.cloud), ref_b, "inner call");
+    }
+    return true;
+  });
+  EXPECT_EQ(inner_calls, 1);
+  expect_same_result(outer, ref_a, "outer call");
+
+  // On another thread: its own cache, this one's untouched.
+  const std::size_t here = lidar_mesh_cache_bytes();
+  std::size_t there_before = 1, there_after = 0;
+  std::thread([&] {
+    there_before = lidar_mesh_cache_bytes();
+    expect_same_result(reconstruct_lidar_frame(b.cloud), ref_b, "other thread");
+    there_after = lidar_mesh_cache_bytes();
+  }).join();
+  EXPECT_EQ(there_before, 0u);
+  EXPECT_GT(there_after, 0u);
+  EXPECT_EQ(lidar_mesh_cache_bytes(), here);
+
+  release_lidar_mesh_cache();
+  EXPECT_EQ(lidar_mesh_cache_bytes(), 0u);
+  {
+    // Above the limit (the real frame has 69 k points): fresh buffers.
+    const CachePoints limit(a.cloud.size() - 1);
+    expect_same_result(reconstruct_lidar_frame(a.cloud), ref_a, "above the limit");
+    EXPECT_EQ(lidar_mesh_cache_bytes(), 0u);
+  }
+  {
+    const CachePoints limit(a.cloud.size());
+    expect_same_result(reconstruct_lidar_frame(a.cloud), ref_a, "at the limit");
+    EXPECT_GT(lidar_mesh_cache_bytes(), std::size_t{1} << 20);
+  }
+  EXPECT_EQ(lidar_mesh_cache_points(), kLidarMeshCachePoints);
+  release_lidar_mesh_cache();
 }
 
 // Input and sensor translated together: the voxel grid (anchored at the

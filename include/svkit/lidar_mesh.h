@@ -162,8 +162,30 @@ class LidarMeshWorkspace {
 /// valid mesh. `progress` gets the fraction done; returning false cancels
 /// (svkit::Cancelled). Parallel where it pays; the result is identical for any
 /// thread count.
+///
+/// The working buffers: for a frame of at most lidar_mesh_cache_points()
+/// points, those of a LidarMeshWorkspace that the calling thread keeps
+/// between calls (released with release_lidar_mesh_cache(), or when the
+/// thread ends), so repeated calls on frames of a similar size do not fault
+/// in fresh pages each time; larger frames, and a call made from within
+/// another one on the same thread (from a progress callback), use buffers of
+/// their own, freed as the call goes. The result is the same bit for bit
+/// either way.
 [[nodiscard]] LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params = {},
                                                       const ProgressCallback& progress = {});
+
+/// Frames of up to this many points (the cloud's size, usable or not) keep
+/// the plain reconstruct_lidar_frame()'s working buffers in the calling
+/// thread's cache. Default kLidarMeshCachePoints; 0 turns the cache off.
+/// Process-wide, thread-safe.
+inline constexpr std::size_t kLidarMeshCachePoints = std::size_t{1} << 20;
+[[nodiscard]] std::size_t lidar_mesh_cache_points();
+void set_lidar_mesh_cache_points(std::size_t points);
+
+/// Bytes the calling thread's cache holds (LidarMeshWorkspace::capacity_bytes).
+[[nodiscard]] std::size_t lidar_mesh_cache_bytes();
+/// Frees the calling thread's cache; the next call allocates afresh.
+void release_lidar_mesh_cache();
 
 /// The same, with the working buffers kept in `workspace` between calls (the
 /// same result, bit for bit).
