@@ -121,6 +121,7 @@ struct LidarMeshWorkspace::Impl {
   NeighborLists lists;
   VoxelNormals vn;
   detail::GrowScratch grow;
+  detail::AdjacencyScratch adjacency;
 
   [[nodiscard]] std::size_t capacity_bytes() const {
     using detail::capacity_bytes;
@@ -128,7 +129,7 @@ struct LidarMeshWorkspace::Impl {
            capacity_bytes(voxels.coords) + capacity_bytes(voxels.keys) + capacity_bytes(voxels.counts) +
            capacity_bytes(voxels.point_to_voxel) + voxel_scratch.capacity_bytes() + knn.capacity_bytes() +
            capacity_bytes(lists.indices) + capacity_bytes(vn.normals) + capacity_bytes(vn.planar) +
-           grow.capacity_bytes();
+           grow.capacity_bytes() + adjacency.capacity_bytes();
   }
 };
 
@@ -340,7 +341,8 @@ LidarMeshResult run_pipeline(const PointCloud& cloud, const LidarMeshParams& par
   tm.clustering = ms_between(t3, t4);
 
   // Step 4: adjacency.
-  sv.adjacency = supervoxel_adjacency(voxels, sv, params.adjacency_params());
+  sv.adjacency = detail::supervoxel_adjacency(voxels, sv, params.adjacency_params(), ws.adjacency);
+  if (transient) ws.adjacency = {};
   Clock::time_point t5 = Clock::now();
   tm.adjacency = ms_between(t4, t5);
   report(0.8);

@@ -50,13 +50,16 @@ std::uint64_t pack_key(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
 // Sorts pairs a << 32 | b (a < b < ns) ascending and drops repeats, without
 // a comparison sort of the whole list: a counting pass by a (dense in
 // [0, ns)), then each a's short list of b sorted.
-void sort_pairs(std::vector<std::uint64_t>& pairs, std::size_t ns) {
-  std::vector<std::uint32_t> start(ns + 1, 0);
+void sort_pairs(std::vector<std::uint64_t>& pairs, std::size_t ns, detail::AdjacencyScratch::Sort& w) {
+  std::vector<std::uint32_t>& start = w.start;
+  start.assign(ns + 1, 0);
   for (const std::uint64_t p : pairs) ++start[(p >> 32) + 1];
   for (std::size_t a = 0; a < ns; ++a) start[a + 1] += start[a];
-  std::vector<std::uint32_t> larger(pairs.size());
+  std::vector<std::uint32_t>& larger = w.larger;
+  larger.resize(pairs.size());  // every slot written below
   {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    std::vector<std::uint32_t>& fill = w.fill;
+    fill.assign(start.begin(), start.end() - 1);
     for (const std::uint64_t p : pairs) larger[fill[p >> 32]++] = static_cast<std::uint32_t>(p & 0xffffffffu);
   }
   std::size_t o = 0;
@@ -590,6 +593,14 @@ void AdjacencyParams::validate() const {
 }
 
 SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels& sv, const AdjacencyParams& params) {
+  detail::AdjacencyScratch scratch;
+  return detail::supervoxel_adjacency(voxels, sv, params, scratch);
+}
+
+// The working arrays live in `w` (their capacity reused); each starts as a
+// fresh local would.
+SupervoxelAdjacency detail::supervoxel_adjacency(const Voxels& voxels, const Supervoxels& sv,
+                                                 const AdjacencyParams& params, AdjacencyScratch& w) {
   params.validate();
   const std::size_t n = voxels.size();
   const std::size_t ns = sv.size();
@@ -604,7 +615,8 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
   // lines. Voxels come in ascending key order (x fastest), so lines come in
   // ascending (z, y) and each neighbour line's start only moves forward: one
   // sweep, no hashing; within a pair of lines, both sides ascend in x.
-  std::vector<std::uint64_t> pairs;  // a << 32 | b, a < b
+  std::vector<std::uint64_t>& pairs = w.pairs;  // a << 32 | b, a < b
+  pairs.clear();
   const auto find_touching = [&] {
     const auto& keys = voxels.keys;
     const auto& label = sv.voxel_labels;
@@ -655,10 +667,11 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
         }
       }
     }
-    sort_pairs(pairs, ns);
+    sort_pairs(pairs, ns, w.sort_touching);
   };
   // Reliable pairs: centres within reliable_factor x mean width.
-  std::vector<std::uint64_t> reliable;
+  std::vector<std::uint64_t>& reliable = w.reliable;
+  reliable.clear();
   const bool want_reliable = params.reliable_factor > 0.0 && ns > 1;
   const auto find_reliable = [&] {
     if (!want_reliable) return;
@@ -666,7 +679,8 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
     // its limit factor x (w_a + w_b) / 2 is then at most factor x w_a. The
     // centres are bucketed in cubes of the largest search radius, so a
     // search visits the 27 cubes around its centre.
-    std::vector<double> radius(ns);
+    std::vector<double>& radius = w.radius;
+    radius.resize(ns);  // every slot written below
     double grid = 0.0;
     for (std::size_t a = 0; a < ns; ++a) {
       radius[a] = std::min(params.reliable_factor * double(sv.widths[a]), params.max_distance);
@@ -682,7 +696,8 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
     const auto cell_of = [&](const Eigen::Vector3d& c, int axis) {
       return static_cast<std::int64_t>(std::floor((c[axis] - lo[axis]) / grid));
     };
-    std::vector<std::pair<std::uint64_t, std::uint32_t>> bucket(ns);
+    std::vector<std::pair<std::uint64_t, std::uint32_t>>& bucket = w.bucket;
+    bucket.resize(ns);  // every slot written below
     for (std::size_t a = 0; a < ns; ++a)
       bucket[a] = {pack_key(std::uint64_t(cell_of(sv.centres[a], 0)), std::uint64_t(cell_of(sv.centres[a], 1)),
                             std::uint64_t(cell_of(sv.centres[a], 2))),
@@ -695,13 +710,11 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
     reliable.reserve(16 * ns);
     // The centres, widths and ids in bucket order: the candidate loop reads
     // them contiguously.
-    struct Entry {
-      Eigen::Vector3d c;
-      double w;
-      std::uint32_t id;
-    };
-    std::vector<std::uint64_t> key(ns);
-    std::vector<Entry> entry(ns);
+    using Entry = detail::AdjacencyScratch::Entry;
+    std::vector<std::uint64_t>& key = w.key;
+    std::vector<Entry>& entry = w.entry;
+    key.resize(ns);  // every slot of both written below
+    entry.resize(ns);
     for (std::size_t i = 0; i < ns; ++i) {
       const std::uint32_t a = bucket[i].second;
       key[i] = bucket[i].first;
@@ -764,7 +777,7 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
           }
         }
     }
-    sort_pairs(reliable, ns);  // each pair is found once: nothing dropped
+    sort_pairs(reliable, ns, w.sort_reliable);  // each pair is found once: nothing dropped
   };
   // The two searches are independent: run them side by side.
   detail::parallel_invoke(find_touching, find_reliable);
@@ -797,7 +810,8 @@ SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels
   adj.neighbors.resize(total);
   adj.touching.resize(total);
   {
-    std::vector<std::uint32_t> fill(adj.offsets.begin(), adj.offsets.end() - 1);
+    std::vector<std::uint32_t>& fill = w.fill;
+    fill.assign(adj.offsets.begin(), adj.offsets.end() - 1);
     const auto put = [&](std::uint64_t p, std::uint8_t touching) {
       const auto a = static_cast<std::uint32_t>(p >> 32), b = static_cast<std::uint32_t>(p & 0xffffffffu);
       const std::uint32_t ia = fill[a]++, ib = fill[b]++;

@@ -77,6 +77,39 @@ Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector
                              const SupervoxelSeeds& seeds, const GrowParams& params, const ProgressCallback& progress,
                              GrowScratch& scratch);
 
+/// The pair lists and sort buffers of supervoxel_adjacency.
+struct AdjacencyScratch {
+  /// sort_pairs' buffers (one per pair list: the two lists are sorted side by side).
+  struct Sort {
+    std::vector<std::uint32_t> start, larger, fill;
+  };
+  /// A supervoxel in the reliable-pair search's bucket order.
+  struct Entry {
+    Eigen::Vector3d c;
+    double w;
+    std::uint32_t id;
+  };
+  std::vector<std::uint64_t> pairs, reliable, key;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> bucket;
+  std::vector<Entry> entry;
+  std::vector<double> radius;
+  std::vector<std::uint32_t> fill;
+  Sort sort_touching, sort_reliable;
+
+  [[nodiscard]] std::size_t capacity_bytes() const {
+    std::size_t b = detail::capacity_bytes(pairs) + detail::capacity_bytes(reliable) + detail::capacity_bytes(key) +
+                    detail::capacity_bytes(bucket) + detail::capacity_bytes(entry) + detail::capacity_bytes(radius) +
+                    detail::capacity_bytes(fill);
+    for (const Sort* s : {&sort_touching, &sort_reliable})
+      b += detail::capacity_bytes(s->start) + detail::capacity_bytes(s->larger) + detail::capacity_bytes(s->fill);
+    return b;
+  }
+};
+
+/// supervoxel_adjacency(...) with its working arrays in `scratch`.
+SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels& sv, const AdjacencyParams& params,
+                                         AdjacencyScratch& scratch);
+
 /// The hash table, accumulators and sort buffers of voxel_grid (opaque).
 struct VoxelGridScratch {
   VoxelGridScratch();
