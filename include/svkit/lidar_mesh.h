@@ -126,7 +126,10 @@ struct LidarMeshResult {
 /// after every call; see doc/benchmarks.md for what that costs). The results
 /// are the same bit for bit with and without a workspace. It grows to the
 /// largest frame seen; release() gives the memory back. One workspace per
-/// thread: a call uses it exclusively.
+/// thread: a call uses it exclusively. The plain call keeps such a workspace
+/// per thread by itself, for frames up to lidar_mesh_cache_points(); an
+/// explicit one is for larger frames, several streams on one thread, or
+/// control over when the memory goes.
 ///
 /// \code
 ///   svkit::LidarMeshWorkspace ws;
@@ -184,7 +187,8 @@ void set_lidar_mesh_cache_points(std::size_t points);
 
 /// Bytes the calling thread's cache holds (LidarMeshWorkspace::capacity_bytes).
 [[nodiscard]] std::size_t lidar_mesh_cache_bytes();
-/// Frees the calling thread's cache; the next call allocates afresh.
+/// Frees the calling thread's cache; the next call allocates afresh. Called
+/// from within a running call (its progress callback), it does nothing.
 void release_lidar_mesh_cache();
 
 /// The same, with the working buffers kept in `workspace` between calls (the
