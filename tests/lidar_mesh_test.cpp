@@ -288,7 +288,7 @@ TEST_F(RealFrames, PlainCallKeepsItsBuffersPerThread) {
   const std::size_t held = lidar_mesh_cache_bytes();
   EXPECT_GT(held, std::size_t{1} << 20);  // kd-tree, lists, hash table of ~8 k voxels
   expect_same_result(reconstruct_lidar_frame(b.cloud), ref_b, "second cached call");
-  EXPECT_GE(lidar_mesh_cache_bytes(), held / 2);
+  EXPECT_GE(lidar_mesh_cache_bytes(), held);  // kept, not shrunk
 
   // Re-entered from the progress callback: the inner call must not take the
   // buffers the outer one is using.
