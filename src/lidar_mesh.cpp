@@ -434,7 +434,7 @@ std::atomic<std::size_t> cache_points{kLidarMeshCachePoints};
 // (a call from a progress callback, or a frame of another caller that TBB
 // runs on this thread while the first one waits, must not share them).
 struct ThreadCache {
-  LidarMeshWorkspace::Impl ws;
+  LidarMeshWorkspace ws;
   bool busy = false;
 };
 
@@ -450,14 +450,14 @@ void set_lidar_mesh_cache_points(std::size_t points) { cache_points.store(points
 std::size_t lidar_mesh_cache_bytes() { return thread_cache().ws.capacity_bytes(); }
 void release_lidar_mesh_cache() {
   ThreadCache& c = thread_cache();
-  if (!c.busy) c.ws = LidarMeshWorkspace::Impl{};
+  if (!c.busy) c.ws.release();
 }
 
 // Why a cache: glibc keeps a small frame's freed memory in its heap, so a
 // repeated call on it touches no fresh page, but gives a large frame's back
 // to the system (above its trim threshold), so that each call faults all of
 // it in again. On ten merged HDL-32E frames (644 k points, 37 MB of working
-// buffers) that was about 8,000 page faults per call on a 2-vCPU VM, and the
+// buffers at 6fdeb08) that was about 8,000 page faults per call on a 2-vCPU VM, and the
 // call took 261 ms against 190 ms with a workspace: time grew 14.9x for 10x
 // the points (doc/benchmarks.md, session 9).
 LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
@@ -472,7 +472,7 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
     ThreadCache& c;
     ~Free() { c.busy = false; }
   } free_on_exit{c};
-  return run_pipeline(cloud, params, c.ws, false, progress);
+  return reconstruct_lidar_frame(cloud, params, c.ws, progress);
 }
 
 LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
