@@ -123,7 +123,8 @@ struct LidarMeshResult {
 /// stay allocated in it,
 /// so after the first frame a frame of the same size reuses them instead of
 /// faulting in fresh pages (glibc gives large freed blocks back to the system
-/// after every call; see doc/benchmarks.md for what that costs). The results
+/// after every call while its trim threshold is at its start-up value; see
+/// doc/benchmarks.md, sessions 9-10, for what that costs). The results
 /// are the same bit for bit with and without a workspace. It grows to the
 /// largest frame seen; release() gives the memory back. One workspace per
 /// thread: a call uses it exclusively. The plain call keeps such a workspace
@@ -173,7 +174,11 @@ class LidarMeshWorkspace {
 /// in fresh pages each time; larger frames, and a call made from within
 /// another one on the same thread (from a progress callback), use buffers of
 /// their own, freed as the call goes. The result is the same bit for bit
-/// either way.
+/// either way. The result itself is fresh memory on each call: in a process
+/// that has never freed a block of more than a few MB, glibc gives a large
+/// frame's results back to the system when they are freed, and the next call
+/// faults them in again (mallopt(M_TRIM_THRESHOLD, ...) or GLIBC_TUNABLES
+/// avoids that; doc/mesh.md, "Time").
 [[nodiscard]] LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params = {},
                                                       const ProgressCallback& progress = {});
 
