@@ -226,5 +226,6 @@ BENCHMARK(svkit_mesh_merged10)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->U
 BENCHMARK(svkit_mesh_real_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_real_b_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_merged10_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-// 0.25-0.45 s per triple here: 6 s gives 15-24 triples per repetition.
+// 0.2-0.45 s per triple: 6 s gave 15-24 triples per repetition on session 9's
+// VM, 36-54 on session 10's.
 BENCHMARK(svkit_mesh_growth_triples)->ArgsProduct({{1, 2}, {0, 1, 2, 3}})->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(6.0);
