@@ -11,15 +11,14 @@ endif()
 
 set(SVKIT_FUZZ_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
                      -fno-omit-frame-pointer -g)
-file(GLOB SVKIT_FUZZ_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io*.cpp)
+set(src ${PROJECT_SOURCE_DIR}/src)
 add_library(svkit_fuzz_io STATIC
-  ${SVKIT_FUZZ_IO_SOURCES}
-  ${PROJECT_SOURCE_DIR}/src/point_cloud.cpp
-  ${PROJECT_SOURCE_DIR}/src/mesh.cpp
-  ${PROJECT_SOURCE_DIR}/src/synth.cpp  # read_synth_labels
-  ${PROJECT_SOURCE_DIR}/src/pcap.cpp ${PROJECT_SOURCE_DIR}/src/velodyne.cpp
-  ${PROJECT_SOURCE_DIR}/src/velodyne_calib.cpp)
-target_include_directories(svkit_fuzz_io PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  ${src}/io/io.cpp ${src}/io/io_bin.cpp ${src}/io/io_mesh.cpp ${src}/io/io_pcd.cpp ${src}/io/io_ply.cpp
+  ${src}/io/io_xyz.cpp
+  ${src}/core/point_cloud.cpp ${src}/core/mesh.cpp
+  ${src}/synth/synth.cpp  # read_synth_labels
+  ${src}/capture/pcap.cpp ${src}/capture/velodyne.cpp ${src}/capture/velodyne_calib.cpp)
+target_include_directories(svkit_fuzz_io PUBLIC ${PROJECT_SOURCE_DIR}/include ${src})
 target_compile_features(svkit_fuzz_io PUBLIC cxx_std_20)
 target_compile_options(svkit_fuzz_io PRIVATE ${SVKIT_WARNINGS} ${SVKIT_FUZZ_FLAGS})
 target_link_libraries(svkit_fuzz_io PUBLIC Eigen3::Eigen PRIVATE TBB::tbb liblzf::liblzf)

@@ -1,15 +1,21 @@
-# Every src/*.cpp is part of the library. CGAL, TBB and LZF stay in here.
-file(GLOB SVKIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+# The library, one folder per module (doc/architecture.md gives the
+# allowed directions between them: core at the bottom). Each folder lists
+# its files in its own CMakeLists.txt. CGAL, TBB and LZF stay in here.
 # Shared, so an installed svkit carries its private dependencies (CGAL,
 # TBB, LZF) itself and consumers only see Eigen.
 find_package(nlohmann_json 3 CONFIG REQUIRED)  # header-only, private (JSON outputs of the library)
-add_library(svkit SHARED ${SVKIT_SOURCES})
+add_library(svkit SHARED)
 add_library(svkit::svkit ALIAS svkit)
+foreach(module core io capture lidar segment registration synth)
+  add_subdirectory(${module})
+endforeach()
 target_compile_features(svkit PUBLIC cxx_std_20)
 target_compile_options(svkit PRIVATE ${SVKIT_WARNINGS})
 target_include_directories(svkit PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# Private headers are included by module: "core/parallel_internal.h".
+target_include_directories(svkit PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(svkit
   PUBLIC Eigen3::Eigen
   PRIVATE $<BUILD_INTERFACE:CGAL::CGAL>

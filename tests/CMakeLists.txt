@@ -9,11 +9,27 @@ target_compile_definitions(svkit_test_support PUBLIC
   SVKIT_CLI="$<TARGET_FILE:svkit_cli>"
   SVKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-# One executable per tests/<stage>_test.cpp.
-file(GLOB SVKIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-foreach(src ${SVKIT_TEST_SOURCES})
-  get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src})
+# One executable per tests/<stage>_test.cpp, listed by the module it tests.
+set(SVKIT_TESTS
+  # core
+  neighbors_test voxel_grid_test normals_test outliers_test plane_test topology_test metrics_test
+  openmesh_crosscheck_test params_test determinism_test
+  # io
+  io_test io_bad_input_test render_test fuzz_regression_test
+  # capture
+  pcap_test velodyne_test pcap_cli_test
+  # lidar
+  supervoxels_test sharp_test surface_test lidar_mesh_test mesh_cli_test
+  # segment
+  segment_test eval_test segment_cli_test eval_cli_test
+  # registration
+  fpfh_test icp_test registration_test register_cli_test
+  # synth
+  synth_test synth_bin_test
+  # the command line as a whole
+  cli_test)
+foreach(name ${SVKIT_TESTS})
+  add_executable(${name} ${name}.cpp)
   target_compile_options(${name} PRIVATE ${SVKIT_WARNINGS})
   target_link_libraries(${name} PRIVATE svkit_test_support GTest::gtest_main)
   add_dependencies(${name} svkit_cli)

@@ -1,4 +1,4 @@
-// FPFH descriptors (features.h): invariance to rigid motion and to point
+// FPFH descriptors (fpfh.h): invariance to rigid motion and to point
 // order, a direct computation of the formulas, the closed-form descriptor of a plane, normalisation, keypoint
 // subsets, thread-count independence, the descriptor index against brute
 // force, and bad parameters.
@@ -14,7 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "svkit/error.h"
-#include "svkit/features.h"
+#include "svkit/fpfh.h"
 #include "svkit/io.h"
 #include "svkit/neighbors.h"
 #include "svkit/parallel.h"

@@ -1,7 +1,9 @@
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
-file(GLOB SVKIT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_executable(svkit_cli ${SVKIT_CLI_SOURCES})
+# One file per subcommand; main.cpp dispatches, cli_common.cpp holds what they share.
+add_executable(svkit_cli main.cpp cli_common.cpp
+  cmd_info.cpp cmd_convert.cpp cmd_filter.cpp cmd_normals.cpp cmd_mesh.cpp cmd_stats.cpp cmd_render.cpp
+  cmd_synth.cpp cmd_segment.cpp cmd_eval.cpp cmd_register.cpp cmd_localize.cpp)
 set_target_properties(svkit_cli PROPERTIES OUTPUT_NAME svkit RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_compile_options(svkit_cli PRIVATE ${SVKIT_WARNINGS})
 target_link_libraries(svkit_cli PRIVATE svkit::svkit CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -6,8 +6,9 @@
 ///   threshold of the mesh, overall and per range band around the sensor
 ///   (what `svkit mesh` reports as coverage);
 /// - sample_mesh_surface / surface_accuracy: the distance from the mesh
-///   surface (sampled uniformly by area, seeded) to the true surface of a
-///   SynthScene, as quantiles;
+///   surface (sampled uniformly by area, seeded) to a true surface given as
+///   a distance function (synth.h has the overload for a SynthScene), as
+///   quantiles;
 /// - binary_scores: precision / recall of per-point flags (e.g. the sharp
 ///   flag against SynthLidarFrame::obstacle_flags()).
 /// All results are deterministic and independent of the thread count.
@@ -20,7 +21,6 @@
 #include <Eigen/Core>
 
 #include "svkit/mesh.h"
-#include "svkit/synth.h"
 
 namespace svkit {
 
@@ -116,9 +116,6 @@ struct SurfaceAccuracy {
 /// `distance` must be thread-safe (it is called in parallel).
 [[nodiscard]] SurfaceAccuracy surface_accuracy(const TriangleMesh& mesh,
                                                const std::function<double(const Eigen::Vector3d&)>& distance,
-                                               const SurfaceAccuracyParams& params = {});
-/// Against the exact surface of a synthetic scene (SynthScene::distance_to_surface).
-[[nodiscard]] SurfaceAccuracy surface_accuracy(const TriangleMesh& mesh, const SynthScene& scene,
                                                const SurfaceAccuracyParams& params = {});
 
 /// Nearest-rank quantile of `values` (need not be sorted), q in [0, 1];

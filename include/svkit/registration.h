@@ -33,7 +33,7 @@
 
 #include <Eigen/Core>
 
-#include "svkit/features.h"
+#include "svkit/fpfh.h"
 #include "svkit/mesh.h"
 #include "svkit/neighbors.h"
 #include "svkit/point_cloud.h"

@@ -55,6 +55,7 @@
 
 #include <Eigen/Core>
 
+#include "svkit/metrics.h"
 #include "svkit/point_cloud.h"
 
 namespace svkit {
@@ -213,5 +214,13 @@ struct SynthLabels {
 };
 /// Reads a label file; throws FormatError naming the line on a malformed line.
 [[nodiscard]] SynthLabels read_synth_labels(const std::filesystem::path& path);
+
+/// surface_accuracy (metrics.h) against the exact surface of a synthetic
+/// scene (SynthScene::distance_to_surface).
+[[nodiscard]] inline SurfaceAccuracy surface_accuracy(const TriangleMesh& mesh, const SynthScene& scene,
+                                                      const SurfaceAccuracyParams& params = {}) {
+  return surface_accuracy(
+      mesh, [&scene](const Eigen::Vector3d& p) { return scene.distance_to_surface(p); }, params);
+}
 
 }  // namespace svkit

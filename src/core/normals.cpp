@@ -1,0 +1,116 @@
+// Normal estimation. Per point: the k nearest neighbours from the shared
+// NeighborIndex (capped at `radius`), their covariance in double coordinates
+// relative to the query point, and the eigenvector of its smallest eigenvalue
+// (Eigen's closed-form 3x3 solver, which shifts and scales the matrix, so the
+// result does not depend on the data's scale). NormalMethod::Jet fits a CGAL
+// jet surface to the same neighbourhood instead (normals_jet.cpp). Points are
+// processed in parallel (NeighborIndex::knn_all); every point's result depends
+// on that point only and is written to its own slot, so the output is
+// identical for any thread count.
+#include "svkit/normals.h"
+
+#include <cmath>
+#include <sstream>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+
+#include "core/text_internal.h"
+#include "svkit/error.h"
+#include "svkit/neighbors.h"
+
+namespace svkit {
+namespace detail {
+// Defined in normals_jet.cpp (keeps CGAL out of this file). `local` holds the
+// neighbourhood relative to the query point, the query point first; returns
+// the unoriented unit normal of a jet fitted to it, or `fallback` when the fit
+// fails.
+Eigen::Vector3d jet_normal(std::span<const Eigen::Vector3d> local, const Eigen::Vector3d& fallback);
+}  // namespace detail
+
+namespace {
+
+// A neighbourhood is degenerate (coincident or collinear points: the normal
+// is undefined) when its middle eigenvalue is below this share of the largest.
+constexpr double kDegenerate = 1e-12;
+// The closed-form solver resolves a double eigenvalue only to ~sqrt(eps)
+// (collinear points give middle eigenvalues near 1e-8 of the largest), so
+// below this share the iterative solver (accurate to ~eps) decides.
+constexpr double kRecheck = 1e-6;
+
+using detail::format_number;
+
+Eigen::Vector3d towards(const Eigen::Vector3d& viewpoint, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d v = viewpoint - p;
+  const double len = v.norm();
+  return len > 0.0 ? Eigen::Vector3d(v / len) : Eigen::Vector3d::UnitZ();
+}
+
+}  // namespace
+
+void NormalParams::validate() const {
+  // Above 256 the search (sorted insertion, O(k) per candidate) and the output
+  // (N k entries) stop being a normal-estimation job; the mesh caps normal_k alike.
+  if (k < 3 || k > 256) throw InvalidArgument("normals: k must be in [3, 256], got " + std::to_string(k));
+  if (!(radius >= 0.0) || !std::isfinite(radius))
+    throw InvalidArgument("normals: radius must be finite and >= 0 (0 = unbounded), got " + format_number(radius));
+  if (!viewpoint.allFinite()) throw InvalidArgument("normals: the viewpoint is not finite");
+  if (method != NormalMethod::Pca && method != NormalMethod::Jet)
+    throw InvalidArgument("normals: unknown method " + std::to_string(static_cast<int>(method)));
+}
+
+std::vector<Eigen::Vector3f> estimate_normals(std::span<const Eigen::Vector3d> points, const NormalParams& params) {
+  params.validate();
+  return estimate_normals(NeighborIndex(points), params);
+}
+
+std::vector<Eigen::Vector3f> estimate_normals(const NeighborIndex& index, const NormalParams& params) {
+  params.validate();
+  const std::size_t n = index.size();
+  const auto pts = index.points();
+  const double r_sq = params.radius * params.radius;
+  const bool capped = params.radius > 0.0;
+  const bool jet = params.method == NormalMethod::Jet;
+  std::vector<Eigen::Vector3f> normals(n);
+  index.knn_all(static_cast<std::size_t>(params.k), [&](std::size_t i, std::span<const std::uint32_t> idx,
+                                                        std::span<const double> d2) {
+    const Eigen::Vector3d& p = pts[i];
+    std::size_t count = idx.size();
+    if (capped)
+      while (count > 0 && d2[count - 1] > r_sq) --count;  // sorted: drop the tail beyond the radius
+    Eigen::Vector3d nrm = towards(params.viewpoint, p);
+    if (count >= 3) {
+      // Coordinates relative to the query point: small numbers, full precision.
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (std::size_t j = 0; j < count; ++j) mean += pts[idx[j]] - p;
+      mean /= static_cast<double>(count);
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (std::size_t j = 0; j < count; ++j) {
+        const Eigen::Vector3d q = pts[idx[j]] - p - mean;
+        cov.noalias() += q * q.transpose();
+      }
+      cov /= static_cast<double>(count);
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      es.computeDirect(cov);
+      Eigen::Vector3d ev = es.eigenvalues();  // ascending
+      if (!(ev(1) > kRecheck * ev(2))) {
+        es.compute(cov);
+        ev = es.eigenvalues();
+      }
+      if (ev(2) > 0.0 && ev(1) > kDegenerate * ev(2)) {
+        Eigen::Vector3d est = es.eigenvectors().col(0).normalized();
+        if (jet) {
+          thread_local std::vector<Eigen::Vector3d> local;
+          local.resize(count);
+          for (std::size_t j = 0; j < count; ++j) local[j] = pts[idx[j]] - p;  // the query (distance 0) first
+          est = detail::jet_normal(local, est);
+        }
+        if (est.allFinite()) nrm = est.dot(params.viewpoint - p) < 0.0 ? Eigen::Vector3d(-est) : est;
+      }
+    }
+    normals[i] = nrm.cast<float>();
+  });
+  return normals;
+}
+
+}  // namespace svkit

@@ -1,0 +1,311 @@
+// Dual Delaunay mesh of supervoxel centres (S1 step 5), CGAL exact predicates.
+//
+// Spherical domain: CGAL::Delaunay_triangulation_on_sphere_2 with
+// Projection_on_sphere_traits_3 centred at the sensor, so the predicates work
+// on the centres' directions and the triangulation has no seam. Xy domain:
+// CGAL::Delaunay_triangulation_2 on the centres' x, y. Both decide
+// co-circular cases by a symbolic perturbation over the points' order, so the
+// triangulation does not depend on the insertion order; the spherical one
+// inserts the centres in Hilbert order on the sphere (no random shuffle: the
+// same order on every run), which keeps each insertion's walk from the
+// previous vertex short, the xy one in id order. The faces are then listed in
+// one canonical order (by their vertex ids), not in CGAL's storage order.
+// Coordinates are taken relative to the sensor, so a frame far from the
+// origin keeps its precision.
+#include "svkit/surface.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <string>
+
+#include <Eigen/Geometry>
+#include <CGAL/Delaunay_triangulation_2.h>
+#include <CGAL/Delaunay_triangulation_on_sphere_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Projection_on_sphere_traits_3.h>
+#include <CGAL/Triangulation_data_structure_2.h>
+#include <CGAL/Triangulation_on_sphere_face_base_2.h>
+#include <CGAL/Triangulation_on_sphere_vertex_base_2.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+#include <CGAL/spatial_sort_on_sphere.h>
+
+#include "core/text_internal.h"
+#include "svkit/error.h"
+
+namespace svkit {
+namespace {
+
+// A face whose height over its longest edge is below this share of that
+// edge's length counts as degenerate (see triangulate_dual).
+constexpr double kSliver = 1e-9;
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+constexpr std::uint32_t kNoId = std::numeric_limits<std::uint32_t>::max();
+
+// Spherical domain.
+using SphereTraits = CGAL::Projection_on_sphere_traits_3<K>;
+using SphereVb = CGAL::Triangulation_vertex_base_with_info_2<std::uint32_t, SphereTraits,
+                                                             CGAL::Triangulation_on_sphere_vertex_base_2<SphereTraits>>;
+using SphereFb = CGAL::Triangulation_on_sphere_face_base_2<SphereTraits>;
+using SphereTds = CGAL::Triangulation_data_structure_2<SphereVb, SphereFb>;
+using SphereDt = CGAL::Delaunay_triangulation_on_sphere_2<SphereTraits, SphereTds>;
+
+// Ground-plane domain.
+using PlaneVb = CGAL::Triangulation_vertex_base_with_info_2<std::uint32_t, K>;
+using PlaneTds = CGAL::Triangulation_data_structure_2<PlaneVb>;
+using PlaneDt = CGAL::Delaunay_triangulation_2<K, PlaneTds>;
+
+using Tri = std::array<std::uint32_t, 3>;
+
+struct Candidates {
+  std::vector<Tri> faces;  // as the triangulation orients them
+  std::size_t merged = 0, at_sensor = 0;
+};
+
+// A centre's unit direction from the sensor and its id, for CGAL's Hilbert
+// sort on the sphere (which reads the coordinates through x(), y(), z()).
+struct Direction : K::Point_3 {
+  Direction(const Eigen::Vector3d& d, std::uint32_t i) : K::Point_3(d.x(), d.y(), d.z()), id(i) {}
+  std::uint32_t id;
+};
+
+Candidates sphere_faces(std::span<const Eigen::Vector3d> rel) {
+  Candidates out;
+  std::vector<Direction> order;
+  order.reserve(rel.size());
+  for (std::size_t i = 0; i < rel.size(); ++i) {
+    if (rel[i].squaredNorm() == 0.0) {
+      ++out.at_sensor;
+      continue;
+    }
+    order.emplace_back(rel[i].normalized(), static_cast<std::uint32_t>(i));
+  }
+  CGAL::spatial_sort_on_sphere(order.begin(), order.end(), K(), 1.0, K::Point_3(0, 0, 0));
+  SphereTraits traits(K::Point_3(0, 0, 0), 1.0);
+  SphereDt dt(traits);
+  SphereDt::Face_handle hint;
+  for (const Direction& d : order) {
+    const std::size_t i = d.id;
+    const Eigen::Vector3d& p = rel[i];  // the predicates see the centre itself, as before the sort
+    const std::size_t before = dt.number_of_vertices();
+    const SphereDt::Vertex_handle v = dt.insert(SphereTraits::Point_on_sphere_2(K::Point_3(p.x(), p.y(), p.z())), hint);
+    if (v == SphereDt::Vertex_handle()) {
+      ++out.merged;
+      continue;
+    }
+    if (dt.number_of_vertices() == before) {
+      // Too close to an existing direction: merged into it. The group keeps
+      // its lowest id, as insertion in id order would.
+      ++out.merged;
+      v->info() = std::min(v->info(), static_cast<std::uint32_t>(i));
+      continue;
+    }
+    v->info() = static_cast<std::uint32_t>(i);
+    hint = v->face();
+  }
+  if (dt.dimension() < 2) return out;
+  for (auto f = dt.solid_faces_begin(); f != dt.solid_faces_end(); ++f)
+    out.faces.push_back(Tri{f->vertex(0)->info(), f->vertex(1)->info(), f->vertex(2)->info()});
+  return out;
+}
+
+Candidates plane_faces(std::span<const Eigen::Vector3d> rel) {
+  Candidates out;
+  PlaneDt dt;
+  PlaneDt::Face_handle hint;
+  for (std::size_t i = 0; i < rel.size(); ++i) {
+    const std::size_t before = dt.number_of_vertices();
+    const PlaneDt::Vertex_handle v = dt.insert(K::Point_2(rel[i].x(), rel[i].y()), hint);
+    if (dt.number_of_vertices() == before) {
+      ++out.merged;
+      continue;
+    }
+    v->info() = static_cast<std::uint32_t>(i);
+    hint = v->face();
+  }
+  if (dt.dimension() < 2) return out;
+  for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f)
+    out.faces.push_back(Tri{f->vertex(0)->info(), f->vertex(1)->info(), f->vertex(2)->info()});
+  return out;
+}
+
+// Splits bow-tie vertices: the faces around a vertex fall into fans (faces
+// connected through an edge at that vertex); every fan but the one with the
+// lowest face index moves to a new copy of the vertex.
+std::size_t split_bow_ties(std::vector<Tri>& faces, std::size_t vertex_count, std::vector<std::uint32_t>& sources,
+                           bool split) {
+  std::vector<std::uint32_t> start(vertex_count + 1, 0);
+  for (const Tri& f : faces)
+    for (const auto v : f) ++start[v + 1];
+  for (std::size_t v = 0; v < vertex_count; ++v) start[v + 1] += start[v];
+  std::vector<std::uint32_t> incident(start.back());
+  {
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t fi = 0; fi < faces.size(); ++fi)
+      for (const auto v : faces[fi]) incident[fill[v]++] = static_cast<std::uint32_t>(fi);
+  }
+  std::size_t bow_ties = 0;
+  std::vector<std::uint32_t> parent;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> spoke;  // (other vertex, local face)
+  const auto next_id = [&]() { return static_cast<std::uint32_t>(vertex_count + sources.size()); };
+  for (std::size_t v = 0; v < vertex_count; ++v) {
+    const std::uint32_t b = start[v], e = start[v + 1];
+    const std::uint32_t m = e - b;
+    if (m < 2) continue;
+    parent.resize(m);
+    std::iota(parent.begin(), parent.end(), 0u);
+    const auto root = [&](std::uint32_t x) {
+      while (parent[x] != x) x = parent[x] = parent[parent[x]];
+      return x;
+    };
+    spoke.clear();
+    for (std::uint32_t j = 0; j < m; ++j) {
+      const Tri& f = faces[incident[b + j]];
+      for (const auto w : f)
+        if (w != v) spoke.emplace_back(w, j);
+    }
+    std::sort(spoke.begin(), spoke.end());
+    for (std::size_t j = 1; j < spoke.size(); ++j)
+      if (spoke[j].first == spoke[j - 1].first) {
+        const auto ra = root(spoke[j].second), rb = root(spoke[j - 1].second);
+        if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
+      }
+    // Fans in order of their lowest local face (incident faces are ascending).
+    std::vector<std::uint32_t> fan_vertex(m, kNoId);
+    bool found = false;
+    for (std::uint32_t j = 0; j < m; ++j) {
+      const auto r = root(j);
+      if (r == 0) continue;  // the first fan keeps v
+      found = true;
+      if (!split) break;
+      if (fan_vertex[r] == kNoId) {
+        fan_vertex[r] = next_id();
+        sources.push_back(static_cast<std::uint32_t>(v));
+      }
+      for (auto& c : faces[incident[b + j]])
+        if (c == v) c = fan_vertex[r];
+    }
+    bow_ties += found;
+  }
+  return bow_ties;
+}
+
+std::string num(double v) { return detail::format_number(v, 10); }
+
+}  // namespace
+
+Projection parse_projection(std::string_view name) {
+  if (name == "spherical") return Projection::Spherical;
+  if (name == "xy") return Projection::Xy;
+  throw InvalidArgument("unknown projection '" + std::string(name) + "' (expected spherical or xy)");
+}
+
+std::string_view to_string(Projection projection) {
+  return projection == Projection::Xy ? "xy" : "spherical";
+}
+
+void SurfaceParams::validate() const {
+  if (!(max_edge > 0.0) || !std::isfinite(max_edge))
+    throw InvalidArgument("max edge must be finite and > 0, got " + num(max_edge));
+  if (!sensor.allFinite()) throw InvalidArgument("sensor position must be finite");
+  if (!(max_normal_deviation_deg >= 0.0 && max_normal_deviation_deg <= 180.0))
+    throw InvalidArgument("max normal deviation must be in [0, 180] degrees, got " + num(max_normal_deviation_deg));
+  if (projection != Projection::Spherical && projection != Projection::Xy)
+    throw InvalidArgument("unknown projection " + std::to_string(static_cast<int>(projection)));
+}
+
+DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, const SupervoxelAdjacency& adjacency,
+                                   const SurfaceParams& params, std::span<const Eigen::Vector3f> normals) {
+  params.validate();
+  const std::size_t n = centres.size();
+  if (n > 0 && adjacency.offsets.size() != n + 1)
+    throw InvalidArgument("triangulate_dual: adjacency for " +
+                          std::to_string(adjacency.offsets.empty() ? 0 : adjacency.offsets.size() - 1) +
+                          " supervoxels, " + std::to_string(n) + " centres");
+  if (n >= kNoId) throw InvalidArgument("triangulate_dual: too many centres");
+  if (!normals.empty() && normals.size() != n)
+    throw InvalidArgument("triangulate_dual: " + std::to_string(normals.size()) + " normals for " + std::to_string(n) +
+                          " centres");
+  const bool normal_test = !normals.empty() && params.max_normal_deviation_deg < 180.0;
+  const double min_cos = std::cos(params.max_normal_deviation_deg * 3.14159265358979323846 / 180.0);
+  DualTriangulation out;
+  std::vector<Eigen::Vector3d> rel(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!centres[i].allFinite()) throw InvalidArgument("triangulate_dual: centre " + std::to_string(i) + " is not finite");
+    rel[i] = centres[i] - params.sensor;
+  }
+  if (n < 3) return out;
+
+  Candidates cand = params.projection == Projection::Spherical ? sphere_faces(rel) : plane_faces(rel);
+  // Canonical order: each face starts at its smallest id (same orientation),
+  // faces sorted by their ids.
+  for (Tri& f : cand.faces) std::rotate(f.begin(), std::min_element(f.begin(), f.end()), f.end());
+  std::sort(cand.faces.begin(), cand.faces.end());
+  out.delaunay_faces = cand.faces.size();
+  out.merged_centres = cand.merged;
+  out.centres_at_sensor = cand.at_sensor;
+
+  const double max_sq = params.max_edge * params.max_edge;
+  std::vector<Tri> kept;
+  for (const Tri& f : cand.faces) {
+    bool adjacent = true, short_edges = true;
+    for (int e = 0; e < 3; ++e) {
+      const std::uint32_t a = f[e], b = f[(e + 1) % 3];
+      if (!adjacency.contains(a, b)) adjacent = false;
+      if ((rel[a] - rel[b]).squaredNorm() > max_sq) short_edges = false;
+    }
+    if (!adjacent) {
+      ++out.rejected_not_adjacent;
+      continue;
+    }
+    if (!short_edges) {
+      ++out.rejected_long_edge;
+      continue;
+    }
+    const K::Point_3 p0(rel[f[0]].x(), rel[f[0]].y(), rel[f[0]].z());
+    const K::Point_3 p1(rel[f[1]].x(), rel[f[1]].y(), rel[f[1]].z());
+    const K::Point_3 p2(rel[f[2]].x(), rel[f[2]].y(), rel[f[2]].z());
+    // Exactly collinear, or so nearly that the height over the longest edge
+    // is below kSliver x its length: such a face only shows rounding (e.g.
+    // three centres of a straight line of points) and would be a sliver once
+    // the corners are moved back by the recentring offset.
+    const Eigen::Vector3d e01 = rel[f[1]] - rel[f[0]], e02 = rel[f[2]] - rel[f[0]], e12 = rel[f[2]] - rel[f[1]];
+    const double longest_sq = std::max({e01.squaredNorm(), e02.squaredNorm(), e12.squaredNorm()});
+    if (CGAL::collinear(p0, p1, p2) || e01.cross(e02).norm() <= kSliver * longest_sq) {
+      ++out.rejected_degenerate;
+      continue;
+    }
+    if (normal_test) {
+      // Orientation-free: corners' normals face the sensor, the face normal
+      // is compared up to sign.
+      const Eigen::Vector3d fn = (rel[f[1]] - rel[f[0]]).cross(rel[f[2]] - rel[f[0]]).normalized();
+      bool ok = fn.allFinite();
+      for (int c = 0; c < 3 && ok; ++c) ok = std::abs(fn.dot(normals[f[c]].cast<double>())) >= min_cos;
+      if (!ok) {
+        ++out.rejected_normal;
+        continue;
+      }
+    }
+    kept.push_back(f);
+  }
+
+  // One orientation for all faces (they come consistently oriented from the
+  // triangulation): the one most faces agree with, seen from the sensor.
+  // Spherical faces all agree (their plane never passes through the sensor).
+  std::size_t towards = 0;
+  for (const Tri& f : kept) {
+    const Eigen::Vector3d nrm = (rel[f[1]] - rel[f[0]]).cross(rel[f[2]] - rel[f[0]]);
+    const Eigen::Vector3d mid = (rel[f[0]] + rel[f[1]] + rel[f[2]]) / 3.0;
+    towards += nrm.dot(-mid) > 0.0;
+  }
+  if (2 * towards < kept.size())
+    for (Tri& f : kept) std::swap(f[1], f[2]);
+
+  out.nonmanifold_vertices = split_bow_ties(kept, n, out.split_sources, params.split_nonmanifold_vertices);
+  out.faces = std::move(kept);
+  return out;
+}
+
+}  // namespace svkit

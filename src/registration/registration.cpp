@@ -1,0 +1,353 @@
+// The pairwise registration pipeline (registration.h): prepare_cloud
+// (voxel grid -> normals -> keypoints -> FPFH), register_clouds (SAC-IA then
+// ICP), the automatic voxel size and the unit-mismatch check.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+
+#include "core/parallel_internal.h"
+#include "core/text_internal.h"
+#include "svkit/error.h"
+#include "svkit/metrics.h"
+#include "svkit/normals.h"
+#include "svkit/registration.h"
+#include "svkit/voxel_grid.h"
+
+namespace svkit {
+namespace {
+
+using detail::Clock;
+using detail::ms_since;
+
+std::string num(double v) { return detail::format_number(v, 6); }
+
+void check_length(double v, const char* name, bool zero_ok) {
+  if (!std::isfinite(v) || v < 0.0 || (!zero_ok && v == 0.0))
+    throw InvalidArgument(std::string("registration: ") + name + (zero_ok ? " must be finite and >= 0" : " must be finite and > 0") +
+                          ", got " + num(v));
+}
+
+double diagonal(std::span<const Eigen::Vector3d> pts) {
+  const BoundingBox b = bounding_box(pts);
+  return b.empty ? 0.0 : (b.max - b.min).norm();
+}
+
+// Keypoints: per cube of edge `spacing`, the member nearest to the cube's centroid.
+std::vector<std::uint32_t> pick_keypoints(const std::vector<Eigen::Vector3d>& pts, double spacing) {
+  std::vector<std::uint32_t> out;
+  if (!(spacing > 0.0)) {
+    out.resize(pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) out[i] = static_cast<std::uint32_t>(i);
+    return out;
+  }
+  const Voxels v = voxel_grid(pts, VoxelGridParams{spacing});
+  std::vector<double> best(v.size(), std::numeric_limits<double>::infinity());
+  std::vector<std::uint32_t> who(v.size(), 0);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const std::uint32_t c = v.point_to_voxel[i];
+    const double d = (pts[i] - v.centroids[c]).squaredNorm();
+    if (d < best[c]) {  // strict: the first point wins ties
+      best[c] = d;
+      who[c] = static_cast<std::uint32_t>(i);
+    }
+  }
+  out = who;
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+void PrepareParams::validate() const {
+  check_length(voxel_size, "voxel_size", false);
+  check_length(normal_radius, "normal_radius", false);
+  if (normal_k < 3) throw InvalidArgument("registration: normal_k must be >= 3, got " + std::to_string(normal_k));
+  check_length(feature_radius, "feature_radius", false);
+  check_length(keypoint_spacing, "keypoint_spacing", true);
+  check_length(nearest_distance, "nearest_distance", true);
+  if (!viewpoint.allFinite()) throw InvalidArgument("registration: the viewpoint is not finite");
+}
+
+PreparedCloud prepare_cloud(const PointCloud& cloud, const PrepareParams& params) {
+  params.validate();
+  PreparedCloud pc;
+  pc.voxel_size = params.voxel_size;
+  if (cloud.empty()) return pc;
+  const Voxels vox = voxel_grid(cloud.positions, VoxelGridParams{params.voxel_size});
+  PointCloud ds = downsample(cloud, vox);
+  pc.points = std::move(ds.positions);
+  pc.index = NeighborIndex(pc.points);
+  bool own = params.use_input_normals && ds.has_normals();
+  if (own)  // a zero average (opposite normals in one voxel) is no normal
+    own = std::all_of(ds.normals.begin(), ds.normals.end(), [](const Eigen::Vector3f& n) { return n.allFinite() && n.squaredNorm() > 0.5f; });
+  if (own) {
+    pc.normals = std::move(ds.normals);
+  } else {
+    NormalParams np;
+    np.k = params.normal_k;
+    np.radius = params.normal_radius;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    if (params.outward_normals) {
+      for (const auto& p : pc.points) centre += p - pc.points[0];
+      centre = pc.points[0] + centre / static_cast<double>(pc.points.size());
+      np.viewpoint = centre;
+    } else {
+      np.viewpoint = params.viewpoint;
+    }
+    pc.normals = estimate_normals(pc.index, np);
+    if (params.outward_normals)
+      for (auto& n : pc.normals) n = -n;  // they faced the centre
+  }
+  pc.keypoints = pick_keypoints(pc.points, params.keypoint_spacing > params.voxel_size ? params.keypoint_spacing : 0.0);
+  // The NearestWithin grid (a sequential build) alongside the descriptors.
+  detail::parallel_invoke(
+      [&] {
+        pc.features = fpfh(pc.index, pc.normals, pc.keypoints, FpfhParams{params.feature_radius});
+        if (params.build_feature_index) pc.feature_index = FeatureIndex(pc.features);
+      },
+      [&] {
+        if (params.nearest_distance > 0.0) pc.nearest = NearestWithin(pc.points, params.nearest_distance);
+      });
+  return pc;
+}
+
+void RegistrationParams::validate() const {
+  check_length(voxel_size, "voxel_size", true);
+  if (auto_voxel_points < 100)
+    throw InvalidArgument("registration: auto_voxel_points must be >= 100, got " + std::to_string(auto_voxel_points));
+  check_length(normal_radius, "normal_radius", true);
+  check_length(feature_radius, "feature_radius", true);
+  check_length(keypoint_spacing, "keypoint_spacing", true);
+  check_length(max_correspondence_distance, "max_correspondence_distance", true);
+  check_length(icp_voxel_size, "icp_voxel_size", true);
+  if (!source_viewpoint.allFinite() || !target_viewpoint.allFinite())
+    throw InvalidArgument("registration: a viewpoint is not finite");
+  if (!initial.allFinite()) throw InvalidArgument("registration: the initial pose is not finite");
+  SacIaParams s = sac_ia;
+  s.max_correspondence_distance = 1.0;  // set by the pipeline
+  s.validate();
+  IcpParams i = icp;
+  i.max_correspondence_distance = 1.0;
+  i.validate();
+}
+
+namespace {
+
+constexpr std::size_t kSpacingSamples = 2000;  // median_spacing's samples for the voxel floor
+
+// True when median_spacing(points, kSpacingSamples) <= r for sure: more than
+// half of its samples (the same stride) share a cube of diagonal < r with
+// another point. One voxel grid instead of a kd-tree over all points.
+bool median_spacing_at_most(std::span<const Eigen::Vector3d> points, double r) {
+  const std::size_t n = points.size();
+  if (n < 2) return true;  // median_spacing is 0
+  const Voxels v = voxel_grid(points, VoxelGridParams{r / std::sqrt(3.0) * (1.0 - 1e-9)});
+  const std::size_t stride = (n + kSpacingSamples - 1) / kSpacingSamples;
+  const std::size_t m = (n + stride - 1) / stride;
+  std::size_t close = 0;
+  for (std::size_t s = 0; s < m; ++s) close += v.counts[v.point_to_voxel[s * stride]] >= 2 ? 1 : 0;
+  return close >= m / 2 + 1;  // then the middle sample(s) of the sorted spacings are <= r
+}
+
+}  // namespace
+
+double auto_voxel_size(std::span<const Eigen::Vector3d> points, std::size_t max_voxels) {
+  const double diag = diagonal(points);
+  if (!(diag > 0.0)) return 1.0;  // one distinct point: any size gives one voxel
+  // Sizes diag/2000 * sqrt(2)^j, j = 0..22 (up to ~diag); voxel counts fall
+  // as j grows: binary search for the smallest j within max_voxels.
+  const auto size_at = [&](int j) { return diag / 2000.0 * std::pow(std::sqrt(2.0), j); };
+  const auto fits = [&](int j) { return voxel_grid(points, VoxelGridParams{size_at(j)}).size() <= max_voxels; };
+  int lo = 0, hi = 22;
+  int pick = 0;
+  if (!fits(lo)) {
+    while (hi - lo > 1) {
+      const int mid = (lo + hi) / 2;
+      if (fits(mid)) hi = mid;
+      else lo = mid;
+    }
+    pick = hi;
+  }
+  // Never below twice the median point spacing: a voxel finer than the
+  // sampling leaves the radii (multiples of it) without neighbours. The
+  // kd-tree for the exact median only when the cheap test cannot decide.
+  const double size = size_at(pick);
+  if (median_spacing_at_most(points, 0.5 * size)) return size;
+  return std::max(size, 2.0 * median_spacing(NeighborIndex(points), kSpacingSamples));
+}
+
+std::string size_mismatch_warning(std::span<const Eigen::Vector3d> a, std::span<const Eigen::Vector3d> b,
+                                  double max_ratio, const std::string& what_a, const std::string& what_b) {
+  const double da = diagonal(a), db = diagonal(b);
+  if (!(da > 0.0) || !(db > 0.0)) return {};
+  const double ratio = std::max(da, db) / std::min(da, db);
+  if (ratio <= max_ratio) return {};
+  return "the " + what_a + " is " + num(da / db) + " times the size of the " + what_b + " (bounding-box diagonals " +
+         num(da) + " and " + num(db) + "): mismatched units (e.g. mm and m)?";
+}
+
+IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::Vector3d> icp_source,
+                            const NearestWithin& target, std::span<const Eigen::Vector3f> target_normals,
+                            const SacIaResult& coarse, const IcpParams& params) {
+  std::vector<Eigen::Matrix4d> starts = coarse.candidates;
+  if (starts.empty()) starts.push_back(coarse.pose);
+  if (starts.size() == 1) return icp(icp_source, target, target_normals, starts[0], params);
+  std::vector<Eigen::Vector3d> keys;
+  keys.reserve(source.keypoints.size());
+  for (const auto k : source.keypoints) keys.push_back(source.points[k]);
+  if (keys.size() < 3) keys.assign(icp_source.begin(), icp_source.end());
+  IcpParams screen = params;
+  screen.max_iterations = std::min(15, params.max_iterations);
+  std::size_t best = 0;
+  IcpResult best_fit;
+  for (std::size_t c = 0; c < starts.size(); ++c) {
+    IcpResult r = icp(keys, target, target_normals, starts[c], screen);
+    if (c == 0 || r.inliers > best_fit.inliers ||
+        (r.inliers == best_fit.inliers && r.fitness_mse < best_fit.fitness_mse)) {
+      best = c;
+      best_fit = std::move(r);
+    }
+  }
+  (void)best;
+  return icp(icp_source, target, target_normals, best_fit.pose, params);
+}
+
+RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target, const RegistrationParams& params) {
+  params.validate();
+  const auto start = Clock::now();
+  RegistrationResult res;
+  if (source.size() < 3 || target.size() < 3) {
+    res.message = "registration: the source has " + std::to_string(source.size()) + " and the target " +
+                  std::to_string(target.size()) + " points; at least 3 each are needed";
+    return res;
+  }
+  if (auto w = size_mismatch_warning(source.positions, target.positions, 100.0, "source", "target"); !w.empty())
+    res.warnings.push_back(std::move(w));
+
+  const double voxel = params.voxel_size > 0.0 ? params.voxel_size : auto_voxel_size(source.positions, params.auto_voxel_points);
+  res.voxel_size = voxel;
+  res.normal_radius = params.normal_radius > 0.0 ? params.normal_radius : 3.0 * voxel;
+  res.feature_radius = params.feature_radius > 0.0 ? params.feature_radius : 6.0 * voxel;
+  res.keypoint_spacing = params.keypoint_spacing > 0.0 ? params.keypoint_spacing : 2.0 * voxel;
+  res.max_correspondence_distance =
+      params.max_correspondence_distance > 0.0 ? params.max_correspondence_distance : 2.0 * voxel;
+  res.icp_voxel_size = params.icp_voxel_size > 0.0 ? params.icp_voxel_size : voxel;
+
+  auto t0 = Clock::now();
+  PrepareParams pp;
+  pp.voxel_size = voxel;
+  pp.normal_radius = res.normal_radius;
+  pp.feature_radius = res.feature_radius;
+  pp.keypoint_spacing = res.keypoint_spacing;
+  pp.viewpoint = params.source_viewpoint;
+  const bool need_features = !params.icp_only;
+  PreparedCloud src, tgt;
+  if (need_features) {
+    src = prepare_cloud(source, pp);
+    PrepareParams tp = pp;
+    tp.keypoint_spacing = 0.0;  // every target point is a candidate
+    tp.viewpoint = params.target_viewpoint;
+    tp.build_feature_index = true;
+    tp.nearest_distance = res.max_correspondence_distance;
+    tgt = prepare_cloud(target, tp);
+    res.source_points = src.points.size();
+    res.target_points = tgt.points.size();
+    res.source_keypoints = src.keypoints.size();
+    res.target_keypoints = tgt.keypoints.size();
+  }
+  res.timing_ms.prepare = ms_since(t0);
+
+  Eigen::Matrix4d initial = params.initial;
+  if (need_features) {
+    t0 = Clock::now();
+    SacIaParams sp = params.sac_ia;
+    sp.max_correspondence_distance = res.max_correspondence_distance;
+    if (sp.min_sample_distance == 0.0) sp.min_sample_distance = res.feature_radius;
+    res.coarse = sac_ia(src, tgt, sp);
+    res.timing_ms.sac_ia = ms_since(t0);
+    if (!res.coarse.success) {
+      res.message = res.coarse.message;
+      res.timing_ms.total = ms_since(start);
+      return res;
+    }
+    initial = res.coarse.pose;
+  }
+
+  // ICP clouds: the prepared ones when the voxel sizes agree.
+  t0 = Clock::now();
+  std::vector<Eigen::Vector3d> icp_src;
+  const NeighborIndex* icp_tgt = nullptr;
+  const NearestWithin* icp_grid = nullptr;
+  std::span<const Eigen::Vector3f> icp_normals;
+  NeighborIndex own_index;
+  NearestWithin own_grid;
+  std::vector<Eigen::Vector3f> own_normals;
+  const bool reuse = need_features && res.icp_voxel_size == voxel;
+  if (reuse) {
+    icp_src = src.points;
+    icp_grid = &tgt.nearest;
+    icp_normals = tgt.normals;
+  } else {
+    const double v = res.icp_voxel_size;
+    icp_src = downsample(source, voxel_grid(source.positions, VoxelGridParams{v})).positions;
+    PointCloud t = downsample(target, voxel_grid(target.positions, VoxelGridParams{v}));
+    own_index = NeighborIndex(t.positions);
+    if (t.has_normals()) {
+      own_normals = std::move(t.normals);
+    } else {
+      NormalParams np;
+      np.k = pp.normal_k;
+      np.radius = 3.0 * v;
+      np.viewpoint = params.target_viewpoint;
+      own_normals = estimate_normals(own_index, np);
+    }
+    icp_tgt = &own_index;
+    if (need_features) {
+      own_grid = NearestWithin(t.positions, res.max_correspondence_distance);
+      icp_grid = &own_grid;
+    }
+    icp_normals = own_normals;
+  }
+  IcpParams ip = params.icp;
+  ip.max_correspondence_distance = res.max_correspondence_distance;
+  res.fine = need_features ? refine_candidates(src, icp_src, *icp_grid, icp_normals, res.coarse, ip)
+                           : icp(icp_src, *icp_tgt, icp_normals, initial, ip);
+  res.timing_ms.icp = ms_since(t0);
+  res.pose = res.fine.pose;
+  res.fitness_mse = res.fine.fitness_mse;
+  res.inlier_fraction = res.fine.inlier_fraction;
+  res.success = res.fine.inliers >= 3;
+  if (!res.success) res.message = res.fine.message;
+  res.timing_ms.total = ms_since(start);
+  return res;
+}
+
+PointCloud sample_mesh_points(const TriangleMesh& mesh, std::size_t samples, std::uint64_t seed) {
+  if (samples == 0) throw InvalidArgument("sample_mesh_points: samples must be >= 1");
+  mesh.validate();
+  SurfaceSampleParams sp;
+  sp.seed = seed;
+  sp.samples = samples;
+  const SurfaceSamples s = sample_mesh_surface(mesh, sp);
+  if (s.points.empty())
+    throw InvalidArgument("sample_mesh_points: the mesh (" + std::to_string(mesh.num_vertices()) + " vertices, " +
+                          std::to_string(mesh.num_faces()) + " faces) has no area to sample");
+  PointCloud out;
+  out.positions = s.points;
+  out.normals.reserve(s.points.size());
+  for (const std::uint32_t f : s.faces) {
+    const auto& tri = mesh.faces[f];
+    const Eigen::Vector3d& a = mesh.vertices[tri[0]];
+    const Eigen::Vector3d n = (mesh.vertices[tri[1]] - a).cross(mesh.vertices[tri[2]] - a).normalized();
+    out.normals.push_back(n.cast<float>());
+  }
+  return out;
+}
+
+}  // namespace svkit
