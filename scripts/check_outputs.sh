@@ -14,7 +14,8 @@
 #              target is brought up to date first
 # Exit 0 when nothing differs, 1 when something does (each difference is
 # listed), 2 on a usage or build failure. SVKIT_KEEP=1 keeps the temporary
-# folder (its path is printed) to look at the outputs.
+# folder (its path is printed) to look at the outputs. SVKIT_REF_BIN=PATH
+# uses an svkit program already built from REF instead of building it.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 if [[ $# -lt 1 || $# -gt 2 ]]; then
@@ -34,22 +35,26 @@ fi
 # ------------------------------------------------------------------ builds
 rev=$(git -C "$root" rev-parse --verify "$ref^{commit}") || exit 2
 echo "reference: $ref ($rev)"
-mkdir -p "$work/ref-src"
-git -C "$root" archive "$rev" | tar -x -C "$work/ref-src"
 launcher=()
 if command -v ccache >/dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
-cmake -S "$work/ref-src" -B "$work/ref-build" -DCMAKE_BUILD_TYPE=Release -DSVKIT_BUILD_TESTS=OFF \
-  -DSVKIT_BUILD_BENCH=OFF "${launcher[@]}" >"$work/ref-cmake.log" 2>&1 ||
-  { cat "$work/ref-cmake.log"; exit 2; }
-cmake --build "$work/ref-build" --target svkit_cli -j "$jobs" >"$work/ref-build.log" 2>&1 ||
-  { tail -50 "$work/ref-build.log"; exit 2; }
+if [[ -n ${SVKIT_REF_BIN:-} ]]; then
+  ref_bin=$(realpath "$SVKIT_REF_BIN")
+else
+  mkdir -p "$work/ref-src"
+  git -C "$root" archive "$rev" | tar -x -C "$work/ref-src"
+  cmake -S "$work/ref-src" -B "$work/ref-build" -DCMAKE_BUILD_TYPE=Release -DSVKIT_BUILD_TESTS=OFF \
+    -DSVKIT_BUILD_BENCH=OFF "${launcher[@]}" >"$work/ref-cmake.log" 2>&1 ||
+    { cat "$work/ref-cmake.log"; exit 2; }
+  cmake --build "$work/ref-build" --target svkit_cli -j "$jobs" >"$work/ref-build.log" 2>&1 ||
+    { tail -50 "$work/ref-build.log"; exit 2; }
+  ref_bin=$work/ref-build/bin/svkit
+fi
 if [[ ! -f $new_build/CMakeCache.txt ]]; then
   cmake -S "$root" -B "$new_build" -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" >"$work/new-cmake.log" 2>&1 ||
     { cat "$work/new-cmake.log"; exit 2; }
 fi
 cmake --build "$new_build" --target svkit_cli -j "$jobs" >"$work/new-build.log" 2>&1 ||
   { tail -50 "$work/new-build.log"; exit 2; }
-ref_bin=$work/ref-build/bin/svkit
 new_bin=$new_build/bin/svkit
 lib_dir=$(dirname "$(find "$new_build" -name 'libsvkit.so*' -print -quit)")
 
