@@ -86,7 +86,7 @@ normals_pca       normals $D/lidar/251370668.pcd -o frame_normals.pcd --k 16 --v
 normals_jet       normals $D/tabletop/test34.pcd -o test34_normals.ply --method jet --k 24 --radius 0.02
 mesh_a            mesh $D/lidar/251370668.pcd -o a.ply --report a.json --supervoxels a.txt
 mesh_b            mesh $D/lidar/251371071.pcd -o b.off --report b.json --supervoxels b.txt --voxel 0.25 --seed 1.2
-mesh_b_obj        mesh $D/lidar/251371071.pcd -o b.obj --projection planar --max-edge 1.5
+mesh_b_obj        mesh $D/lidar/251371071.pcd -o b.obj --projection xy --max-edge 1.5
 mesh_batch        mesh $D/lidar/251370668.pcd $D/lidar/251371071.pcd -o batch --report batch.json --supervoxels batch_sv
 mesh_capture      mesh $CAP -o capture_meshes --every 2 --report capture.json
 mesh_bad          mesh $D/lidar/251370668.pcd -o bad.ply --voxel 0
@@ -108,7 +108,7 @@ eval_57           eval --gt $D/tabletop/test57.pcd --pred t57.txt --background-b
 eval_pile         eval --gt pile.txt --pred pile_seg.txt
 register_lidar    register $D/lidar/251371071.pcd $D/lidar/251370668.pcd -o T.txt --report reg.json
 register_icp      register $D/lidar/251371071.pcd $D/lidar/251370668.pcd -o T_icp.txt --icp-only --report reg_icp.json
-register_bunny    register $D/registration/bun0.pcd $D/registration/chef.pcd -o T_bunny.txt --report reg_bunny.json
+register_chef     register $D/registration/chef.pcd $D/registration/rs1.pcd -o T_chef.txt --voxel 0.005 --normal-radius 0.01 --feature-radius 0.025 --max-distance 0.0125 --iterations 50000 --report reg_chef.json
 localize_labels   localize pile.ply --labels pile.txt --template tee.ply -o poses_found.json
 localize_segment  localize pile.ply --segment --segment-voxel 2 --segment-seed 8 --template tee.ply --voxel 2 --normal-radius 6 --feature-radius 12 --viewpoint 0,0,700 -o poses_segment.json
 EOF
@@ -136,7 +136,7 @@ normalise() {  # FILE -> stdout
     *.json)
       /usr/bin/python3 - "$1" <<'EOF'
 import json, re, sys
-timing = re.compile(r"(^|_)(ms|s|seconds|per_s|timing_ms|fps)$")
+timing = re.compile(r"(^|_)(ms|s|seconds|per_s|per_second|timing_ms|fps)$")
 def strip(v):
     if isinstance(v, dict):
         return {k: strip(x) for k, x in v.items() if not timing.search(k)}
@@ -152,7 +152,7 @@ except ValueError:
 json.dump(strip(data), sys.stdout, indent=1, sort_keys=True)
 EOF
       ;;
-    *.out | *.err) sed -E 's/[0-9]+(\.[0-9]+)?( ?)(ms|s)\b/<t>\2\3/g' "$1" ;;
+    *.out | *.err) sed -E 's/[0-9]+(\.[0-9]+)?( ?)(ms|s|frames\/s)\b/<t>\2\3/g' "$1" ;;
     *) cat "$1" ;;
   esac
 }
@@ -171,8 +171,16 @@ while read -r rel; do
 done < <( (cd "$work/out-ref" && find . -type f; cd "$work/out-new" && find . -type f) | sed 's|^\./||' | sort -u)
 
 files=$(cd "$work/out-new" && find . -type f | wc -l)
-failed=$(cat "$work"/out-new/.cmd/*.rc | grep -vc '^0$' || true)
-echo "$files files compared ($failed commands exit non-zero by design or not: see .cmd/*.rc)"
+echo "$files files compared"
+# Commands meant to fail (bad parameter, missing input) must fail, the
+# others succeed: a check that compares two failures proves nothing.
+for rc in "$work"/out-new/.cmd/*.rc; do
+  name=$(basename "$rc" .rc)
+  case $name in
+    *_bad | *_missing) [[ $(cat "$rc") != 0 ]] || { echo "$name: exit 0, expected a failure"; differ=1; } ;;
+    *) [[ $(cat "$rc") == 0 ]] || { echo "$name: exit $(cat "$rc"): $(head -1 "${rc%.rc}.err")"; differ=1; } ;;
+  esac
+done
 if [[ $differ == 0 ]]; then
   echo "no differences against $ref"
 else
