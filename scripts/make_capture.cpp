@@ -1,8 +1,9 @@
 // Writes an HDL-32E capture (.pcap) from ordered frames: `frames` revolutions,
 // cycling through the given frame files, encoded into data packets with
 // svkit's writer (a position packet after every 100 data packets). Used by
-// scripts/check_outputs.sh and scripts/bench.sh, which compile it against a
-// build of the library: no capture is shipped in data/.
+// scripts/check_outputs.sh, which compiles it against a build of the
+// library (no capture is shipped in data/), and to make the 100-frame
+// capture of doc/mesh.md's stream figures.
 //
 //   make_capture OUT.pcap FRAMES FRAME.pcd [FRAME.pcd ...]
 #include <cstdlib>
