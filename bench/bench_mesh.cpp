@@ -16,16 +16,7 @@
 //                        ten merged frames (about 50 MB) cannot.
 //   svkit_mesh_growth_triples: real (a), real_b (b) and merged10 timed back to
 //                        back in each iteration; counters merged10 / a and
-//                        merged10 / (5 a + 5 b), medians over the iterations;
-//                        second Arg: 0 plain calls on the loaded inputs; 1 each
-//                        input through its own LidarMeshWorkspace (a stream of
-//                        such frames); 2 plain calls, each on a fresh copy of
-//                        its input made before the call and freed after it
-//                        (not timed), as frames that arrive from a sensor or
-//                        a file and are dropped once meshed; 3 plain calls on
-//                        the loaded inputs, each after such a copy was made
-//                        and freed (not timed): mode 0's inputs in mode 2's
-//                        allocator state
+//                        merged10 / (5 a + 5 b), medians over the iterations
 // Arg = threads (svkit::ThreadLimit). Loading and merging are not timed. The
 // counters give the points, the mesh figures and the mean timing_ms per stage.
 // Linked alone (bench_mesh) and, with -DSVKIT_BENCH_PCL=ON, with the PCL peers
@@ -161,35 +152,18 @@ double median_of(std::vector<double> v) {
 // counters are the medians over the iterations of merged10 / a and of
 // merged10 / (5 a + 5 b), and of the three times.
 //
-// Mode 3 differs from mode 0 in the allocator's state only: glibc raises its
-// mmap and trim thresholds once a block larger than them is freed (a copy of
-// the ten frames is 15 MB). Until then it returns the heap top to the system
-// after each ten-frame call, and the next call faults the memory of its
-// results in again (doc/benchmarks.md, session 10). The raised thresholds
-// then hold for the rest of the process (modes 1-3 all raise them), so run
-// each mode in a process of its own: --benchmark_filter=growth_triples/T/M/.
 void svkit_mesh_growth_triples(benchmark::State& state) {
   const svkit::ThreadLimit limit(static_cast<int>(state.range(0)));
-  const bool workspace = state.range(1) == 1;
-  const bool fresh_copy = state.range(1) == 2;
-  const bool dropped_copy = state.range(1) == 3;
   const svkit::PointCloud* const clouds[3] = {&real_frame(), &real_frame_b(), &merged10()};
-  // With workspaces: one per input, as for three streams of such frames.
-  svkit::LidarMeshWorkspace ws[3];
   std::vector<double> times[3], over_a, over_ab;
   bool reverse = false;
   for (auto _ : state) {
     double t[3] = {};
     for (int j = 0; j < 3; ++j) {
       const int c = reverse ? 2 - j : j;
-      svkit::PointCloud copy;
-      if (fresh_copy || dropped_copy) copy = *clouds[c];
-      if (dropped_copy) copy = svkit::PointCloud();
-      const svkit::PointCloud& input = fresh_copy ? copy : *clouds[c];
       const auto start = std::chrono::steady_clock::now();
       {
-        const svkit::LidarMeshResult r = workspace ? svkit::reconstruct_lidar_frame(input, {}, ws[c])
-                                                   : svkit::reconstruct_lidar_frame(input);
+        const svkit::LidarMeshResult r = svkit::reconstruct_lidar_frame(*clouds[c]);
         benchmark::DoNotOptimize(r.mesh.faces.data());
       }
       t[c] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
@@ -200,7 +174,6 @@ void svkit_mesh_growth_triples(benchmark::State& state) {
     over_ab.push_back(t[2] / (5.0 * t[0] + 5.0 * t[1]));
   }
   state.counters["threads"] = static_cast<double>(state.range(0));
-  state.counters["mode"] = static_cast<double>(state.range(1));
   state.counters["triples"] = static_cast<double>(over_a.size());
   state.counters["ms_a"] = median_of(times[0]);
   state.counters["ms_b"] = median_of(times[1]);
@@ -226,6 +199,5 @@ BENCHMARK(svkit_mesh_merged10)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->U
 BENCHMARK(svkit_mesh_real_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_real_b_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_merged10_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-// 0.2-0.45 s per triple: 6 s gave 15-24 triples per repetition on session 9's
-// VM, 36-54 on session 10's.
-BENCHMARK(svkit_mesh_growth_triples)->ArgsProduct({{1, 2}, {0, 1, 2, 3}})->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(6.0);
+// A triple takes 0.2-0.45 s: 6 s gives 15-50 triples per repetition.
+BENCHMARK(svkit_mesh_growth_triples)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(6.0);

@@ -147,7 +147,7 @@ TEST(CliInfo, CountsMatchIndependentDecoderForEveryDataFile) {
     if (e.is_regular_file() && is_point_file(e.path()))
       found.insert(fs::relative(e.path(), data_path("")).generic_string());
   }
-  // The two files the issue names must be shipped.
+  // The two sample files the README's examples use must be shipped.
   ASSERT_TRUE(found.count("tabletop/test34.pcd"));
   ASSERT_TRUE(found.count("lidar/251370668.pcd"));
   std::set<std::string> known;

@@ -23,7 +23,7 @@
 namespace svkit {
 namespace {
 
-// The acceptance tolerances of the issue: 1 % of the object's size, 2 degrees.
+// A pose is recovered when it is within 1 % of the object's size and 2 degrees.
 constexpr double kSizeShare = 0.01;
 constexpr double kMaxDeg = 2.0;
 

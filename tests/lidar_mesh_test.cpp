@@ -24,7 +24,7 @@
 namespace svkit {
 namespace {
 
-// The targets.
+// What a mesh of a real frame must reach.
 constexpr double kMaxIsolatedShare = 0.05;   // at most 5% of supervoxels without a neighbour
 constexpr double kMinNearCoverage = 0.90;    // points within 12 m of the sensor within 0.2 m of the mesh
 constexpr double kCoverageTolerance = 0.2;   // [m]
@@ -211,26 +211,11 @@ TEST_F(RealFrames, SameOutputBytesForOneAndEightThreads) {
   }
 }
 
-// Sets the plain call's cache limit for a scope (default restored after).
-struct CachePoints {
-  explicit CachePoints(std::size_t points) { set_lidar_mesh_cache_points(points); }
-  ~CachePoints() { set_lidar_mesh_cache_points(kLidarMeshCachePoints); }
-  CachePoints(const CachePoints&) = delete;
-  CachePoints& operator=(const CachePoints&) = delete;
-};
-
-// The plain call without the thread's cache: fresh buffers, freed as it goes.
-LidarMeshResult uncached(const PointCloud& cloud) {
-  const CachePoints off(0);
-  return reconstruct_lidar_frame(cloud);
-}
-
-// One workspace through frames of very different sizes and kinds (the
-// large, then tiny and degenerate ones, then large again), each result equal
-// to the one with fresh buffers, and so is the plain call's, whose thread
-// cache goes through the same sequence: nothing of an earlier frame leaks
-// into a later one.
-TEST_F(RealFrames, WorkspaceGivesTheSameResultsFrameAfterFrame) {
+// No state survives a call: frames of very different sizes and kinds (large,
+// tiny, degenerate, large again) give the same results in either order, and
+// so does a call made from within another one's progress callback or on
+// another thread.
+TEST_F(RealFrames, CallsAreIndependentOfEachOther) {
   SynthSceneParams sp;
   sp.seed = 2;
   const PointCloud synth = synth_lidar_frame(sp).cloud;
@@ -248,88 +233,25 @@ TEST_F(RealFrames, WorkspaceGivesTheSameResultsFrameAfterFrame) {
   const PointCloud empty;
   const std::vector<std::pair<const PointCloud*, std::string>> sequence = {
       {&four, "four frames"}, {&frames()[0].cloud, "real a"}, {&three, "three points"}, {&empty, "empty"},
-      {&synth, "synthetic"}, {&invalid, "invalid points"}, {&four, "four frames again"},
-      {&frames()[1].cloud, "real b"}};
-  LidarMeshWorkspace ws;
-  EXPECT_EQ(ws.capacity_bytes(), 0u);
-  std::size_t held_after_four = 0;
-  for (const auto& [cloud, what] : sequence) {
-    const LidarMeshResult with = reconstruct_lidar_frame(*cloud, {}, ws);
-    const LidarMeshResult fresh = uncached(*cloud);
-    expect_same_result(with, fresh, what);
-    expect_same_result(reconstruct_lidar_frame(*cloud), fresh, what + ", thread cache");
-    if (what == "four frames") held_after_four = ws.capacity_bytes();
-  }
-  // The buffers grew to the largest frame and stayed (a kd-tree, lists and
-  // hash table for ~32 k voxels: well over 1 MB).
-  EXPECT_GT(held_after_four, std::size_t{1} << 20);
-  EXPECT_GE(ws.capacity_bytes(), held_after_four);
-  ws.release();
-  EXPECT_EQ(ws.capacity_bytes(), 0u);
-  // Moved from, a workspace still works (it starts empty).
-  LidarMeshWorkspace other = std::move(ws);
-  expect_same_result(reconstruct_lidar_frame(frames()[0].cloud, {}, ws), frames()[0].result, "moved-from");
-  expect_same_result(reconstruct_lidar_frame(frames()[0].cloud, {}, other), frames()[0].result, "moved-to");
-}
+      {&synth, "synthetic"}, {&invalid, "invalid points"}, {&frames()[1].cloud, "real b"}};
+  std::vector<LidarMeshResult> forward;
+  for (const auto& [cloud, what] : sequence) forward.push_back(reconstruct_lidar_frame(*cloud));
+  for (std::size_t i = sequence.size(); i-- > 0;)
+    expect_same_result(reconstruct_lidar_frame(*sequence[i].first), forward[i], sequence[i].second + ", reversed");
 
-// The plain call's thread cache: kept after a call, used again, released on
-// request; not used above the point limit, nor by a call made from within
-// another one (from its progress callback), which then gets its own buffers
-// and changes nothing of the outer call.
-TEST_F(RealFrames, PlainCallKeepsItsBuffersPerThread) {
   const Frame& a = frames()[0];
   const Frame& b = frames()[1];
-  release_lidar_mesh_cache();
-  EXPECT_EQ(lidar_mesh_cache_bytes(), 0u);
-  const LidarMeshResult ref_a = uncached(a.cloud);
-  const LidarMeshResult ref_b = uncached(b.cloud);
-  EXPECT_EQ(lidar_mesh_cache_bytes(), 0u) << "the uncached call kept buffers";
-  expect_same_result(reconstruct_lidar_frame(a.cloud), ref_a, "first cached call");
-  const std::size_t held = lidar_mesh_cache_bytes();
-  EXPECT_GT(held, std::size_t{1} << 20);  // kd-tree, lists, hash table of ~8 k voxels
-  expect_same_result(reconstruct_lidar_frame(b.cloud), ref_b, "second cached call");
-  EXPECT_GE(lidar_mesh_cache_bytes(), held);  // kept, not shrunk
-
-  // Re-entered from the progress callback: the inner call must not take the
-  // buffers the outer one is using.
   int inner_calls = 0;
   const LidarMeshResult outer = reconstruct_lidar_frame(a.cloud, {}, [&](double f) {
     if (f > 0.3 && inner_calls == 0) {
       ++inner_calls;
-      expect_same_result(reconstruct_lidar_frame(b.cloud), ref_b, "inner call");
+      expect_same_result(reconstruct_lidar_frame(b.cloud), b.result, "inner call");
     }
     return true;
   });
   EXPECT_EQ(inner_calls, 1);
-  expect_same_result(outer, ref_a, "outer call");
-
-  // On another thread: its own cache, this one's untouched.
-  const std::size_t here = lidar_mesh_cache_bytes();
-  std::size_t there_before = 1, there_after = 0;
-  std::thread([&] {
-    there_before = lidar_mesh_cache_bytes();
-    expect_same_result(reconstruct_lidar_frame(b.cloud), ref_b, "other thread");
-    there_after = lidar_mesh_cache_bytes();
-  }).join();
-  EXPECT_EQ(there_before, 0u);
-  EXPECT_GT(there_after, 0u);
-  EXPECT_EQ(lidar_mesh_cache_bytes(), here);
-
-  release_lidar_mesh_cache();
-  EXPECT_EQ(lidar_mesh_cache_bytes(), 0u);
-  {
-    // Above the limit (the real frame has 69 k points): fresh buffers.
-    const CachePoints limit(a.cloud.size() - 1);
-    expect_same_result(reconstruct_lidar_frame(a.cloud), ref_a, "above the limit");
-    EXPECT_EQ(lidar_mesh_cache_bytes(), 0u);
-  }
-  {
-    const CachePoints limit(a.cloud.size());
-    expect_same_result(reconstruct_lidar_frame(a.cloud), ref_a, "at the limit");
-    EXPECT_GT(lidar_mesh_cache_bytes(), std::size_t{1} << 20);
-  }
-  EXPECT_EQ(lidar_mesh_cache_points(), kLidarMeshCachePoints);
-  release_lidar_mesh_cache();
+  expect_same_result(outer, a.result, "outer call");
+  std::thread([&] { expect_same_result(reconstruct_lidar_frame(b.cloud), b.result, "other thread"); }).join();
 }
 
 // Input and sensor translated together: the voxel grid (anchored at the

@@ -261,11 +261,10 @@ TEST(Localize, UnitMismatchIsWarned) {
   ASSERT_EQ(r.instances.size(), 1u);  // and no crash
 }
 
-// Synthetic piles of 10 tees with ground-truth labels as input (issue:
-// within 2 mm and 5 degrees modulo the part's symmetry for >= 90 % of the
-// parts with more than 30 % of their surface seen). The issue's settings:
-// voxel 2 mm, normals over 6 mm, FPFH over 12 mm; the camera is the
-// viewpoint of the segment normals.
+// Synthetic piles of 10 tees with ground-truth labels as input: within 2 mm
+// and 5 degrees modulo the part's symmetry for >= 90 % of the parts with more
+// than 30 % of their surface seen. Settings: voxel 2 mm, normals over 6 mm,
+// FPFH over 12 mm; the camera is the viewpoint of the segment normals.
 TEST(Localize, SyntheticPilesWithGroundTruthLabels) {
   std::size_t seen = 0, good = 0;
   std::string failures;

@@ -1,4 +1,4 @@
-// `svkit segment` end to end: the acceptance checks of issue 4 on the real
+// `svkit segment` end to end: the acceptance checks on the real
 // mOSD scenes of data/tabletop (only --voxel 0.0075 --seed 0.03 given, scored
 // with score_segmentation against the files' own ground-truth labels), the
 // written files (PLY with labels, label file in file order, report), the
@@ -23,7 +23,7 @@ using test::run_svkit;
 
 using svkit::test::q;
 
-// Issue 4 acceptance on mOSD: precision >= 0.97, recognition with the recall
+// Acceptance on mOSD: precision >= 0.97, recognition with the recall
 // condition >= 0.90.
 constexpr double kMinPrecision = 0.97;
 constexpr double kMinRecognition = 0.90;

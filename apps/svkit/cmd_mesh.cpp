@@ -189,16 +189,13 @@ struct FrameOutput {
   Json report;
 };
 
-// Reconstructs one loaded frame; nothing is written. A worker meshing frame
-// after frame keeps its buffers in `ws` (the same result as without); a
-// single frame goes without one (its buffers are freed stage by stage).
+// Reconstructs one loaded frame; nothing is written.
 FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool want_labels, bool want_report,
-                          const ProgressCallback& progress, LidarMeshWorkspace* ws) {
+                          const ProgressCallback& progress) {
   FrameOutput out;
   LidarMeshParams params = o.params;
   params.sensor = o.sensor.resolve(cloud);
-  LidarMeshResult r =
-      ws ? reconstruct_lidar_frame(cloud, params, *ws, progress) : reconstruct_lidar_frame(cloud, params, progress);
+  LidarMeshResult r = reconstruct_lidar_frame(cloud, params, progress);
   if (want_labels) {
     // One line per point of the file: "supervoxel_id sharp" (-1 0 for
     // invalid points and points in no supervoxel).
@@ -247,9 +244,9 @@ void write_frame(const FrameJob& job, const FrameOutput& out, const WriteOptions
 
 // One frame file: read, reconstruct, write the mesh (and labels), fill the report.
 void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
-               bool want_report, const ProgressCallback& progress, LidarMeshWorkspace* ws) {
+               bool want_report, const ProgressCallback& progress) {
   const PointCloud cloud = read_point_cloud(job.input, ropt);
-  FrameOutput out = compute_frame(cloud, o, !job.labels.empty(), want_report, progress, ws);
+  FrameOutput out = compute_frame(cloud, o, !job.labels.empty(), want_report, progress);
   write_frame(job, out, wopt);
   if (want_report) {
     job.report = std::move(out.report);
@@ -404,7 +401,6 @@ void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions
   };
 
   const auto worker = [&] {
-    LidarMeshWorkspace ws;
     std::unique_lock lock(m);
     while (true) {
       work_cv.wait(lock, [&] { return !todo.empty() || eof; });
@@ -413,7 +409,7 @@ void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions
       todo.pop_front();
       lock.unlock();
       try {
-        slot->out = compute_frame(slot->frame.cloud, o, want_labels, want_report, {}, &ws);
+        slot->out = compute_frame(slot->frame.cloud, o, want_labels, want_report, {});
       } catch (...) {
         slot->error = std::current_exception();
       }
@@ -544,7 +540,7 @@ void run_mesh(MeshOptions& o) {
 
   ProgressBar bar(batch ? "mesh " + std::to_string(jobs.size()) + " frames" : "mesh", o.common.quiet);
   if (!batch) {
-    run_frame(jobs[0], o, ropt, wopt, want_report, bar.callback(), nullptr);
+    run_frame(jobs[0], o, ropt, wopt, want_report, bar.callback());
   } else {
     // Frames in parallel on plain threads (each frame's stages use the
     // library's own thread pool, limited by --threads as well). The first
@@ -554,10 +550,9 @@ void run_mesh(MeshOptions& o) {
     std::atomic<std::size_t> next{0}, done{0};
     std::vector<std::exception_ptr> errors(jobs.size());
     const auto work = [&] {
-      LidarMeshWorkspace ws;
       for (std::size_t i = next++; i < jobs.size(); i = next++) {
         try {
-          run_frame(jobs[i], o, ropt, wopt, want_report, {}, &ws);
+          run_frame(jobs[i], o, ropt, wopt, want_report, {});
         } catch (...) {
           errors[i] = std::current_exception();
         }

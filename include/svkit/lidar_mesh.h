@@ -14,7 +14,6 @@
 /// \endcode
 #include <cstddef>
 #include <cstdint>
-#include <memory>
 #include <span>
 #include <vector>
 
@@ -117,89 +116,12 @@ struct LidarMeshResult {
   LidarMeshTiming timing_ms;
 };
 
-/// Memory kept from one reconstruct_lidar_frame() call to the next, for a
-/// stream of frames. The pipeline's largest working buffers (voxel grid hash
-/// table and sums, kd-tree, neighbour lists, normals, the growth's arrays)
-/// stay allocated in it,
-/// so after the first frame a frame of the same size reuses them instead of
-/// faulting in fresh pages (glibc gives large freed blocks back to the system
-/// after every call while its trim threshold is at its start-up value; see
-/// doc/benchmarks.md, sessions 9-10, for what that costs). The results
-/// are the same bit for bit with and without a workspace. It grows to the
-/// largest frame seen; release() gives the memory back. One workspace per
-/// thread: a call uses it exclusively. The plain call keeps such a workspace
-/// per thread by itself, for frames up to lidar_mesh_cache_points(); an
-/// explicit one is for larger frames, several streams on one thread, or
-/// control over when the memory goes.
-///
-/// \code
-///   svkit::LidarMeshWorkspace ws;
-///   for (const auto& frame : frames) {
-///     const svkit::LidarMeshResult r = svkit::reconstruct_lidar_frame(frame, params, ws);
-///     ...
-///   }
-/// \endcode
-class LidarMeshWorkspace {
- public:
-  LidarMeshWorkspace();
-  ~LidarMeshWorkspace();
-  LidarMeshWorkspace(LidarMeshWorkspace&&) noexcept;
-  LidarMeshWorkspace& operator=(LidarMeshWorkspace&&) noexcept;
-  LidarMeshWorkspace(const LidarMeshWorkspace&) = delete;
-  LidarMeshWorkspace& operator=(const LidarMeshWorkspace&) = delete;
-
-  /// Bytes held between calls (the capacity of the kept buffers).
-  [[nodiscard]] std::size_t capacity_bytes() const;
-  /// Frees the kept buffers; the next call allocates them afresh.
-  void release();
-
-  struct Impl;
-
- private:
-  std::unique_ptr<Impl> impl_;
-  friend LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
-                                                 LidarMeshWorkspace& workspace, const ProgressCallback& progress);
-};
-
 /// Runs steps 1-6 on one frame. Points with a non-finite coordinate or within
-/// min_range of the sensor are skipped (and get -1 / 0 per point). An empty or tiny frame gives an empty,
-/// valid mesh. `progress` gets the fraction done; returning false cancels
-/// (svkit::Cancelled). Parallel where it pays; the result is identical for any
-/// thread count.
-///
-/// The working buffers: for a frame of at most lidar_mesh_cache_points()
-/// points, those of a LidarMeshWorkspace that the calling thread keeps
-/// between calls (released with release_lidar_mesh_cache(), or when the
-/// thread ends), so repeated calls on frames of a similar size do not fault
-/// in fresh pages each time; larger frames, and a call made from within
-/// another one on the same thread (from a progress callback), use buffers of
-/// their own, freed as the call goes. The result is the same bit for bit
-/// either way. The result itself is fresh memory on each call: in a process
-/// that has never freed a block of more than a few MB, glibc gives a large
-/// frame's results back to the system when they are freed, and the next call
-/// faults them in again (mallopt(M_TRIM_THRESHOLD, ...) or GLIBC_TUNABLES
-/// avoids that; doc/mesh.md, "Time").
+/// min_range of the sensor are skipped (and get -1 / 0 per point). An empty
+/// or tiny frame gives an empty, valid mesh. `progress` gets the fraction
+/// done; returning false cancels (svkit::Cancelled). Parallel where it pays;
+/// the result is identical for any thread count.
 [[nodiscard]] LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params = {},
-                                                      const ProgressCallback& progress = {});
-
-/// Frames of up to this many points (the cloud's size, usable or not) keep
-/// the plain reconstruct_lidar_frame()'s working buffers in the calling
-/// thread's cache. Default kLidarMeshCachePoints; 0 turns the cache off.
-/// Process-wide, thread-safe.
-inline constexpr std::size_t kLidarMeshCachePoints = std::size_t{1} << 20;
-[[nodiscard]] std::size_t lidar_mesh_cache_points();
-void set_lidar_mesh_cache_points(std::size_t points);
-
-/// Bytes the calling thread's cache holds (LidarMeshWorkspace::capacity_bytes).
-[[nodiscard]] std::size_t lidar_mesh_cache_bytes();
-/// Frees the calling thread's cache; the next call allocates afresh. Called
-/// from within a running call (its progress callback), it does nothing.
-void release_lidar_mesh_cache();
-
-/// The same, with the working buffers kept in `workspace` between calls (the
-/// same result, bit for bit).
-[[nodiscard]] LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
-                                                      LidarMeshWorkspace& workspace,
                                                       const ProgressCallback& progress = {});
 
 }  // namespace svkit

@@ -56,4 +56,30 @@ class NeighborIndex {
 /// than two points.
 [[nodiscard]] double median_spacing(const NeighborIndex& index, std::size_t max_samples = 10000);
 
+// --------------------------------------------------------------------------
+// Neighbour lists: every point's k nearest others, in one flat array.
+
+/// The k nearest *other* points of every point of an index, row-major: row i
+/// holds the neighbours of point i nearest first (ties by index). Rows of
+/// points with fewer than k other points are padded with i itself.
+struct NeighborLists {
+  std::size_t k = 0;
+  std::vector<std::uint32_t> indices;  ///< size() * k entries
+  [[nodiscard]] std::size_t size() const { return k ? indices.size() / k : 0; }
+  [[nodiscard]] std::span<const std::uint32_t> row(std::size_t i) const {
+    return {indices.data() + i * k, k};
+  }
+};
+
+/// One kNN query per point of `index` (parallel, deterministic). O(N k log N).
+[[nodiscard]] NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k);
+
+/// Called with each row as soon as it is filled (concurrently for different
+/// points; it must write only state of its own point i).
+using NeighborRowVisitor = std::function<void(std::size_t i, std::span<const std::uint32_t> row)>;
+/// The same lists, and visit_row(i, row) for every point: work on a point's
+/// neighbours done here finds them still in the cache (the pipeline's normals).
+[[nodiscard]] NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k,
+                                           const NeighborRowVisitor& visit_row);
+
 }  // namespace svkit

@@ -4,6 +4,7 @@ target_sources(svkit PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/metrics.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/neighbors.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/normals.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/normals_internal.h
   ${CMAKE_CURRENT_SOURCE_DIR}/normals_jet.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/outliers.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/parallel.cpp

@@ -5,8 +5,6 @@
 // kd-tree was made by measurement: see doc/stages.md, "Neighbour search".
 // knn_all() searches its own kd-tree (tight node boxes, one traversal per
 // leaf for all of the leaf's points); each tree is built on first use.
-// detail::knn_all runs the same search with the buffers in a caller's
-// KnnScratch, without an index (the LiDAR pipeline's workspace).
 #include "svkit/neighbors.h"
 
 #include <algorithm>
@@ -20,7 +18,6 @@
 #include <nanoflann.hpp>
 
 #include "core/parallel_internal.h"
-#include "lidar/workspace_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -601,50 +598,32 @@ void NeighborIndex::knn_all(std::size_t k, const KnnVisitor& visit) const {
   batched_knn(impl_->batch_tree(), impl_->groups, n, visit);
 }
 
-namespace detail {
+NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k) { return neighbor_lists(index, k, {}); }
 
-struct KnnScratch::Impl {
-  BatchTree batch;  // its pts: the distinct recentred points, then in tree order
-  Groups groups;
-  std::vector<std::uint32_t> table, id, fill;
-};
-
-KnnScratch::KnnScratch() : impl(std::make_unique<Impl>()) {}
-KnnScratch::~KnnScratch() = default;
-KnnScratch::KnnScratch(KnnScratch&&) noexcept = default;
-KnnScratch& KnnScratch::operator=(KnnScratch&&) noexcept = default;
-
-std::size_t KnnScratch::capacity_bytes() const {
-  if (!impl) return 0;  // moved from
-  const Impl& s = *impl;
-  return detail::capacity_bytes(s.batch.pts) + detail::capacity_bytes(s.batch.order) +
-         detail::capacity_bytes(s.batch.nodes) + detail::capacity_bytes(s.batch.leaves) +
-         detail::capacity_bytes(s.groups.start) + detail::capacity_bytes(s.groups.members) +
-         detail::capacity_bytes(s.table) + detail::capacity_bytes(s.id) + detail::capacity_bytes(s.fill);
+// Rows from knn_all(k + 1, ...): knn(points()[i], k + 1) for every i, bit for
+// bit, with one tree traversal per kd-tree leaf instead of one per point.
+// Every row is written whole.
+NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k, const NeighborRowVisitor& visit_row) {
+  NeighborLists out;
+  out.k = k;
+  const std::size_t n = index.size();
+  if (k == 0 || n == 0) return out;
+  out.indices.resize(n * k);
+  index.knn_all(k + 1, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double>) {
+    std::uint32_t* row = out.indices.data() + i * k;
+    std::size_t m = 0;
+    if (idx.size() == k + 1 && idx[0] == i) {  // the usual case: i itself first
+      std::copy(idx.begin() + 1, idx.end(), row);
+      m = k;
+    } else {
+      for (const std::uint32_t j : idx)
+        if (j != i && m < k) row[m++] = j;
+    }
+    for (; m < k; ++m) row[m] = static_cast<std::uint32_t>(i);
+    if (visit_row) visit_row(i, std::span<const std::uint32_t>(row, k));
+  });
+  return out;
 }
-
-// The same steps as NeighborIndex(points) then knn_all(k, visit): the same
-// centre, distinct points, tree and search, without the index's copy of the
-// input and of the distinct points (the tree is built on them in place).
-void knn_all(std::span<const Eigen::Vector3d> points, std::size_t k, const NeighborIndex::KnnVisitor& visit,
-             KnnScratch& scratch) {
-  check_size(points.size());
-  if (points.empty()) return;
-  if (!scratch.impl) scratch.impl = std::make_unique<KnnScratch::Impl>();  // moved from
-  KnnScratch::Impl& s = *scratch.impl;
-  const Eigen::Vector3d centre = checked_centre(points);
-  deduplicate(points, s.batch.pts, s.groups, s.table, s.id, s.fill);
-  for (auto& p : s.batch.pts) p -= centre;
-  const std::size_t n = std::min(k, points.size());
-  if (n == 0) {
-    for (std::size_t i = 0; i < points.size(); ++i) visit(i, {}, {});
-    return;
-  }
-  build_batch_tree(s.batch);
-  batched_knn(s.batch, s.groups, n, visit);
-}
-
-}  // namespace detail
 
 double median_spacing(const NeighborIndex& index, std::size_t max_samples) {
   const std::size_t n = index.size();

@@ -10,11 +10,12 @@
 #include "svkit/normals.h"
 
 #include <cmath>
-#include <sstream>
 #include <string>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
 
+#include "core/normals_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
@@ -30,12 +31,8 @@ Eigen::Vector3d jet_normal(std::span<const Eigen::Vector3d> local, const Eigen::
 
 namespace {
 
-// A neighbourhood is degenerate (coincident or collinear points: the normal
-// is undefined) when its middle eigenvalue is below this share of the largest.
-constexpr double kDegenerate = 1e-12;
-// The closed-form solver resolves a double eigenvalue only to ~sqrt(eps)
-// (collinear points give middle eigenvalues near 1e-8 of the largest), so
-// below this share the iterative solver (accurate to ~eps) decides.
+// Below this share of the largest eigenvalue the middle one is decided by the
+// iterative solver (normals_internal.h).
 constexpr double kRecheck = 1e-6;
 
 using detail::format_number;
@@ -47,6 +44,49 @@ Eigen::Vector3d towards(const Eigen::Vector3d& viewpoint, const Eigen::Vector3d&
 }
 
 }  // namespace
+
+detail::PcaNormal detail::pca_normal(std::span<const Eigen::Vector3d> local) {
+  PcaNormal out;
+  const std::size_t count = local.size();
+  if (count < 3) return out;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& q : local) mean += q;
+  mean /= static_cast<double>(count);
+  // Only the lower triangle: the eigen solver reads no other entries. Six
+  // scalar sums stay in registers (a Vector3d temporary per neighbour goes
+  // through the stack and stalls on store forwarding).
+  double s00 = 0.0, s10 = 0.0, s20 = 0.0, s11 = 0.0, s21 = 0.0, s22 = 0.0;
+  for (const Eigen::Vector3d& q : local) {
+    const double x = q.x() - mean.x(), y = q.y() - mean.y(), z = q.z() - mean.z();
+    s00 += x * x;
+    s10 += y * x;
+    s20 += z * x;
+    s11 += y * y;
+    s21 += z * y;
+    s22 += z * z;
+  }
+  const double n = static_cast<double>(count);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  cov(0, 0) = s00 / n;
+  cov(1, 0) = s10 / n;
+  cov(2, 0) = s20 / n;
+  cov(1, 1) = s11 / n;
+  cov(2, 1) = s21 / n;
+  cov(2, 2) = s22 / n;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+  es.computeDirect(cov);
+  Eigen::Vector3d ev = es.eigenvalues();  // ascending
+  if (!(ev(1) > kRecheck * ev(2))) {
+    es.compute(cov);
+    ev = es.eigenvalues();
+  }
+  if (ev(2) > 0.0 && ev(1) > kPcaDegenerate * ev(2)) {
+    out.normal = es.eigenvectors().col(0).normalized();
+    out.defined = true;
+    out.planar = ev(1) >= kPcaLinear * ev(2);
+  }
+  return out;
+}
 
 void NormalParams::validate() const {
   // Above 256 the search (sorted insertion, O(k) per candidate) and the output
@@ -81,30 +121,12 @@ std::vector<Eigen::Vector3f> estimate_normals(const NeighborIndex& index, const 
     Eigen::Vector3d nrm = towards(params.viewpoint, p);
     if (count >= 3) {
       // Coordinates relative to the query point: small numbers, full precision.
-      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-      for (std::size_t j = 0; j < count; ++j) mean += pts[idx[j]] - p;
-      mean /= static_cast<double>(count);
-      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-      for (std::size_t j = 0; j < count; ++j) {
-        const Eigen::Vector3d q = pts[idx[j]] - p - mean;
-        cov.noalias() += q * q.transpose();
-      }
-      cov /= static_cast<double>(count);
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-      es.computeDirect(cov);
-      Eigen::Vector3d ev = es.eigenvalues();  // ascending
-      if (!(ev(1) > kRecheck * ev(2))) {
-        es.compute(cov);
-        ev = es.eigenvalues();
-      }
-      if (ev(2) > 0.0 && ev(1) > kDegenerate * ev(2)) {
-        Eigen::Vector3d est = es.eigenvectors().col(0).normalized();
-        if (jet) {
-          thread_local std::vector<Eigen::Vector3d> local;
-          local.resize(count);
-          for (std::size_t j = 0; j < count; ++j) local[j] = pts[idx[j]] - p;  // the query (distance 0) first
-          est = detail::jet_normal(local, est);
-        }
+      thread_local std::vector<Eigen::Vector3d> local;
+      local.resize(count);
+      for (std::size_t j = 0; j < count; ++j) local[j] = pts[idx[j]] - p;  // the query (distance 0) first
+      const detail::PcaNormal fit = detail::pca_normal(local);
+      if (fit.defined) {
+        const Eigen::Vector3d est = jet ? detail::jet_normal(local, fit.normal) : fit.normal;
         if (est.allFinite()) nrm = est.dot(params.viewpoint - p) < 0.0 ? Eigen::Vector3d(-est) : est;
       }
     }

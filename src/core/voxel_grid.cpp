@@ -17,7 +17,6 @@
 
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
-#include "lidar/workspace_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -25,11 +24,27 @@ namespace {
 
 constexpr int kAxisBits = 21;
 constexpr std::int64_t kAxisCells = std::int64_t{1} << kAxisBits;  // cells per axis
-using detail::kParallelPoints;
-constexpr std::size_t kGrain = detail::kPointGrain;  // points per parallel task
+// Passes over the points run in parallel, in tasks of kGrain points, from
+// kParallelPoints points on (and with two or more workers). Below it they
+// run sequentially: on a 69k-point HDL-32E frame, fusing the key computation
+// into the accumulation pass beats a parallel key pass (fewer passes and
+// allocations). Either way the results are the same, bit for bit.
+constexpr std::size_t kParallelPoints = std::size_t{1} << 18;
+constexpr std::size_t kGrain = 16384;
 
-struct Box : detail::PointBounds {
-  std::size_t first_bad = std::numeric_limits<std::size_t>::max();  // first non-finite point
+// The bounding box of the points and the first non-finite one.
+struct Box {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+  std::size_t first_bad = std::numeric_limits<std::size_t>::max();
+  void add(const Eigen::Vector3d& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  void merge(const Box& b) {
+    lo = lo.cwiseMin(b.lo);
+    hi = hi.cwiseMax(b.hi);
+  }
 };
 
 Box bounds(std::span<const Eigen::Vector3d> points) {
@@ -171,11 +186,9 @@ class CellTable {
   int shift_ = 64;
 };
 
-}  // namespace
-
-namespace detail {
-
-struct VoxelGridScratch::Impl {
+// The working arrays of one voxel_grid call, the accumulators and hash
+// tables of both key widths and the sort's buffers.
+struct Work {
   std::vector<Acc> acc;
   std::vector<PackedEntry> packed;
   std::vector<WideEntry> wide;
@@ -185,21 +198,7 @@ struct VoxelGridScratch::Impl {
   std::vector<std::size_t> count;
 };
 
-VoxelGridScratch::VoxelGridScratch() : impl(std::make_unique<Impl>()) {}
-VoxelGridScratch::~VoxelGridScratch() = default;
-VoxelGridScratch::VoxelGridScratch(VoxelGridScratch&&) noexcept = default;
-VoxelGridScratch& VoxelGridScratch::operator=(VoxelGridScratch&&) noexcept = default;
-
-std::size_t VoxelGridScratch::capacity_bytes() const {
-  if (!impl) return 0;  // moved from
-  const Impl& w = *impl;
-  return detail::capacity_bytes(w.acc) + detail::capacity_bytes(w.packed) + detail::capacity_bytes(w.wide) +
-         detail::capacity_bytes(w.slot_cell) + detail::capacity_bytes(w.cell) + detail::capacity_bytes(w.order) +
-         detail::capacity_bytes(w.tmp) + detail::capacity_bytes(w.wide_order) + detail::capacity_bytes(w.by_key) +
-         detail::capacity_bytes(w.rank) + detail::capacity_bytes(w.count);
-}
-
-}  // namespace detail
+}  // namespace
 
 void VoxelGridParams::validate() const {
   if (!(voxel_size > 0.0) || !std::isfinite(voxel_size))
@@ -216,35 +215,17 @@ std::int64_t Voxels::find(const Eigen::Vector3i& c) const {
 }
 
 Voxels voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams& params) {
-  Voxels out;
-  detail::VoxelGridScratch scratch;
-  detail::voxel_grid(points, params, out, scratch);
-  return out;
-}
-
-void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGridParams& params, Voxels& out,
-                        VoxelGridScratch& scratch, const PointBounds* known) {
   params.validate();
-  if (!scratch.impl) scratch.impl = std::make_unique<VoxelGridScratch::Impl>();  // moved from
-  VoxelGridScratch::Impl& w = *scratch.impl;
+  Voxels out;
   out.voxel_size = params.voxel_size;
   out.origin = Eigen::Vector3d::Zero();
-  out.centroids.clear();
-  out.coords.clear();
-  out.keys.clear();
-  out.counts.clear();
-  out.point_to_voxel.clear();
   const std::size_t n = points.size();
-  if (n == 0) return;
+  if (n == 0) return out;
   if (n >= std::numeric_limits<std::uint32_t>::max())
     throw InvalidArgument("voxel_grid: " + std::to_string(n) + " points exceed the 32-bit index range");
 
-  Box box;
-  if (known != nullptr) {
-    static_cast<detail::PointBounds&>(box) = *known;
-  } else {
-    box = bounds(points);
-  }
+  const Box box = bounds(points);
+  Work w;
   if (box.first_bad != std::numeric_limits<std::size_t>::max())
     throw InvalidArgument("voxel_grid: point " + std::to_string(box.first_bad) + " has a non-finite coordinate");
   const double s = params.voxel_size;
@@ -341,7 +322,7 @@ void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGrid
       for (std::size_t i = r.begin(); i != r.end(); ++i) cell[i] = cell_of(points[i]);
     });
     run_with([&](std::size_t i) { return cell[i]; });
-    if (!scratch.keep) std::vector<std::uint64_t>().swap(cell);  // 8 bytes per point
+    std::vector<std::uint64_t>().swap(cell);  // 8 bytes per point, freed before the sort
   }
 
   const std::size_t voxels = acc.size();
@@ -352,7 +333,7 @@ void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGrid
     order.resize(voxels);
     for (std::size_t k = 0; k < voxels; ++k) order[k] = slot_cell[k] << 32 | k;
     radix_sort(order, 32, cell_bits, w.tmp, w.count);
-    if (!scratch.keep) std::vector<std::uint64_t>().swap(w.tmp);
+    std::vector<std::uint64_t>().swap(w.tmp);
     for (std::size_t v = 0; v < voxels; ++v) by_key[v] = static_cast<std::uint32_t>(order[v]);
   } else {
     std::vector<std::pair<std::uint64_t, std::uint32_t>>& order = w.wide_order;
@@ -382,6 +363,7 @@ void detail::voxel_grid(std::span<const Eigen::Vector3d> points, const VoxelGrid
     out.keys[v] = x | (y << kAxisBits) | (z << (2 * kAxisBits));
   }
   for (auto& v : slot_of) v = rank[v];
+  return out;
 }
 
 PointCloud downsample(const PointCloud& cloud, const Voxels& voxels) {

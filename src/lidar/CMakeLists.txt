@@ -4,5 +4,4 @@ target_sources(svkit PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/sharp.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/supervoxels.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/surface.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/workspace_internal.h
 )

@@ -23,7 +23,6 @@
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 #include "core/text_internal.h"
-#include "lidar/workspace_internal.h"
 
 namespace svkit {
 namespace {
@@ -47,10 +46,47 @@ std::uint64_t pack_key(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
   return x | (y << kAxisBits) | (z << (2 * kAxisBits));
 }
 
+// The working arrays of grow_supervoxels, kept together so the growth's
+// phases share them.
+struct GrowArrays {
+  struct Bid {
+    std::uint32_t voxel;
+    std::uint32_t sv;
+    double d2;  // D^2: the same order as D
+  };
+  std::vector<Eigen::Vector3d> psum, nsum, centre, snormal;
+  std::vector<Eigen::Matrix3d> outer;
+  std::vector<double> reach_sq, wspace, best_d;
+  std::vector<Bid> bids;
+  std::vector<std::uint32_t> count, open, best_s, fresh, fresh_sv, fresh_begin, kept, kept_begin, active,
+      open_begin, next_active;
+  std::vector<std::uint8_t> scan_from;
+};
+
+// The pair lists and sort buffers of supervoxel_adjacency.
+struct AdjacencyArrays {
+  /// sort_pairs' buffers (one per pair list: the two lists are sorted side by side).
+  struct Sort {
+    std::vector<std::uint32_t> start, larger, fill;
+  };
+  /// A supervoxel in the reliable-pair search's bucket order.
+  struct Entry {
+    Eigen::Vector3d c;
+    double w;
+    std::uint32_t id;
+  };
+  std::vector<std::uint64_t> pairs, reliable, key;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> bucket;
+  std::vector<Entry> entry;
+  std::vector<double> radius;
+  std::vector<std::uint32_t> fill;
+  Sort sort_touching, sort_reliable;
+};
+
 // Sorts pairs a << 32 | b (a < b < ns) ascending and drops repeats, without
 // a comparison sort of the whole list: a counting pass by a (dense in
 // [0, ns)), then each a's short list of b sorted.
-void sort_pairs(std::vector<std::uint64_t>& pairs, std::size_t ns, detail::AdjacencyScratch::Sort& w) {
+void sort_pairs(std::vector<std::uint64_t>& pairs, std::size_t ns, AdjacencyArrays::Sort& w) {
   std::vector<std::uint32_t>& start = w.start;
   start.assign(ns + 1, 0);
   for (const std::uint64_t p : pairs) ++start[(p >> 32) + 1];
@@ -75,54 +111,6 @@ void sort_pairs(std::vector<std::uint64_t>& pairs, std::size_t ns, detail::Adjac
 }  // namespace
 
 // ---------------------------------------------------------------------------
-
-NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k) { return neighbor_lists(index, k, {}); }
-
-namespace {
-
-// Fills out (n rows of k) from knn_all(k + 1, ...), which `search` runs: it
-// gives knn(points()[i], k + 1) for every i, bit for bit, with one tree
-// traversal per kd-tree leaf instead of one per point. Every row is written
-// whole, so out's old contents (a reused buffer) never show.
-template <class Search>
-void fill_lists(std::size_t n, std::size_t k, const NeighborRowVisitor& visit_row, NeighborLists& out,
-                const Search& search) {
-  out.k = k;
-  if (k == 0 || n == 0) {
-    out.indices.clear();
-    return;
-  }
-  out.indices.resize(n * k);
-  search(k + 1, [&](std::size_t i, std::span<const std::uint32_t> idx, std::span<const double>) {
-    std::uint32_t* row = out.indices.data() + i * k;
-    std::size_t m = 0;
-    if (idx.size() == k + 1 && idx[0] == i) {  // the usual case: i itself first
-      std::copy(idx.begin() + 1, idx.end(), row);
-      m = k;
-    } else {
-      for (const std::uint32_t j : idx)
-        if (j != i && m < k) row[m++] = j;
-    }
-    for (; m < k; ++m) row[m] = static_cast<std::uint32_t>(i);
-    if (visit_row) visit_row(i, std::span<const std::uint32_t>(row, k));
-  });
-}
-
-}  // namespace
-
-NeighborLists neighbor_lists(const NeighborIndex& index, std::size_t k, const NeighborRowVisitor& visit_row) {
-  NeighborLists out;
-  fill_lists(index.size(), k, visit_row, out,
-             [&](std::size_t kk, const NeighborIndex::KnnVisitor& visit) { index.knn_all(kk, visit); });
-  return out;
-}
-
-void detail::neighbor_lists(std::span<const Eigen::Vector3d> points, std::size_t k, const NeighborRowVisitor& visit_row,
-                            NeighborLists& out, KnnScratch& scratch) {
-  fill_lists(points.size(), k, visit_row, out, [&](std::size_t kk, const NeighborIndex::KnnVisitor& visit) {
-    detail::knn_all(points, kk, visit, scratch);
-  });
-}
 
 // ---------------------------------------------------------------------------
 // Seeding
@@ -318,13 +306,7 @@ void GrowParams::validate() const {
 Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
                              const NeighborLists& lists, const SupervoxelSeeds& seeds, const GrowParams& params,
                              const ProgressCallback& progress) {
-  detail::GrowScratch scratch;
-  return detail::grow_supervoxels(voxels, normals, lists, seeds, params, progress, scratch);
-}
-
-Supervoxels detail::grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
-                                     const NeighborLists& lists, const SupervoxelSeeds& seeds,
-                                     const GrowParams& params, const ProgressCallback& progress, GrowScratch& w) {
+  GrowArrays w;
   params.validate();
   check_normals(voxels, normals, "grow_supervoxels");
   const std::size_t n = voxels.size();
@@ -352,8 +334,7 @@ Supervoxels detail::grow_supervoxels(const Voxels& voxels, std::span<const Eigen
   };
 
   std::vector<std::int32_t>& label = out.voxel_labels;
-  // The working arrays live in `w` (their capacity reused); each starts as a
-  // fresh local would (the sums, centres and normals are all set per seed).
+  // The sums, centres and normals are all set per seed below.
   std::vector<Eigen::Vector3d>& psum = w.psum;
   std::vector<Eigen::Vector3d>& nsum = w.nsum;
   std::vector<Eigen::Vector3d>& centre = w.centre;
@@ -406,7 +387,7 @@ Supervoxels detail::grow_supervoxels(const Voxels& voxels, std::span<const Eigen
   }
   const double wnormal = params.normal_weight;
 
-  using Bid = GrowScratch::Bid;
+  using Bid = GrowArrays::Bid;
   std::vector<Bid>& bids = w.bids;
   bids.clear();
   std::vector<double>& best_d = w.best_d;
@@ -593,15 +574,8 @@ void AdjacencyParams::validate() const {
 }
 
 SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels& sv, const AdjacencyParams& params) {
-  detail::AdjacencyScratch scratch;
-  return detail::supervoxel_adjacency(voxels, sv, params, scratch);
-}
-
-// The working arrays live in `w` (their capacity reused); each starts as a
-// fresh local would.
-SupervoxelAdjacency detail::supervoxel_adjacency(const Voxels& voxels, const Supervoxels& sv,
-                                                 const AdjacencyParams& params, AdjacencyScratch& w) {
   params.validate();
+  AdjacencyArrays w;
   const std::size_t n = voxels.size();
   const std::size_t ns = sv.size();
   if (sv.voxel_labels.size() != n)
@@ -710,7 +684,7 @@ SupervoxelAdjacency detail::supervoxel_adjacency(const Voxels& voxels, const Sup
     reliable.reserve(16 * ns);
     // The centres, widths and ids in bucket order: the candidate loop reads
     // them contiguously.
-    using Entry = detail::AdjacencyScratch::Entry;
+    using Entry = AdjacencyArrays::Entry;
     std::vector<std::uint64_t>& key = w.key;
     std::vector<Entry>& entry = w.entry;
     key.resize(ns);  // every slot of both written below
