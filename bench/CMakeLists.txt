@@ -1,6 +1,6 @@
 # Benchmarks (Google Benchmark). Speed is measured here, never in tests.
-# scripts/bench.sh configures, builds and runs them and prints the table of
-# doc/benchmarks.md.
+# scripts/bench.sh configures, builds and runs the pipeline benchmarks with
+# their PCL peers and prints the tables of doc/benchmarks.md.
 find_package(benchmark CONFIG REQUIRED)
 
 set(SVKIT_BENCH_DEFS SVKIT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
@@ -52,7 +52,7 @@ svkit_bench(bench_neighbors bench_neighbors.cpp)
 target_compile_definitions(bench_neighbors PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
 target_link_libraries(bench_neighbors PRIVATE CGAL::CGAL)
 
-# `svkit mesh` whole pipeline (issue 3): bench_mesh alone, and with
+# `svkit mesh` whole pipeline (S1): bench_mesh alone, and with
 # -DSVKIT_BENCH_PCL=ON bench_pcl_mesh = the same benchmarks plus PCL's VCCS
 # and voxel grid + normals + GP3 (pcl_peer_mesh.cpp) in one binary.
 svkit_bench(bench_mesh bench_mesh.cpp)

@@ -1,6 +1,6 @@
 // Peak resident memory per stage of the `svkit mesh` and `svkit segment`
-// pipelines on ten million points (issue 7: target under 200 bytes per input
-// point). A plain program, not Google Benchmark: memory, not speed.
+// pipelines on ten million points (target: under 200 bytes per input point;
+// doc/robustness.md, "Memory"). A plain program, not Google Benchmark: memory, not speed.
 //
 //   bench_memory mesh    [--input FILE] [--write FILE] [--threads N]
 //   bench_memory segment [--input FILE] [--write FILE] [--threads N] [--voxel V] [--seed S]

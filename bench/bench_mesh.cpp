@@ -1,4 +1,4 @@
-// `svkit mesh` (svkit::reconstruct_lidar_frame, voxels -> mesh, issue 3) on
+// `svkit mesh` (svkit::reconstruct_lidar_frame, voxels -> mesh, S1) on
 //   svkit_mesh_real:     data/lidar/251370668.pcd (69,088 points)
 //   svkit_mesh_real_b:   data/lidar/251371071.pcd, the other frame of merged10
 //                        (the linear-growth baseline is 5 x real + 5 x real_b)
@@ -12,8 +12,8 @@
 //                        input and the pipeline's arrays then come from L3 /
 //                        memory, as a new frame from a sensor does. The warm
 //                        cases rerun one frame whose whole working set (about
-//                        1 MB) stays in the 4 MB L2 of this machine, which the
-//                        ten merged frames (about 50 MB) cannot.
+//                        1 MB) can stay in a core's L2, which the ten merged
+//                        frames (about 50 MB) cannot.
 //   svkit_mesh_growth_triples: real (a), real_b (b) and merged10 timed back to
 //                        back in each iteration; counters merged10 / a and
 //                        merged10 / (5 a + 5 b), medians over the iterations;
@@ -91,7 +91,7 @@ const svkit::PointCloud& merged10() {
   return c;
 }
 
-// Writes a buffer of 8x the L2 size of this machine, one byte per cache line,
+// Writes a 32 MB buffer (several times a core's L2), one byte per cache line,
 // so that the data of the previous run leaves the private caches.
 void evict_private_caches() {
   static std::vector<unsigned char> buffer(32u << 20);
@@ -157,7 +157,8 @@ double median_of(std::vector<double> v) {
 // The linear-growth ratio measured in triples: each iteration times frame a,
 // frame b and the ten merged frames back to back (the order reversed every
 // other iteration), so the three see nearly the same host speed, which
-// drifts over seconds here; separate cases see it at different times. The
+// can drift over seconds on a shared machine; separate cases see it at
+// different times. The
 // counters are the medians over the iterations of merged10 / a and of
 // merged10 / (5 a + 5 b), and of the three times.
 //
@@ -165,9 +166,9 @@ double median_of(std::vector<double> v) {
 // mmap and trim thresholds once a block larger than them is freed (a copy of
 // the ten frames is 15 MB). Until then it returns the heap top to the system
 // after each ten-frame call, and the next call faults the memory of its
-// results in again (doc/benchmarks.md, session 10). The raised thresholds
-// then hold for the rest of the process (modes 1-3 all raise them), so run
-// each mode in a process of its own: --benchmark_filter=growth_triples/T/M/.
+// results in again (doc/mesh.md, "Known limits"). The raised thresholds then
+// hold for the rest of the process (modes 1-3 all raise them), so run each
+// mode in a process of its own: --benchmark_filter=growth_triples/T/M/.
 void svkit_mesh_growth_triples(benchmark::State& state) {
   const svkit::ThreadLimit limit(static_cast<int>(state.range(0)));
   const bool workspace = state.range(1) == 1;
@@ -226,6 +227,5 @@ BENCHMARK(svkit_mesh_merged10)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->U
 BENCHMARK(svkit_mesh_real_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_real_b_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(svkit_mesh_merged10_cold)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-// 0.2-0.45 s per triple: 6 s gave 15-24 triples per repetition on session 9's
-// VM, 36-54 on session 10's.
+// 0.2-0.45 s per triple: 6 s give 15-50 triples per repetition.
 BENCHMARK(svkit_mesh_growth_triples)->ArgsProduct({{1, 2}, {0, 1, 2, 3}})->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(6.0);

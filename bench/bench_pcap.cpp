@@ -1,4 +1,4 @@
-// Velodyne captures (issue 6), on a 100-frame HDL-32E capture built from the
+// Velodyne captures, on a 100-frame HDL-32E capture built from the
 // two real frames of data/lidar (alternating, encoded into packets with
 // svkit's writer: 18,084 data packets, 180 position packets, 10 s of sensor
 // time, 23 MB; cut at 270 degrees it gives back exactly the 100 frames):

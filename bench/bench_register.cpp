@@ -1,4 +1,4 @@
-// svkit registration benchmarks (issue 5):
+// svkit registration benchmarks:
 //   svkit_register_lidar: `svkit register` defaults on the LiDAR pair
 //                         (data/lidar/251371071.pcd -> 251370668.pcd)
 //   svkit_register_chef:  chef.pcd in rs1.pcd (voxel 5 mm, normals 10 mm, FPFH

@@ -1,6 +1,6 @@
 // `svkit segment` (segment_instances) on the mOSD scenes of data/tabletop,
-// with the parameters (--voxel 0.0075 --seed 0.03, every other one at
-// its default). Arg(0) = scene (16, 34, 57), Arg(1) = threads. The scene is
+// with the mOSD evaluation's sizes (--voxel 0.0075 --seed 0.03, every other
+// parameter at its default). Arg(0) = scene (16, 34, 57), Arg(1) = threads. The scene is
 // read once outside the timed loop; the counters give the accuracy of the
 // timed result (score_segmentation, ground-truth labels >= 10 are instances).
 #include <benchmark/benchmark.h>

@@ -1,4 +1,4 @@
-// The synthetic-pile localisation figures of doc/registration.md (issue 5):
+// The synthetic-pile localisation figures of doc/registration.md:
 // synth_bin piles (tee and elbow, 10 parts, mm), each segmented by svkit's own
 // segment_instances (voxel 2, seed 8, as `svkit localize --segment
 // --segment-voxel 2 --segment-seed 8`) and, for comparison, with the

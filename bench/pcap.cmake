@@ -1,4 +1,4 @@
-# Velodyne capture decoding and `svkit mesh CAPTURE` end to end (issue 6):
+# Velodyne capture decoding and `svkit mesh CAPTURE` end to end:
 # bench_pcap. It runs the svkit program it was built with for the end-to-end
 # figure, so it depends on svkit_cli. No PCL peer (PCL's HDLGrabber only
 # replays captures in real time).

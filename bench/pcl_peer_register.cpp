@@ -9,7 +9,7 @@
 // the benchmark's Arg. Inputs are converted once (not timed).
 //   pcl_register_lidar: voxel 0.5855 m (svkit's automatic voxel), normals
 //                       3x, FPFH 6x, distance 2x, 500 SAC-IA iterations
-//   pcl_localize_pile:  the settings: voxel 2 mm, normals 6 mm, FPFH
+//   pcl_localize_pile:  svkit's pile settings: voxel 2 mm, normals 6 mm, FPFH
 //                       12 mm, distance 4 mm, 500 iterations, ICP 50; the
 //                       template prepared once per pile (timed), each segment
 //                       registered to it as in svkit, the pose inverted.

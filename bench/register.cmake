@@ -1,4 +1,4 @@
-# Registration benchmarks (issue 5): bench_register alone, and with
+# Registration benchmarks: bench_register alone, and with
 # -DSVKIT_BENCH_PCL=ON bench_pcl_register = the same benchmarks plus PCL's
 # FPFHEstimationOMP + SampleConsensusInitialAlignment + IterativeClosestPoint
 # (pcl_peer_register.cpp) in one binary.

@@ -1,4 +1,4 @@
-# `svkit segment` whole pipeline (issue 4) on the mOSD scenes of data/tabletop:
+# `svkit segment` whole pipeline (S2) on the mOSD scenes of data/tabletop:
 # bench_segment alone, and with -DSVKIT_BENCH_PCL=ON bench_pcl_segment = the
 # same benchmarks plus PCL's RANSAC plane (SACSegmentation) +
 # SupervoxelClustering + LCCPSegmentation (pcl_peer_segment.cpp) in one binary,

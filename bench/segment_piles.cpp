@@ -1,4 +1,4 @@
-// The accuracy tables of doc/segment.md (issue 4): S2 Table 3's rows on
+// The accuracy tables of doc/segment.md: S2 Table 3's rows on
 // synthetic piles (synth_bin, tee and elbow, 8 + (3 seed mod 7) parts, mm,
 // voxel 2, seed 8) and on the mOSD scenes of data/tabletop (voxel 0.0075,
 // seed 0.03), scored with score_segmentation. Not a timing benchmark.
