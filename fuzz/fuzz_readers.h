@@ -22,7 +22,7 @@
 
 #include <unistd.h>
 
-#include "io/io_internal.h"
+#include "../src/io/io_internal.h"
 #include "svkit/error.h"
 #include "svkit/io.h"
 #include "svkit/pcap.h"
