@@ -1,11 +1,3 @@
 # io/: files in and out: point clouds, meshes, labels; PNG pictures of meshes (render).
 target_sources(svkit PRIVATE
-  ${CMAKE_CURRENT_SOURCE_DIR}/io.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/io_bin.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/io_internal.h
-  ${CMAKE_CURRENT_SOURCE_DIR}/io_mesh.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/io_pcd.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/io_ply.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/io_xyz.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/render.cpp
-)
+  io.cpp io_bin.cpp io_internal.h io_mesh.cpp io_pcd.cpp io_ply.cpp io_xyz.cpp render.cpp)

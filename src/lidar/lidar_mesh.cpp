@@ -152,20 +152,15 @@ UsablePoints usable_points(const PointCloud& cloud, const LidarMeshParams& param
   };
   UsablePoints u;
   const std::size_t n = cloud.size();
-  std::size_t i = 0;
-  while (i < n && usable(cloud.positions[i])) ++i;
-  if (i == n) return u;
-  // From the first unusable point on, the usable ones are copied out (the
-  // ones before it, all usable, at once).
+  std::size_t first_bad = 0;
+  while (first_bad < n && usable(cloud.positions[first_bad])) ++first_bad;
+  if (first_bad == n) return u;
+  // Some point is unusable: the usable ones are copied out, in cloud order.
   u.all = false;
   u.index.reserve(n);
   u.kept.reserve(n);
-  for (std::size_t j = 0; j < i; ++j) {
-    u.index.push_back(static_cast<std::uint32_t>(j));
-    u.kept.push_back(cloud.positions[j]);
-  }
-  for (; i < n; ++i)
-    if (usable(cloud.positions[i])) {
+  for (std::size_t i = 0; i < n; ++i)
+    if (i < first_bad || usable(cloud.positions[i])) {
       u.index.push_back(static_cast<std::uint32_t>(i));
       u.kept.push_back(cloud.positions[i]);
     }
