@@ -10,6 +10,7 @@
 
 #include "svkit/error.h"
 #include "svkit/parallel.h"
+#include "svkit/synth.h"
 
 namespace svkit {
 namespace {
