@@ -13,5 +13,6 @@ target_sources(svkit PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/random_internal.h
   ${CMAKE_CURRENT_SOURCE_DIR}/text_internal.h
   ${CMAKE_CURRENT_SOURCE_DIR}/topology.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/union_find.h
   ${CMAKE_CURRENT_SOURCE_DIR}/voxel_grid.cpp
 )

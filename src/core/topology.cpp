@@ -24,34 +24,14 @@
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 
+#include "core/union_find.h"
 #include "svkit/error.h"
 
 namespace svkit {
 namespace {
 
 using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-
-class UnionFind {
- public:
-  explicit UnionFind(std::size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), std::size_t{0}); }
-  std::size_t find(std::size_t x) {
-    while (parent_[x] != x) {
-      parent_[x] = parent_[parent_[x]];
-      x = parent_[x];
-    }
-    return x;
-  }
-  void unite(std::size_t a, std::size_t b) {
-    a = find(a);
-    b = find(b);
-    if (a == b) return;
-    if (a < b) std::swap(a, b);
-    parent_[a] = b;  // smaller index is the root: deterministic
-  }
-
- private:
-  std::vector<std::size_t> parent_;
-};
+using UnionFind = detail::UnionFind<std::size_t>;
 
 struct HalfEdge {
   std::uint32_t lo, hi;  // undirected key

@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "core/text_internal.h"
+#include "core/union_find.h"
 #include "svkit/error.h"
 #include "svkit/segment.h"
 
@@ -32,21 +33,7 @@ double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::acos(c) * 180.0 / std::numbers::pi;
 }
 
-struct UnionFind {
-  std::vector<std::uint32_t> parent;
-  explicit UnionFind(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
-  std::uint32_t find(std::uint32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  }
-  void unite(std::uint32_t a, std::uint32_t b) {
-    a = find(a);
-    b = find(b);
-    if (a == b) return;
-    if (a < b) parent[b] = a; else parent[a] = b;  // the root is the lowest id
-  }
-};
-
+using UnionFind = detail::UnionFind<std::uint32_t>;
 
 // A cylinder fitted to voxel centroids and normals: the axis is the direction
 // the normals are perpendicular to (smallest eigenvector of sum n n^T), the
