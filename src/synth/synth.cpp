@@ -9,7 +9,6 @@
 #include <limits>
 #include <numbers>
 #include <ostream>
-#include <random>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -34,39 +33,8 @@ constexpr std::array<double, 32> kHdl32eElevationsDeg = {
 
 // ---- random numbers with defined results on every standard library --------
 
-using detail::splitmix64;
-using detail::to_unit;
-
-class SceneRng {
- public:
-  explicit SceneRng(std::uint64_t seed) {
-    std::uint64_t s = seed;
-    engine_.seed(splitmix64(s));
-  }
-  double uniform(double lo, double hi) { return lo + (hi - lo) * to_unit(engine_()); }
-
- private:
-  std::mt19937_64 engine_;
-};
-
 /// Per-ray stream: a function of (seed, ray index) only.
-class RayRng {
- public:
-  RayRng(std::uint64_t seed, std::uint64_t ray) {
-    state_ = seed ^ 0x5DEECE66Dull;
-    state_ = splitmix64(state_) ^ (ray * 0xD1B54A32D192ED03ull);
-  }
-  double unit() { return to_unit(splitmix64(state_)); }
-  /// Standard normal (Box-Muller).
-  double normal() {
-    const double u1 = 1.0 - unit();  // (0, 1]
-    const double u2 = unit();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
-  }
-
- private:
-  std::uint64_t state_;
-};
+detail::IndexedRng ray_rng(std::uint64_t seed, std::uint64_t ray) { return {seed ^ 0x5DEECE66Dull, ray}; }
 
 // ---- primitive geometry ----------------------------------------------------
 
@@ -364,7 +332,7 @@ bool overlaps(const Footprint& a, const Footprint& b, double margin) {
 
 SynthScene random_scene(const SynthSceneParams& params) {
   params.validate();
-  SceneRng rng(params.seed);
+  detail::SeededRng rng(params.seed);
   SynthScene scene;
   const double ground = -params.sensor_height;
   const auto ground_id = scene.add_object(SynthClass::Ground, rng.uniform(0.15, 0.3));
@@ -516,7 +484,7 @@ SynthLidarFrame synth_lidar_frame(const SynthScene& scene, const SynthLidarParam
         const Eigen::Vector3d dir(cos_el[l] * ca, cos_el[l] * sa, sin_el[l]);
         const auto hit = scene.intersect(o, dir, params.min_range, params.max_range);
         if (!hit) continue;
-        RayRng rng(params.seed, index);
+        detail::IndexedRng rng = ray_rng(params.seed, index);
         double range = hit->t;
         if (params.noise_sigma > 0.0) range += params.noise_sigma * rng.normal();
         if (params.dropout > 0.0 && rng.unit() < params.dropout) continue;

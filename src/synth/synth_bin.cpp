@@ -14,7 +14,6 @@
 #include <fstream>
 #include <limits>
 #include <numbers>
-#include <random>
 #include <sstream>
 #include <string>
 
@@ -73,43 +72,11 @@ constexpr double kSlide = 0.3;      // after the drop, slide towards the centre 
 
 // ---- random numbers with defined results on every standard library ----------
 
-using detail::splitmix64;
-using detail::to_unit;
-
-class Rng {
- public:
-  explicit Rng(std::uint64_t seed) {
-    std::uint64_t s = seed;
-    engine_.seed(splitmix64(s));
-  }
-  double unit() { return to_unit(engine_()); }
-  double uniform(double lo, double hi) { return lo + (hi - lo) * unit(); }
-  double normal() {
-    const double u1 = 1.0 - unit(), u2 = unit();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
-  }
-
- private:
-  std::mt19937_64 engine_;
-};
-
-/// A stream that depends on (seed, stream, index) only: per pixel, so the
-/// image does not depend on the thread count.
-class PixelRng {
- public:
-  PixelRng(std::uint64_t seed, std::uint64_t stream, std::uint64_t index) {
-    state_ = seed ^ (stream * 0xA24BAED4963EE407ull);
-    state_ = splitmix64(state_) ^ (index * 0xD1B54A32D192ED03ull);
-  }
-  double unit() { return to_unit(splitmix64(state_)); }
-  double normal() {
-    const double u1 = 1.0 - unit(), u2 = unit();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
-  }
-
- private:
-  std::uint64_t state_;
-};
+/// A pixel's stream of one camera pass (`stream`): a function of (seed,
+/// stream, pixel) only, so the image does not depend on the thread count.
+detail::IndexedRng pixel_rng(std::uint64_t seed, std::uint64_t stream, std::uint64_t pixel) {
+  return {seed ^ (stream * 0xA24BAED4963EE407ull), pixel};
+}
 
 // ---- meshes -------------------------------------------------------------------
 
@@ -526,7 +493,7 @@ BinTemplate synth_bin_template(BinPart part) {
   for (std::size_t i = 0; i < acc.size(); ++i) tpl.mesh.vertex_normals[i] = acc[i].normalized().cast<float>();
 
   // Dense surface sample with face normals, area-proportional, fixed seed.
-  Rng rng(kTemplateSeed);
+  detail::SeededRng rng(kTemplateSeed);
   for (std::size_t f = 0; f < tpl.mesh.faces.size(); ++f) {
     const auto& F = tpl.mesh.faces[f];
     const Eigen::Vector3d a = tpl.mesh.vertices[F[0]], b = tpl.mesh.vertices[F[1]], c = tpl.mesh.vertices[F[2]];
@@ -574,7 +541,7 @@ SynthBinScene synth_bin(const SynthBinParams& params) {
 
   // ---- placement: drop, slide towards the pile centre, drop again ----------
   const auto t_place = std::chrono::steady_clock::now();
-  Rng rng(params.seed);
+  detail::SeededRng rng(params.seed);
   Scene scene(tpl, bvh);
   std::vector<std::vector<Eigen::Vector3d>> placed;
   const BoundingBox tbox = bounding_box(tpl.mesh.vertices);
@@ -677,7 +644,7 @@ SynthBinScene synth_bin(const SynthBinParams& params) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       const int u = static_cast<int>(i % static_cast<std::size_t>(W)), v = static_cast<int>(i / static_cast<std::size_t>(W));
       const Eigen::Vector3d d = ray_dir(u, v);
-      PixelRng prng(params.seed, 1, i);
+      detail::IndexedRng prng = pixel_rng(params.seed, 1, i);
       const double t_table = cam.z() / -d.z();
       const Hit h = scene.intersect(cam, d, 0.0, t_table);
       const double t = h.part >= 0 ? h.t : t_table;
@@ -719,7 +686,7 @@ SynthBinScene synth_bin(const SynthBinParams& params) {
       for (int u = 0; u < W; ++u) {
         const std::size_t i = pixel(u, v);
         const int own = label[i];
-        PixelRng prng(params.seed, 2, i);
+        detail::IndexedRng prng = pixel_rng(params.seed, 2, i);
         if (w > 0 && own <= 0) {
           // Nearest pixel of each part label around (u, v).
           struct Near {
