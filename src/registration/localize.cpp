@@ -31,7 +31,7 @@ namespace {
 using detail::Clock;
 using detail::ms_since;
 
-std::string num(double v) { return detail::format_number(v, 6); }
+using detail::format_number;
 
 double diagonal(std::span<const Eigen::Vector3d> pts) {
   const BoundingBox b = bounding_box(pts);
@@ -52,7 +52,7 @@ void LocalizeParams::validate() const {
   registration.validate();
   if (!viewpoint.allFinite()) throw InvalidArgument("localize: the viewpoint is not finite");
   if (!(high_match_mse > 0.0) || !std::isfinite(high_match_mse))
-    throw InvalidArgument("localize: high_match_mse must be finite and > 0, got " + num(high_match_mse));
+    throw InvalidArgument("localize: high_match_mse must be finite and > 0, got " + format_number(high_match_mse, 6));
   if (min_points < 3) throw InvalidArgument("localize: min_points must be >= 3, got " + std::to_string(min_points));
 }
 
@@ -84,9 +84,9 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
     max_seg = std::max(max_seg, diagonal(p));
   }
   if (tdiag > 0.0 && max_seg > 0.0 && (max_seg > 5.0 * tdiag || max_seg < tdiag / 50.0))
-    res.warnings.push_back("the largest segment is " + num(max_seg / tdiag) + " times the size of the template "
-                           "(bounding-box diagonals " + num(max_seg) + " and " + num(tdiag) +
-                           "): mismatched units (e.g. mm and m)?");
+    res.warnings.push_back("the largest segment is " + format_number(max_seg / tdiag, 6) +
+                           " times the size of the template (bounding-box diagonals " + format_number(max_seg, 6) +
+                           " and " + format_number(tdiag, 6) + "): mismatched units (e.g. mm and m)?");
 
   // The template, once.
   auto t0 = Clock::now();

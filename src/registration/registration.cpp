@@ -25,12 +25,13 @@ namespace {
 using detail::Clock;
 using detail::ms_since;
 
-std::string num(double v) { return detail::format_number(v, 6); }
+using detail::format_number;
 
 void check_length(double v, const char* name, bool zero_ok) {
   if (!std::isfinite(v) || v < 0.0 || (!zero_ok && v == 0.0))
-    throw InvalidArgument(std::string("registration: ") + name + (zero_ok ? " must be finite and >= 0" : " must be finite and > 0") +
-                          ", got " + num(v));
+    throw InvalidArgument(std::string("registration: ") + name +
+                          (zero_ok ? " must be finite and >= 0" : " must be finite and > 0") + ", got " +
+                          format_number(v, 6));
 }
 
 double diagonal(std::span<const Eigen::Vector3d> pts) {
@@ -188,8 +189,9 @@ std::string size_mismatch_warning(std::span<const Eigen::Vector3d> a, std::span<
   if (!(da > 0.0) || !(db > 0.0)) return {};
   const double ratio = std::max(da, db) / std::min(da, db);
   if (ratio <= max_ratio) return {};
-  return "the " + what_a + " is " + num(da / db) + " times the size of the " + what_b + " (bounding-box diagonals " +
-         num(da) + " and " + num(db) + "): mismatched units (e.g. mm and m)?";
+  return "the " + what_a + " is " + format_number(da / db, 6) + " times the size of the " + what_b +
+         " (bounding-box diagonals " + format_number(da, 6) + " and " + format_number(db, 6) +
+         "): mismatched units (e.g. mm and m)?";
 }
 
 IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::Vector3d> icp_source,

@@ -21,7 +21,7 @@ namespace {
 using detail::Clock;
 using detail::ms_since;
 
-std::string num(double v) { return detail::format_number(v, 12); }
+using detail::format_number;
 
 // Connected components of the voxel graph (the Euclidean baseline), ids by
 // lowest node.
@@ -68,23 +68,30 @@ std::vector<std::int32_t> node_instances(const VoxelGraph& graph, const Voxels& 
 
 void SegmentParams::validate() const {
   if (!(voxel_size >= 0.0) || !std::isfinite(voxel_size))
-    throw InvalidArgument("segment: voxel size must be finite and >= 0 (0 = from the point spacing), got " + num(voxel_size));
+    throw InvalidArgument("segment: voxel size must be finite and >= 0 (0 = from the point spacing), got " +
+                          format_number(voxel_size, 12));
   if (!(seed_size >= 0.0) || !std::isfinite(seed_size))
-    throw InvalidArgument("segment: seed size must be finite and >= 0 (0 = 4 x the voxel size), got " + num(seed_size));
+    throw InvalidArgument("segment: seed size must be finite and >= 0 (0 = 4 x the voxel size), got " +
+                          format_number(seed_size, 12));
   if (voxel_size > 0.0 && seed_size > 0.0 && seed_size < voxel_size)
-    throw InvalidArgument("segment: seed size " + num(seed_size) + " must be >= the voxel size " + num(voxel_size));
+    throw InvalidArgument("segment: seed size " + format_number(seed_size, 12) + " must be >= the voxel size " +
+                          format_number(voxel_size, 12));
   if (!(plane_threshold > 0.0) || !std::isfinite(plane_threshold))
-    throw InvalidArgument("segment: plane threshold must be finite and > 0 [x voxel size], got " + num(plane_threshold));
+    throw InvalidArgument("segment: plane threshold must be finite and > 0 [x voxel size], got " +
+                          format_number(plane_threshold, 12));
   if (plane_iterations < 1)
     throw InvalidArgument("segment: plane iterations must be >= 1, got " + std::to_string(plane_iterations));
   if (!(plane_min_fraction >= 0.0 && plane_min_fraction <= 1.0))
-    throw InvalidArgument("segment: plane min fraction must be in [0, 1], got " + num(plane_min_fraction));
+    throw InvalidArgument("segment: plane min fraction must be in [0, 1], got " +
+                          format_number(plane_min_fraction, 12));
   if (outlier_k < 0) throw InvalidArgument("segment: outlier k must be >= 0 (0 = off), got " + std::to_string(outlier_k));
   if (!(outlier_std_mul >= 0.0) || !std::isfinite(outlier_std_mul))
-    throw InvalidArgument("segment: outlier std multiplier must be finite and >= 0, got " + num(outlier_std_mul));
+    throw InvalidArgument("segment: outlier std multiplier must be finite and >= 0, got " +
+                          format_number(outlier_std_mul, 12));
   if (normal_k < 3) throw InvalidArgument("segment: normal k must be >= 3, got " + std::to_string(normal_k));
   if (!(normal_radius > 0.0) || !std::isfinite(normal_radius))
-    throw InvalidArgument("segment: normal radius must be finite and > 0 [x voxel size], got " + num(normal_radius));
+    throw InvalidArgument("segment: normal radius must be finite and > 0 [x voxel size], got " +
+                          format_number(normal_radius, 12));
   if (!viewpoint.allFinite()) throw InvalidArgument("segment: the viewpoint is not finite");
   VccsParams v = vccs;
   v.seed_size = 1.0;  // checked against the voxel size at run time
@@ -119,7 +126,8 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
   }
   const double seed = params.seed_size > 0.0 ? params.seed_size : 4.0 * voxel;
   if (seed < voxel)
-    throw InvalidArgument("segment: seed size " + num(seed) + " must be >= the voxel size " + num(voxel));
+    throw InvalidArgument("segment: seed size " + format_number(seed, 12) + " must be >= the voxel size " +
+                          format_number(voxel, 12));
   out.voxel_size = voxel;
   out.seed_size = seed;
   VccsParams vccs = params.vccs;

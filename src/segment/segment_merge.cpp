@@ -24,7 +24,7 @@
 namespace svkit {
 namespace {
 
-std::string num(double v) { return detail::format_number(v, 12); }
+using detail::format_number;
 
 double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   const double na = a.norm(), nb = b.norm();
@@ -300,9 +300,10 @@ void MergeParams::validate() const {
   if (method != MergeMethod::Fused && method != MergeMethod::Lccp && method != MergeMethod::Euclidean)
     throw InvalidArgument("segment: unknown merge method " + std::to_string(static_cast<int>(method)));
   if (!(threshold > 0.0) || !std::isfinite(threshold))
-    throw InvalidArgument("segment: merge threshold must be finite and > 0, got " + num(threshold));
+    throw InvalidArgument("segment: merge threshold must be finite and > 0, got " + format_number(threshold, 12));
   if (!(concavity_tolerance_deg >= 0.0 && concavity_tolerance_deg <= 90.0))
-    throw InvalidArgument("segment: concavity tolerance must be in [0, 90] degrees, got " + num(concavity_tolerance_deg));
+    throw InvalidArgument("segment: concavity tolerance must be in [0, 90] degrees, got " +
+                          format_number(concavity_tolerance_deg, 12));
 }
 
 bool is_convex(const Eigen::Vector3d& xs, const Eigen::Vector3f& ns_f, const Eigen::Vector3d& xt,
@@ -331,7 +332,7 @@ MergeResult merge_patches(const Patches& patches, double seed_size, const MergeP
   if (params.method == MergeMethod::Euclidean)
     throw InvalidArgument("segment: Euclidean clustering works on voxels, not patches (segment_instances runs it)");
   if (!(seed_size > 0.0) || !std::isfinite(seed_size))
-    throw InvalidArgument("segment: seed size must be finite and > 0, got " + num(seed_size));
+    throw InvalidArgument("segment: seed size must be finite and > 0, got " + format_number(seed_size, 12));
   const std::size_t k = patches.size();
   if (patches.adjacency.offsets.size() != k + 1 && !(k == 0 && patches.adjacency.offsets.empty()))
     throw InvalidArgument("segment: patch adjacency does not match the patches");
@@ -399,7 +400,7 @@ MergeResult merge_patches(const Patches& patches, double seed_size, const MergeP
 
 void BridgeParams::validate() const {
   auto check = [](bool ok, const char* what, double v) {
-    if (!ok) throw InvalidArgument(std::string("segment: bridge ") + what + ", got " + num(v));
+    if (!ok) throw InvalidArgument(std::string("segment: bridge ") + what + ", got " + format_number(v, 12));
   };
   check(min_nodes >= 6, "min nodes must be >= 6", min_nodes);
   check(max_fit_rms > 0.0 && std::isfinite(max_fit_rms), "max fit rms must be finite and > 0", max_fit_rms);
@@ -430,7 +431,7 @@ BridgeResult bridge_occlusions(std::span<const Eigen::Vector3d> points, std::spa
   if (node_instance.size() != graph.size())
     throw InvalidArgument("segment: the node instances do not match the voxel graph");
   if (!(seed_size > 0.0) || !std::isfinite(seed_size))
-    throw InvalidArgument("segment: seed size must be finite and > 0, got " + num(seed_size));
+    throw InvalidArgument("segment: seed size must be finite and > 0, got " + format_number(seed_size, 12));
   BridgeResult out;
   out.instance_map.resize(instances);
   std::iota(out.instance_map.begin(), out.instance_map.end(), 0);

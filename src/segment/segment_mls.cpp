@@ -22,7 +22,7 @@
 namespace svkit {
 namespace {
 
-std::string num(double v) { return detail::format_number(v, 12); }
+using detail::format_number;
 
 struct PatchFit {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
@@ -208,19 +208,22 @@ PatchFit fit_patch(std::vector<Eigen::Vector3d>& pts, std::vector<char>& keep, s
 
 void MlsParams::validate() const {
   if (!(radius_factor > 0.0) || !std::isfinite(radius_factor))
-    throw InvalidArgument("segment: MLS radius factor must be finite and > 0, got " + num(radius_factor));
+    throw InvalidArgument("segment: MLS radius factor must be finite and > 0, got " + format_number(radius_factor, 12));
   if (min_neighbors < 0)
     throw InvalidArgument("segment: MLS min neighbours must be >= 0, got " + std::to_string(min_neighbors));
   if (!(bandwidth_factor > 0.0) || !std::isfinite(bandwidth_factor))
-    throw InvalidArgument("segment: MLS bandwidth factor must be finite and > 0, got " + num(bandwidth_factor));
+    throw InvalidArgument("segment: MLS bandwidth factor must be finite and > 0, got " +
+                          format_number(bandwidth_factor, 12));
   if (!(residual_sigma >= 0.0) || !std::isfinite(residual_sigma))
-    throw InvalidArgument("segment: MLS residual sigma must be finite and >= 0, got " + num(residual_sigma));
+    throw InvalidArgument("segment: MLS residual sigma must be finite and >= 0, got " +
+                          format_number(residual_sigma, 12));
   if (!(residual_floor >= 0.0) || !std::isfinite(residual_floor))
-    throw InvalidArgument("segment: MLS residual floor must be finite and >= 0, got " + num(residual_floor));
+    throw InvalidArgument("segment: MLS residual floor must be finite and >= 0, got " +
+                          format_number(residual_floor, 12));
   if (!(member_sigma >= 0.0) || !std::isfinite(member_sigma))
-    throw InvalidArgument("segment: MLS member sigma must be finite and >= 0, got " + num(member_sigma));
+    throw InvalidArgument("segment: MLS member sigma must be finite and >= 0, got " + format_number(member_sigma, 12));
   if (!(member_floor >= 0.0) || !std::isfinite(member_floor))
-    throw InvalidArgument("segment: MLS member floor must be finite and >= 0, got " + num(member_floor));
+    throw InvalidArgument("segment: MLS member floor must be finite and >= 0, got " + format_number(member_floor, 12));
   if (min_fit_points < 0)
     throw InvalidArgument("segment: MLS min fit points must be >= 0, got " + std::to_string(min_fit_points));
   if (robust_iterations < 0)

@@ -18,25 +18,27 @@
 namespace svkit {
 namespace {
 
-std::string num(double v) { return detail::format_number(v, 12); }
+using detail::format_number;
 
 }  // namespace
 
 void VccsParams::validate() const {
   if (!(seed_size > 0.0) || !std::isfinite(seed_size))
-    throw InvalidArgument("segment: seed size must be finite and > 0, got " + num(seed_size));
+    throw InvalidArgument("segment: seed size must be finite and > 0, got " + format_number(seed_size, 12));
   if (!(density_divisor > 0.0) || !std::isfinite(density_divisor))
-    throw InvalidArgument("segment: seed density divisor must be finite and > 0, got " + num(density_divisor));
+    throw InvalidArgument("segment: seed density divisor must be finite and > 0, got " +
+                          format_number(density_divisor, 12));
   if (!(spatial_weight >= 0.0) || !(normal_weight >= 0.0) || !std::isfinite(spatial_weight) ||
       !std::isfinite(normal_weight) || spatial_weight + normal_weight <= 0.0)
     throw InvalidArgument("segment: spatial and normal weights must be finite, >= 0 and not both 0, got " +
-                          num(spatial_weight) + ", " + num(normal_weight));
+                          format_number(spatial_weight, 12) + ", " + format_number(normal_weight, 12));
   if (!(reach_factor > 0.0) || !std::isfinite(reach_factor))
-    throw InvalidArgument("segment: reach factor must be finite and > 0, got " + num(reach_factor));
+    throw InvalidArgument("segment: reach factor must be finite and > 0, got " + format_number(reach_factor, 12));
   if (max_iterations < 1)
     throw InvalidArgument("segment: max iterations must be >= 1, got " + std::to_string(max_iterations));
   if (!(centre_tolerance >= 0.0) || !std::isfinite(centre_tolerance))
-    throw InvalidArgument("segment: centre tolerance must be finite and >= 0, got " + num(centre_tolerance));
+    throw InvalidArgument("segment: centre tolerance must be finite and >= 0, got " +
+                          format_number(centre_tolerance, 12));
 }
 
 VoxelGraph voxel_graph(const Voxels& voxels, std::span<const std::uint32_t> selected,
@@ -88,8 +90,8 @@ VoxelGraph voxel_graph(const Voxels& voxels, std::span<const std::uint32_t> sele
 std::vector<std::uint32_t> seed_vccs(const VoxelGraph& graph, const VccsParams& params) {
   params.validate();
   if (params.seed_size < graph.voxel_size)
-    throw InvalidArgument("segment: seed size " + num(params.seed_size) + " is below the voxel size " +
-                          num(graph.voxel_size));
+    throw InvalidArgument("segment: seed size " + format_number(params.seed_size, 12) + " is below the voxel size " +
+                          format_number(graph.voxel_size, 12));
   const std::size_t n = graph.size();
   if (n == 0) return {};
   // Candidates: per occupied R_seed cell (aligned with the voxel grid), the
