@@ -138,6 +138,54 @@ void append_number(std::string& out, std::int64_t v) {
   out.append(buf, r.ptr);
 }
 
+void append_scalar(std::string& out, const char* src, Scalar t) {
+  switch (t) {
+    case Scalar::F32: {
+      float v;
+      std::memcpy(&v, src, 4);
+      append_number(out, v);
+      return;
+    }
+    case Scalar::F64: {
+      double v;
+      std::memcpy(&v, src, 8);
+      append_number(out, v);
+      return;
+    }
+    default: append_number(out, static_cast<std::int64_t>(load_scalar(src, t, false))); return;
+  }
+}
+
+void flush(std::ostream& out, std::string& buf) {
+  out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+  buf.clear();
+}
+
+void flush_when_full(std::ostream& out, std::string& buf) {
+  if (buf.size() > (1u << 20)) flush(out, buf);
+}
+
+PlyWriteData ply_write_data(const PointCloud& cloud) {
+  PlyWriteData d;
+  d.positions = cloud.positions;
+  d.normals = cloud.normals;
+  d.intensity = cloud.intensity;
+  d.ring = cloud.ring;
+  d.colors = cloud.colors;
+  d.labels = cloud.labels;
+  return d;
+}
+
+PlyWriteData ply_write_data(const TriangleMesh& mesh) {
+  PlyWriteData d;
+  d.positions = mesh.vertices;
+  d.normals = mesh.vertex_normals;
+  d.colors = mesh.vertex_colors;
+  d.extra = mesh.vertex_properties;
+  d.faces = mesh.faces;
+  return d;
+}
+
 namespace {
 template <class T>
 bool parse_int(std::string_view s, char* dst) {
@@ -381,13 +429,7 @@ void write_point_cloud(const std::filesystem::path& path, const PointCloud& clou
       write_atomically(path, [&](std::ostream& out) { detail::write_pcd(out, cloud, options.encoding); });
       break;
     case FileFormat::Ply: {
-      detail::PlyWriteData d;
-      d.positions = cloud.positions;
-      d.normals = cloud.normals;
-      d.intensity = cloud.intensity;
-      d.ring = cloud.ring;
-      d.colors = cloud.colors;
-      d.labels = cloud.labels;
+      const detail::PlyWriteData d = detail::ply_write_data(cloud);
       write_atomically(path, [&](std::ostream& out) { detail::write_ply(out, d, options.encoding == Encoding::Ascii); });
       break;
     }
@@ -422,12 +464,7 @@ void write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh, con
     case FileFormat::Ply: {
       // svkit's own PLY writer, not OpenMesh 9.0's: that one writes positions
       // as float32 and needs a manifold halfedge mesh (doc/formats.md).
-      detail::PlyWriteData d;
-      d.positions = mesh.vertices;
-      d.normals = mesh.vertex_normals;
-      d.colors = mesh.vertex_colors;
-      d.extra = mesh.vertex_properties;
-      d.faces = mesh.faces;
+      const detail::PlyWriteData d = detail::ply_write_data(mesh);
       write_atomically(path, [&](std::ostream& out) { detail::write_ply(out, d, options.encoding == Encoding::Ascii); });
       break;
     }
@@ -446,12 +483,12 @@ void write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh, con
 void write_labels(const std::filesystem::path& path, std::span<const std::int32_t> labels) {
   write_atomically(path, [&](std::ostream& out) {
     std::string buf;
-    buf.reserve(labels.size() * 4);
     for (const std::int32_t l : labels) {
       detail::append_number(buf, static_cast<std::int64_t>(l));
       buf.push_back('\n');
+      detail::flush_when_full(out, buf);
     }
-    out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+    detail::flush(out, buf);
   });
 }
 
@@ -466,13 +503,10 @@ std::vector<std::int32_t> read_labels(const MappedFile& file) {
   const std::filesystem::path& path = file.path();
   const std::string_view s = file.bytes();
   std::vector<std::int32_t> labels;
-  std::size_t pos = 0, line = 0;
-  while (pos < s.size()) {
-    std::size_t end = s.find('\n', pos);
-    if (end == std::string_view::npos) end = s.size();
-    std::string_view l = s.substr(pos, end - pos);
-    pos = end + 1;
-    ++line;
+  LineReader lines(s);
+  while (const std::optional<std::string_view> next = lines.next()) {
+    std::string_view l = *next;
+    const std::size_t line = lines.line();
     while (!l.empty() && (l.back() == '\r' || l.back() == ' ' || l.back() == '\t')) l.remove_suffix(1);
     while (!l.empty() && (l.front() == ' ' || l.front() == '\t')) l.remove_prefix(1);
     if (l.empty()) continue;

@@ -41,23 +41,17 @@ PointCloud read_bin(const MappedFile& file, bool nuscenes, FileInfo* info) {
 }
 
 void write_bin(std::ostream& out, const PointCloud& cloud, bool nuscenes) {
-  const std::size_t per = nuscenes ? 5 : 4;
-  std::vector<float> buf;
-  constexpr std::size_t kChunk = 1 << 16;
-  buf.reserve(std::min(cloud.size(), kChunk) * per);
+  std::string buf;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const auto& p = cloud.positions[i];
-    buf.push_back(static_cast<float>(p.x()));
-    buf.push_back(static_cast<float>(p.y()));
-    buf.push_back(static_cast<float>(p.z()));
-    buf.push_back(cloud.has_intensity() ? cloud.intensity[i] : 0.0f);
-    if (nuscenes) buf.push_back(cloud.has_ring() ? static_cast<float>(cloud.ring[i]) : 0.0f);
-    if (buf.size() >= kChunk * per) {
-      out.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(buf.size() * 4));
-      buf.clear();
-    }
+    append_bytes(buf, static_cast<float>(p.x()));
+    append_bytes(buf, static_cast<float>(p.y()));
+    append_bytes(buf, static_cast<float>(p.z()));
+    append_bytes(buf, cloud.has_intensity() ? cloud.intensity[i] : 0.0f);
+    if (nuscenes) append_bytes(buf, cloud.has_ring() ? static_cast<float>(cloud.ring[i]) : 0.0f);
+    flush_when_full(out, buf);
   }
-  out.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(buf.size() * 4));
+  flush(out, buf);
 }
 
 }  // namespace svkit::detail

@@ -1,5 +1,5 @@
 #pragma once
-// Private helpers shared by the svkit readers and writers (src/io_*.cpp).
+// Private helpers shared by the svkit readers and writers (src/io/*.cpp).
 #include <bit>
 #include <cstddef>
 #include <cstdint>
@@ -129,6 +129,11 @@ struct PointColumns {
   std::optional<Column> red, green, blue;  ///< separate channels: integers 0..255 or floats 0..1
   [[nodiscard]] bool has_normals() const { return nx && ny && nz; }
   [[nodiscard]] bool has_rgb() const { return rgb_packed || (red && green && blue); }
+  /// Forgets normals and colour channels that are not all three present.
+  void drop_incomplete() {
+    if (!has_normals()) nx = ny = nz = std::nullopt;
+    if (!(red && green && blue)) red = green = blue = std::nullopt;
+  }
 };
 
 /// Builds a cloud of the points of `c` whose position is finite, keeping the
@@ -145,6 +150,59 @@ void fill_cloud(const PointColumns& c, std::size_t n, PointCloud& cloud);
 void append_number(std::string& out, double v);
 void append_number(std::string& out, float v);
 void append_number(std::string& out, std::int64_t v);
+
+/// Appends the scalar of type `t` at `src` (native byte order) as text: floats
+/// as their shortest exact text, integers as integers.
+void append_scalar(std::string& out, const char* src, Scalar t);
+
+/// Stores `v` at `dst` (unaligned, native byte order).
+template <class T>
+void store(char* dst, T v) {
+  std::memcpy(dst, &v, sizeof v);
+}
+
+/// Appends the bytes of `v` (native byte order).
+template <class T>
+void append_bytes(std::string& out, T v) {
+  char b[sizeof v];
+  std::memcpy(b, &v, sizeof v);
+  out.append(b, sizeof v);
+}
+
+/// The writers build their output in a string and hand it to the stream in
+/// pieces of about 1 MiB, so that memory stays bounded on large files:
+/// flush writes all of `buf` to `out` and empties it, flush_when_full does so
+/// once `buf` holds more than 1 MiB (called after each record).
+void flush(std::ostream& out, std::string& buf);
+void flush_when_full(std::ostream& out, std::string& buf);
+
+/// The lines of a text one at a time, without their '\n' (a '\r' before it
+/// stays: the tokenizers take it for a space), counting lines from `line`;
+/// the last line needs no '\n'.
+class LineReader {
+ public:
+  explicit LineReader(std::string_view s, std::size_t line = 0) : s_(s), line_(line) {}
+  /// The next line, or nullopt after the last.
+  [[nodiscard]] std::optional<std::string_view> next() {
+    if (pos_ >= s_.size()) return std::nullopt;
+    std::size_t end = s_.find('\n', pos_);
+    if (end == std::string_view::npos) end = s_.size();
+    const std::string_view l = s_.substr(pos_, end - pos_);
+    pos_ = end == s_.size() ? end : end + 1;
+    ++line_;
+    return l;
+  }
+  /// The number of the line last returned: the starting count plus the
+  /// lines read.
+  [[nodiscard]] std::size_t line() const { return line_; }
+  /// Offset of the first byte after the line last returned.
+  [[nodiscard]] std::size_t pos() const { return pos_; }
+  [[nodiscard]] std::size_t remaining() const { return s_.size() - pos_; }
+
+ private:
+  std::string_view s_;
+  std::size_t pos_ = 0, line_;
+};
 
 /// Parses one token of type `t` into `dst` (native byte order); false on a
 /// malformed or out-of-range token.
@@ -183,6 +241,10 @@ struct PlyWriteData {
   std::span<const VertexProperty> extra;
   std::span<const std::array<std::uint32_t, 3>> faces;
 };
+/// What write_ply writes of a cloud (its attributes) or a mesh (its vertex
+/// attributes and faces); views into `cloud` or `mesh`.
+[[nodiscard]] PlyWriteData ply_write_data(const PointCloud& cloud);
+[[nodiscard]] PlyWriteData ply_write_data(const TriangleMesh& mesh);
 void write_ply(std::ostream& out, const PlyWriteData& data, bool ascii);
 
 PointCloud read_xyz(const MappedFile& file, FileInfo* info);

@@ -13,18 +13,15 @@ namespace svkit::detail {
 
 namespace {
 
-/// Lines of a text file with their numbers; '#' starts a comment.
+/// The lines of a text file that hold tokens, with their numbers; '#' starts
+/// a comment.
 class Lines {
  public:
-  explicit Lines(std::string_view s) : s_(s) {}
+  explicit Lines(std::string_view s) : lines_(s) {}
   /// Next line with tokens, false at the end.
   bool next(std::vector<std::string_view>& tok) {
-    while (pos_ < s_.size()) {
-      std::size_t end = s_.find('\n', pos_);
-      if (end == std::string_view::npos) end = s_.size();
-      std::string_view l = s_.substr(pos_, end - pos_);
-      pos_ = end + 1;
-      ++line_;
+    while (const std::optional<std::string_view> next = lines_.next()) {
+      std::string_view l = *next;
       if (const std::size_t hash = l.find('#'); hash != std::string_view::npos) l = l.substr(0, hash);
       tok.clear();
       split_tokens(l, tok);
@@ -32,12 +29,11 @@ class Lines {
     }
     return false;
   }
-  [[nodiscard]] std::size_t line() const { return line_; }
-  [[nodiscard]] std::size_t remaining() const { return pos_ < s_.size() ? s_.size() - pos_ : 0; }
+  [[nodiscard]] std::size_t line() const { return lines_.line(); }
+  [[nodiscard]] std::size_t remaining() const { return lines_.remaining(); }
 
  private:
-  std::string_view s_;
-  std::size_t pos_ = 0, line_ = 0;
+  LineReader lines_;
 };
 
 double number(const std::filesystem::path& path, std::string_view t, std::size_t line, const char* what) {
@@ -75,13 +71,6 @@ void append_row(std::string& buf, const Eigen::Vector3f& p) {
   for (int a = 0; a < 3; ++a) {
     buf.push_back(' ');
     append_number(buf, p[a]);
-  }
-}
-
-void flush(std::ostream& out, std::string& buf, bool force = false) {
-  if (force || buf.size() > (1u << 20)) {
-    out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
-    buf.clear();
   }
 }
 
@@ -202,7 +191,7 @@ void write_off(std::ostream& out, const TriangleMesh& mesh) {
         append_number(buf, static_cast<std::int64_t>(c));
       }
     buf.push_back('\n');
-    flush(out, buf);
+    flush_when_full(out, buf);
   }
   for (const auto& f : mesh.faces) {
     buf += "3";
@@ -211,9 +200,9 @@ void write_off(std::ostream& out, const TriangleMesh& mesh) {
       append_number(buf, static_cast<std::int64_t>(v));
     }
     buf.push_back('\n');
-    flush(out, buf);
+    flush_when_full(out, buf);
   }
-  flush(out, buf, true);
+  flush(out, buf);
 }
 
 // ---- OBJ ----------------------------------------------------------------------
@@ -347,14 +336,14 @@ void write_obj(std::ostream& out, const TriangleMesh& mesh) {
         append_number(buf, c / 255.0);
       }
     buf.push_back('\n');
-    flush(out, buf);
+    flush_when_full(out, buf);
   }
   if (normals)
     for (const auto& n : mesh.vertex_normals) {
       buf += "vn";
       append_row(buf, n);
       buf.push_back('\n');
-      flush(out, buf);
+      flush_when_full(out, buf);
     }
   for (const auto& f : mesh.faces) {
     buf += "f";
@@ -367,9 +356,9 @@ void write_obj(std::ostream& out, const TriangleMesh& mesh) {
       }
     }
     buf.push_back('\n');
-    flush(out, buf);
+    flush_when_full(out, buf);
   }
-  flush(out, buf, true);
+  flush(out, buf);
 }
 
 }  // namespace

@@ -74,20 +74,16 @@ PcdHeader parse_header(const std::filesystem::path& path, std::string_view s) {
   std::vector<std::string> types;
   std::vector<std::uint64_t> sizes, counts;
   bool have_sizes = false, have_types = false, have_counts = false;
-  std::size_t pos = 0, line = 0;
+  LineReader lines(s);
   std::vector<std::string_view> tok;
   while (true) {
-    if (pos >= s.size())
-      throw_format(path, s.empty() ? std::string("empty file") : "header has no DATA line (read " +
-                                                                   std::to_string(line) + " lines)");
-    std::size_t end = s.find('\n', pos);
-    const bool last = end == std::string_view::npos;
-    if (last) end = s.size();
-    const std::string_view l = s.substr(pos, end - pos);
-    pos = last ? s.size() : end + 1;
-    ++line;
+    const std::optional<std::string_view> l = lines.next();
+    if (!l)
+      throw_format(path, s.empty() ? std::string("empty file")
+                                   : "header has no DATA line (read " + std::to_string(lines.line()) + " lines)");
+    const std::size_t line = lines.line();
     tok.clear();
-    split_tokens(l, tok);
+    split_tokens(*l, tok);
     if (tok.empty() || tok[0].front() == '#') continue;
     const std::string key = lower(tok[0]);
     const std::size_t nv = tok.size() - 1;
@@ -140,7 +136,7 @@ PcdHeader parse_header(const std::filesystem::path& path, std::string_view s) {
     } else if (key == "data") {
       need(1);
       h.data = lower(tok[1]);
-      h.data_offset = pos;
+      h.data_offset = lines.pos();
       break;
     } else {
       throw_format(path, "header line " + std::to_string(line) + ": unknown keyword '" +
@@ -234,7 +230,6 @@ PointColumns make_columns(const std::filesystem::path& path, const PcdHeader& h,
   c.nx = opt({"normal_x", "nx"});
   c.ny = opt({"normal_y", "ny"});
   c.nz = opt({"normal_z", "nz"});
-  if (!c.has_normals()) c.nx = c.ny = c.nz = std::nullopt;
   c.intensity = opt({"intensity"});
   c.ring = opt({"ring"});
   c.label = opt({"label"});
@@ -244,8 +239,8 @@ PointColumns make_columns(const std::filesystem::path& path, const PcdHeader& h,
     c.red = opt({"r", "red"});
     c.green = opt({"g", "green"});
     c.blue = opt({"b", "blue"});
-    if (!c.has_rgb()) c.red = c.green = c.blue = std::nullopt;
   }
+  c.drop_incomplete();
   return c;
 }
 
@@ -274,18 +269,16 @@ std::vector<char> ascii_records(const std::filesystem::path& path, const PcdHead
   std::vector<char> rec(n * h.stride);
   std::vector<std::string_view> tok;
   tok.reserve(tokens_per_point + 1);
-  std::size_t pos = 0, line = header_lines, point = 0;
+  LineReader lines(body, header_lines);
+  std::size_t point = 0;
   while (point < n) {
-    if (pos >= body.size())
+    const std::optional<std::string_view> l = lines.next();
+    if (!l)
       throw_format(path, "header announces " + std::to_string(n) + " points but the ascii data ends after " +
-                             std::to_string(point) + " (line " + std::to_string(line) + ")");
-    std::size_t end = body.find('\n', pos);
-    if (end == std::string_view::npos) end = body.size();
-    const std::string_view l = body.substr(pos, end - pos);
-    pos = end + 1;
-    ++line;
+                             std::to_string(point) + " (line " + std::to_string(lines.line()) + ")");
+    const std::size_t line = lines.line();
     tok.clear();
-    split_tokens(l, tok);
+    split_tokens(*l, tok);
     if (tok.empty() || tok[0].front() == '#') continue;
     if (tok.size() != tokens_per_point)
       throw_format(path, "line " + std::to_string(line) + ": " + std::to_string(tok.size()) + " values, expected " +
@@ -388,12 +381,10 @@ struct OutField {
   char type;
   std::size_t size;
   std::size_t offset = 0;
+  /// How the ascii writer reads the field: packed "rgb" as the unsigned
+  /// integer of its bits (PCL's convention), the others by type and size.
+  [[nodiscard]] Scalar text_scalar() const { return name == "rgb" ? Scalar::U32 : *pcd_scalar(type, size); }
 };
-
-template <class T>
-void put(char* dst, T v) {
-  std::memcpy(dst, &v, sizeof v);
-}
 
 }  // namespace
 
@@ -449,9 +440,9 @@ void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding) {
         if (f.name == "rgb") continue;  // colour of a missing point: 0
         if (f.type == 'F') {
           if (f.size == 8)
-            put(r + f.offset, dnan);
+            store(r + f.offset, dnan);
           else
-            put(r + f.offset, fnan);
+            store(r + f.offset, fnan);
         }
       }
     }
@@ -463,19 +454,19 @@ void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding) {
     const auto& p = cloud.positions[i];
     for (int a = 0; a < 3; ++a, ++k) {
       if (f64)
-        put(r + fields[k].offset, p[a]);
+        store(r + fields[k].offset, p[a]);
       else
-        put(r + fields[k].offset, static_cast<float>(p[a]));
+        store(r + fields[k].offset, static_cast<float>(p[a]));
     }
     if (cloud.has_normals())
-      for (int a = 0; a < 3; ++a, ++k) put(r + fields[k].offset, cloud.normals[i][a]);
-    if (cloud.has_intensity()) put(r + fields[k++].offset, cloud.intensity[i]);
-    if (cloud.has_ring()) put(r + fields[k++].offset, cloud.ring[i]);
+      for (int a = 0; a < 3; ++a, ++k) store(r + fields[k].offset, cloud.normals[i][a]);
+    if (cloud.has_intensity()) store(r + fields[k++].offset, cloud.intensity[i]);
+    if (cloud.has_ring()) store(r + fields[k++].offset, cloud.ring[i]);
     if (cloud.has_colors()) {
       const Rgb c = cloud.colors[i];
-      put(r + fields[k++].offset, (std::uint32_t{c.r} << 16) | (std::uint32_t{c.g} << 8) | std::uint32_t{c.b});
+      store(r + fields[k++].offset, (std::uint32_t{c.r} << 16) | (std::uint32_t{c.g} << 8) | std::uint32_t{c.b});
     }
-    if (cloud.has_labels()) put(r + fields[k++].offset, cloud.labels[i]);
+    if (cloud.has_labels()) store(r + fields[k++].offset, cloud.labels[i]);
   }
 
   // Appends only: GCC 12 warns (-Wrestrict, a false positive) on some
@@ -519,7 +510,7 @@ void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding) {
   head += std::to_string(n);
   line("DATA ");
   head += encoding == Encoding::Ascii ? "ascii\n" : encoding == Encoding::Binary ? "binary\n" : "binary_compressed\n";
-  out.write(head.data(), static_cast<std::streamsize>(head.size()));
+  flush(out, head);
 
   if (encoding == Encoding::Binary) {
     out.write(rec.data(), static_cast<std::streamsize>(rec.size()));
@@ -540,53 +531,24 @@ void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding) {
       if (size == 0) throw IoError("PCD binary_compressed: LZF compression failed");
     }
     char sizes[8];
-    put(sizes, static_cast<std::uint32_t>(size));
-    put(sizes + 4, static_cast<std::uint32_t>(soa.size()));
+    store(sizes, static_cast<std::uint32_t>(size));
+    store(sizes + 4, static_cast<std::uint32_t>(soa.size()));
     out.write(sizes, 8);
     out.write(packed.data(), size);
   } else {
+    std::vector<Scalar> types;
+    for (const auto& f : fields) types.push_back(f.text_scalar());
     std::string buf;
-    buf.reserve(std::min<std::size_t>(n, 1u << 16) * fields.size() * 12);
     for (std::size_t j = 0; j < n; ++j) {
       const char* r = rec.data() + j * stride;
       for (std::size_t k = 0; k < fields.size(); ++k) {
-        const auto& f = fields[k];
         if (k) buf.push_back(' ');
-        const char* src = r + f.offset;
-        if (f.name == "rgb") {
-          // PCL's convention: the packed colour as an unsigned integer.
-          std::uint32_t v;
-          std::memcpy(&v, src, 4);
-          append_number(buf, static_cast<std::int64_t>(v));
-        } else if (f.type == 'F' && f.size == 8) {
-          double v;
-          std::memcpy(&v, src, 8);
-          append_number(buf, v);
-        } else if (f.type == 'F') {
-          float v;
-          std::memcpy(&v, src, 4);
-          append_number(buf, v);
-        } else if (f.type == 'U' && f.size == 2) {
-          std::uint16_t v;
-          std::memcpy(&v, src, 2);
-          append_number(buf, static_cast<std::int64_t>(v));
-        } else if (f.type == 'U') {
-          std::uint32_t v;
-          std::memcpy(&v, src, 4);
-          append_number(buf, static_cast<std::int64_t>(v));
-        } else {
-          std::int32_t v;
-          std::memcpy(&v, src, 4);
-          append_number(buf, static_cast<std::int64_t>(v));
-        }
+        append_scalar(buf, r + fields[k].offset, types[k]);
       }
       buf.push_back('\n');
-      if (buf.size() > (1u << 20)) {
-        out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
-        buf.clear();
-      }
+      flush_when_full(out, buf);
     }
-    out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+    flush(out, buf);
   }
 }
 

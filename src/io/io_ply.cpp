@@ -76,19 +76,15 @@ const char* ply_type_name(Scalar t) {
 PlyHeader parse_header(const std::filesystem::path& path, std::string_view s) {
   if (s.empty()) throw_format(path, "empty file");
   PlyHeader h;
-  std::size_t pos = 0, line = 0;
+  LineReader lines(s);
   std::vector<std::string_view> tok;
   bool have_format = false;
   while (true) {
-    if (pos >= s.size()) throw_format(path, "header has no end_header line (read " + std::to_string(line) + " lines)");
-    std::size_t end = s.find('\n', pos);
-    const bool last = end == std::string_view::npos;
-    if (last) end = s.size();
-    const std::string_view l = s.substr(pos, end - pos);
-    pos = last ? s.size() : end + 1;
-    ++line;
+    const std::optional<std::string_view> l = lines.next();
+    if (!l) throw_format(path, "header has no end_header line (read " + std::to_string(lines.line()) + " lines)");
+    const std::size_t line = lines.line();
     tok.clear();
-    split_tokens(l, tok);
+    split_tokens(*l, tok);
     const std::string where = "header line " + std::to_string(line) + ": ";
     if (line == 1) {
       if (tok.size() != 1 || tok[0] != "ply") throw_format(path, "not a PLY file (first line is not 'ply')");
@@ -145,7 +141,7 @@ PlyHeader parse_header(const std::filesystem::path& path, std::string_view s) {
       }
       e.props.push_back(std::move(p));
     } else if (key == "end_header") {
-      h.data_offset = pos;
+      h.data_offset = lines.pos();
       h.header_lines = line;
       break;
     } else {
@@ -399,14 +395,13 @@ PointColumns vertex_columns(const std::filesystem::path& path, const PlyData& d)
   c.nx = opt(kNx);
   c.ny = opt(kNy);
   c.nz = opt(kNz);
-  if (!c.has_normals()) c.nx = c.ny = c.nz = std::nullopt;
   c.intensity = opt(kIntensity);
   c.ring = opt(kRing);
   c.label = opt(kLabel);
   c.red = opt(kRed);
   c.green = opt(kGreen);
   c.blue = opt(kBlue);
-  if (!c.has_rgb()) c.red = c.green = c.blue = std::nullopt;
+  c.drop_incomplete();
   return c;
 }
 
@@ -486,29 +481,6 @@ struct OutProp {
   std::size_t offset = 0;
 };
 
-template <class T>
-void put(char* dst, T v) {
-  std::memcpy(dst, &v, sizeof v);
-}
-
-void append_scalar(std::string& buf, const char* src, Scalar t) {
-  switch (t) {
-    case Scalar::F32: {
-      float v;
-      std::memcpy(&v, src, 4);
-      append_number(buf, v);
-      return;
-    }
-    case Scalar::F64: {
-      double v;
-      std::memcpy(&v, src, 8);
-      append_number(buf, v);
-      return;
-    }
-    default: append_number(buf, static_cast<std::int64_t>(load_scalar(src, t, false))); return;
-  }
-}
-
 }  // namespace
 
 void write_ply(std::ostream& out, const PlyWriteData& d, bool ascii) {
@@ -550,7 +522,7 @@ void write_ply(std::ostream& out, const PlyWriteData& d, bool ascii) {
   if (!d.faces.empty())
     head += "element face " + std::to_string(d.faces.size()) + "\nproperty list uchar int vertex_indices\n";
   head += "end_header\n";
-  out.write(head.data(), static_cast<std::streamsize>(head.size()));
+  flush(out, head);
 
   // Vertex records in chunks.
   constexpr std::size_t kChunk = 1 << 14;
@@ -563,34 +535,33 @@ void write_ply(std::ostream& out, const PlyWriteData& d, bool ascii) {
       std::size_t k = 0;
       for (int a = 0; a < 3; ++a, ++k) {
         if (pt == Scalar::F64)
-          put(r + props[k].offset, d.positions[i][a]);
+          store(r + props[k].offset, d.positions[i][a]);
         else
-          put(r + props[k].offset, static_cast<float>(d.positions[i][a]));
+          store(r + props[k].offset, static_cast<float>(d.positions[i][a]));
       }
       if (!d.normals.empty())
-        for (int a = 0; a < 3; ++a, ++k) put(r + props[k].offset, d.normals[i][a]);
-      if (!d.intensity.empty()) put(r + props[k++].offset, d.intensity[i]);
-      if (!d.ring.empty()) put(r + props[k++].offset, d.ring[i]);
+        for (int a = 0; a < 3; ++a, ++k) store(r + props[k].offset, d.normals[i][a]);
+      if (!d.intensity.empty()) store(r + props[k++].offset, d.intensity[i]);
+      if (!d.ring.empty()) store(r + props[k++].offset, d.ring[i]);
       if (!d.colors.empty()) {
-        put(r + props[k++].offset, d.colors[i].r);
-        put(r + props[k++].offset, d.colors[i].g);
-        put(r + props[k++].offset, d.colors[i].b);
+        store(r + props[k++].offset, d.colors[i].r);
+        store(r + props[k++].offset, d.colors[i].g);
+        store(r + props[k++].offset, d.colors[i].b);
       }
-      if (!d.labels.empty()) put(r + props[k++].offset, d.labels[i]);
+      if (!d.labels.empty()) store(r + props[k++].offset, d.labels[i]);
       for (std::size_t e = 0; e < d.extra.size(); ++e, ++k) {
         const double v = d.extra[e].values[i];
         if (props[k].type == Scalar::I32)
-          put(r + props[k].offset, static_cast<std::int32_t>(std::clamp(
+          store(r + props[k].offset, static_cast<std::int32_t>(std::clamp(
                                        std::round(std::isnan(v) ? 0.0 : v), -2147483648.0, 2147483647.0)));
         else
-          put(r + props[k].offset, static_cast<float>(v));
+          store(r + props[k].offset, static_cast<float>(v));
       }
     }
     if (!ascii) {
       out.write(rec.data(), static_cast<std::streamsize>((c1 - c0) * stride));
       continue;
     }
-    text.clear();
     for (std::size_t i = c0; i < c1; ++i) {
       const char* r = rec.data() + (i - c0) * stride;
       for (std::size_t k = 0; k < props.size(); ++k) {
@@ -599,32 +570,25 @@ void write_ply(std::ostream& out, const PlyWriteData& d, bool ascii) {
       }
       text.push_back('\n');
     }
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    flush(out, text);
   }
 
   // Faces.
-  const std::size_t m = d.faces.size();
-  for (std::size_t c0 = 0; c0 < m; c0 += kChunk) {
-    const std::size_t c1 = std::min(m, c0 + kChunk);
-    text.clear();
-    for (std::size_t f = c0; f < c1; ++f) {
-      const auto& t = d.faces[f];
-      if (ascii) {
-        text += "3";
-        for (const std::uint32_t v : t) {
-          text.push_back(' ');
-          append_number(text, static_cast<std::int64_t>(v));
-        }
-        text.push_back('\n');
-      } else {
-        char b[13];
-        b[0] = 3;
-        for (int a = 0; a < 3; ++a) put(b + 1 + 4 * a, static_cast<std::int32_t>(t[a]));
-        text.append(b, 13);
+  for (const auto& t : d.faces) {
+    if (ascii) {
+      text += "3";
+      for (const std::uint32_t v : t) {
+        text.push_back(' ');
+        append_number(text, static_cast<std::int64_t>(v));
       }
+      text.push_back('\n');
+    } else {
+      append_bytes(text, std::uint8_t{3});
+      for (const std::uint32_t v : t) append_bytes(text, static_cast<std::int32_t>(v));
     }
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    flush_when_full(out, text);
   }
+  flush(out, text);
 }
 
 }  // namespace svkit::detail

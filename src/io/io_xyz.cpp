@@ -52,13 +52,11 @@ PointCloud read_xyz(const MappedFile& file, FileInfo* info) {
   std::vector<double> values;  // row-major
   std::vector<float> values_f;  // the same tokens parsed as float32 (exact float attributes)
   std::vector<std::string_view> tok;
-  std::size_t cols = 0, first_line = 0, line = 0, pos = 0;
-  while (pos < s.size()) {
-    std::size_t end = s.find('\n', pos);
-    if (end == std::string_view::npos) end = s.size();
-    std::string_view l = s.substr(pos, end - pos);
-    pos = end + 1;
-    ++line;
+  std::size_t cols = 0, first_line = 0;
+  LineReader lines(s);
+  while (const std::optional<std::string_view> next = lines.next()) {
+    std::string_view l = *next;
+    const std::size_t line = lines.line();
     while (!l.empty() && (l.front() == ' ' || l.front() == '\t')) l.remove_prefix(1);
     if (l.empty() || l == "\r") continue;
     const bool slashes = l.starts_with("//");
@@ -222,12 +220,9 @@ void write_xyz(std::ostream& out, const PointCloud& cloud) {
       append_number(buf, static_cast<std::int64_t>(cloud.labels[i]));
     }
     buf.push_back('\n');
-    if (buf.size() > (1u << 20)) {
-      out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
-      buf.clear();
-    }
+    flush_when_full(out, buf);
   }
-  out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+  flush(out, buf);
 }
 
 }  // namespace svkit::detail
