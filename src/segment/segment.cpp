@@ -64,6 +64,227 @@ std::vector<std::int32_t> node_instances(const VoxelGraph& graph, const Voxels& 
   return node_inst;
 }
 
+// The stages' working frame: the cloud moved so that its bounding-box centre
+// is the origin, and the viewpoint with it.
+struct Recentred {
+  BoundingBox box;
+  Eigen::Vector3d centre;
+  std::vector<Eigen::Vector3d> points;
+  Eigen::Vector3d viewpoint;
+};
+
+Recentred recentre(const PointCloud& cloud, const Eigen::Vector3d& viewpoint) {
+  Recentred r;
+  r.box = bounding_box(cloud.positions);
+  r.centre = 0.5 * (r.box.min + r.box.max);
+  r.points.resize(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) r.points[i] = cloud.positions[i] - r.centre;
+  r.viewpoint = viewpoint - r.centre;
+  return r;
+}
+
+// The voxel size: `voxel_size`, or 5 x the median point spacing when it is 0
+// (then 0 when all points coincide).
+double choose_voxel_size(const std::vector<Eigen::Vector3d>& pts, double voxel_size) {
+  if (voxel_size != 0.0) return voxel_size;
+  const NeighborIndex index(pts);
+  return 5.0 * median_spacing(index);
+}
+
+// Removes the dominant plane (the table) from the voxel centroids; returns 1
+// per voxel off the plane. The plane is oriented towards the viewpoint, or,
+// when the viewpoint lies in it (within the seed size: table coordinates),
+// towards the side holding more voxels, and the viewpoint moves high above
+// that side. Records the plane in input coordinates in `out`.
+std::vector<char> remove_plane(const Voxels& voxels, const SegmentParams& params, double voxel, double seed,
+                               Recentred& frame, SegmentResult& out) {
+  std::vector<char> fg(voxels.size(), 1);
+  if (voxels.size() < 3) return fg;
+  PlaneParams pp;
+  pp.distance_threshold = params.plane_threshold * voxel;
+  pp.max_iterations = params.plane_iterations;
+  pp.min_inlier_fraction = params.plane_min_fraction;
+  pp.seed = params.plane_seed;
+  const PlaneResult plane = fit_plane_ransac(voxels.centroids, pp);
+  if (!plane.success) return fg;
+  out.plane_found = true;
+  Eigen::Vector4d c = plane.coefficients;
+  const double dv = c.head<3>().dot(frame.viewpoint) + c(3);
+  if (std::abs(dv) <= seed) {
+    std::size_t pos = 0, neg = 0;
+    for (const auto& p : voxels.centroids) {
+      const double d = c.head<3>().dot(p) + c(3);
+      if (d > pp.distance_threshold) ++pos;
+      if (d < -pp.distance_threshold) ++neg;
+    }
+    if (neg > pos) c = -c;
+    const double diag = (frame.box.max - frame.box.min).norm();
+    const Eigen::Vector3d foot = -c.head<3>() * c(3);  // the plane's point nearest the (recentred) origin
+    frame.viewpoint = foot + c.head<3>() * diag;
+  } else if (dv < 0.0) {
+    c = -c;
+  }
+  // Back to input coordinates: n . (p - centre) + d = n . p + (d - n . centre).
+  out.plane = c;
+  out.plane(3) = c(3) - c.head<3>().dot(frame.centre);
+  for (const std::uint32_t i : plane.inliers) fg[i] = 0;
+  out.plane_voxels = plane.inliers.size();
+  return fg;
+}
+
+std::vector<Eigen::Vector3d> centroids_of(const Voxels& voxels, const std::vector<std::uint32_t>& ids) {
+  std::vector<Eigen::Vector3d> out(ids.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) out[i] = voxels.centroids[ids[i]];
+  return out;
+}
+
+// The voxels off the plane (fg) that are not statistical outliers among
+// them, ascending.
+std::vector<std::uint32_t> drop_outliers(const Voxels& voxels, const std::vector<char>& fg, const SegmentParams& params,
+                                         SegmentResult& out) {
+  std::vector<std::uint32_t> kept;
+  for (std::size_t i = 0; i < voxels.size(); ++i)
+    if (fg[i]) kept.push_back(static_cast<std::uint32_t>(i));
+  if (params.outlier_k <= 0 || kept.size() <= static_cast<std::size_t>(params.outlier_k)) return kept;
+  const FilterResult f = remove_statistical_outliers(
+      NeighborIndex(centroids_of(voxels, kept)), StatisticalOutlierParams{params.outlier_k, params.outlier_std_mul});
+  std::vector<std::uint32_t> k2;
+  k2.reserve(f.kept.size());
+  for (const std::uint32_t j : f.kept) k2.push_back(kept[j]);
+  out.outlier_voxels = f.removed.size();
+  return k2;
+}
+
+// The voxel graph of the foreground voxels, with normals over their centroids.
+VoxelGraph foreground_graph(const Voxels& voxels, const std::vector<std::uint32_t>& kept,
+                            const Eigen::Vector3d& viewpoint, double voxel, const SegmentParams& params) {
+  NormalParams np;
+  np.k = params.normal_k;
+  np.radius = params.normal_radius * voxel;
+  np.viewpoint = viewpoint;
+  const std::vector<Eigen::Vector3f> normals = estimate_normals(NeighborIndex(centroids_of(voxels, kept)), np);
+  return voxel_graph(voxels, kept, normals);
+}
+
+// The Euclidean baseline: one instance per connected component of the voxel
+// graph. Returns the instance of every point (-1: none).
+std::vector<std::int32_t> component_instances(const VoxelGraph& graph, const Voxels& voxels, SegmentResult& out) {
+  std::size_t count = 0;
+  const std::vector<std::int32_t> comp = graph_components(graph, count);
+  std::vector<std::int32_t> voxel_comp(voxels.size(), -1);
+  for (std::size_t i = 0; i < graph.size(); ++i) voxel_comp[graph.voxel[i]] = comp[i];
+  std::vector<std::int32_t> point_instance(voxels.point_to_voxel.size(), -1);
+  for (std::size_t i = 0; i < point_instance.size(); ++i) point_instance[i] = voxel_comp[voxels.point_to_voxel[i]];
+  out.merge.instances = count;
+  return point_instance;
+}
+
+// Candidates (points the fit dropped near their patch's surface) rejoin their
+// patch's instance when the kept points in their voxel and its 26-neighbours
+// (the voxel graph) all have that instance, and there is at least one: the
+// mixed points at a contact have kept points of the other object near them
+// and stay out. Reads only the kept points' labels, so the candidates' order
+// does not matter. Returns how many rejoined.
+std::size_t rejoin_candidates(const Patches& patches, const std::vector<std::int32_t>& patch_instance,
+                              const Voxels& voxels, const VoxelGraph& graph,
+                              const std::vector<std::int32_t>& voxel_node, std::vector<std::int32_t>& point_instance) {
+  const std::size_t n = point_instance.size();
+  const std::vector<std::int32_t> node_inst = node_instances(graph, voxels, voxel_node, point_instance);
+  std::vector<std::int32_t> rejoined(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int32_t c = patches.point_candidate[i];
+    if (c < 0 || point_instance[i] >= 0) continue;
+    const std::int32_t q = voxel_node[voxels.point_to_voxel[i]];
+    if (q < 0) continue;
+    const std::int32_t inst = patch_instance[static_cast<std::size_t>(c)];
+    bool any = false, agree = inst >= 0;
+    auto visit = [&](std::uint32_t u) {
+      const std::int32_t v = node_inst[u];
+      if (v == kNoInstance) return;
+      any = true;
+      agree = agree && v == inst;
+    };
+    visit(static_cast<std::uint32_t>(q));
+    for (const std::uint32_t u : graph.of(static_cast<std::size_t>(q))) visit(u);
+    if (any && agree) rejoined[i] = inst;
+  }
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (rejoined[i] >= 0) {
+      point_instance[i] = rejoined[i];
+      ++count;
+    }
+  return count;
+}
+
+// Joins the pieces of one occluded cylinder (bridge_occlusions) in
+// point_instance; instance ids stay below out.merge.instances.
+void bridge_pieces(const Recentred& frame, const Voxels& voxels, const VoxelGraph& graph,
+                   const std::vector<std::int32_t>& voxel_node, double seed, const BridgeParams& params,
+                   std::vector<std::int32_t>& point_instance, SegmentResult& out) {
+  const std::vector<std::int32_t> node_inst = node_instances(graph, voxels, voxel_node, point_instance);
+  const BridgeResult br = bridge_occlusions(frame.points, point_instance, out.merge.instances, graph, node_inst,
+                                            frame.viewpoint, seed, params);
+  for (std::int32_t& c : point_instance)
+    if (c >= 0) c = br.instance_map[static_cast<std::size_t>(c)];
+  out.bridged_pairs = br.bridged_pairs;  // ids < br.instances <= merge.instances: renumbered later
+  out.junction_pairs = br.junction_pairs;
+}
+
+// The supervoxel methods (fused merging, LCCP): supervoxels, the MLS
+// refinement into patches, merging, then the candidates' rejoin and the
+// occlusion bridge. Returns the instance of every point (-1: none); times its
+// stages in `out`.
+std::vector<std::int32_t> patch_instances(const Recentred& frame, const Voxels& voxels, const VoxelGraph& graph,
+                                          double seed, const SegmentParams& params, SegmentResult& out) {
+  VccsParams vccs = params.vccs;
+  vccs.seed_size = seed;
+  auto t = Clock::now();
+  const std::vector<std::uint32_t> seeds = seed_vccs(graph, vccs);
+  const VccsSupervoxels sv = grow_vccs(graph, seeds, vccs);
+  out.seeds = seeds.size();
+  out.supervoxels = sv.size();
+  out.timing_ms.supervoxels = ms_since(t);
+
+  t = Clock::now();
+  const Patches patches = refine_mls(frame.points, voxels.point_to_voxel, graph, sv, frame.viewpoint, vccs, params.mls);
+  out.supervoxel_points = patches.input_points;
+  out.kept_points = patches.kept_points;
+  out.timing_ms.refine = ms_since(t);
+
+  t = Clock::now();
+  out.merge = merge_patches(patches, seed, params.merge);
+  std::vector<std::int32_t> point_instance(frame.points.size(), -1);
+  for (std::size_t i = 0; i < point_instance.size(); ++i) {
+    const std::int32_t s = patches.point_patch[i];
+    if (s >= 0) point_instance[i] = out.merge.patch_instance[static_cast<std::size_t>(s)];
+  }
+  std::vector<std::int32_t> voxel_node(voxels.size(), -1);
+  for (std::size_t q = 0; q < graph.size(); ++q) voxel_node[graph.voxel[q]] = static_cast<std::int32_t>(q);
+  if (params.rejoin)
+    out.kept_points += rejoin_candidates(patches, out.merge.patch_instance, voxels, graph, voxel_node, point_instance);
+  if (params.bridge.enabled && params.merge.method == MergeMethod::Fused && out.merge.instances >= 2)
+    bridge_pieces(frame, voxels, graph, voxel_node, seed, params.bridge, point_instance, out);
+  out.timing_ms.merge = ms_since(t);
+  return point_instance;
+}
+
+// Labels 1..k numbered by first point (cloud order = file order); 0 where a
+// point has no instance.
+void renumber_labels(const std::vector<std::int32_t>& point_instance, SegmentResult& out) {
+  std::vector<std::int32_t> renum(out.merge.instances, 0);
+  std::int32_t next = 0;
+  for (std::size_t i = 0; i < point_instance.size(); ++i) {
+    const std::int32_t c = point_instance[i];
+    if (c < 0) continue;
+    auto& r = renum[static_cast<std::size_t>(c)];
+    if (r == 0) r = ++next;
+    out.labels[i] = r;
+    ++out.labelled_points;
+  }
+  out.instances = static_cast<std::size_t>(next);
+}
+
 }  // namespace
 
 void SegmentParams::validate() const {
@@ -110,198 +331,48 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
   out.labels.assign(n, 0);
   if (n == 0) return out;
 
-  // Recentre.
   auto t = Clock::now();
-  const BoundingBox box = bounding_box(cloud.positions);
-  const Eigen::Vector3d centre = 0.5 * (box.min + box.max);
-  std::vector<Eigen::Vector3d> pts(n);
-  for (std::size_t i = 0; i < n; ++i) pts[i] = cloud.positions[i] - centre;
-  Eigen::Vector3d viewpoint = params.viewpoint - centre;
-
-  double voxel = params.voxel_size;
-  if (voxel == 0.0) {
-    const NeighborIndex index(pts);
-    voxel = 5.0 * median_spacing(index);
-    if (!(voxel > 0.0)) return out;  // all points coincide: nothing to segment
-  }
+  Recentred frame = recentre(cloud, params.viewpoint);
+  const double voxel = choose_voxel_size(frame.points, params.voxel_size);
+  if (!(voxel > 0.0)) return out;  // all points coincide: nothing to segment
   const double seed = params.seed_size > 0.0 ? params.seed_size : 4.0 * voxel;
   if (seed < voxel)
     throw InvalidArgument("segment: seed size " + format_number(seed, 12) + " must be >= the voxel size " +
                           format_number(voxel, 12));
   out.voxel_size = voxel;
   out.seed_size = seed;
-  VccsParams vccs = params.vccs;
-  vccs.seed_size = seed;
-
-  const Voxels voxels = voxel_grid(pts, VoxelGridParams{voxel});
+  const Voxels voxels = voxel_grid(frame.points, VoxelGridParams{voxel});
   out.voxels = voxels.size();
   out.timing_ms.voxel = ms_since(t);
 
-  // Plane removal on the voxel centroids.
   t = Clock::now();
-  std::vector<char> fg(voxels.size(), 1);
-  PlaneParams pp;
-  pp.distance_threshold = params.plane_threshold * voxel;
-  pp.max_iterations = params.plane_iterations;
-  pp.min_inlier_fraction = params.plane_min_fraction;
-  pp.seed = params.plane_seed;
-  if (voxels.size() >= 3) {
-    const PlaneResult plane = fit_plane_ransac(voxels.centroids, pp);
-    if (plane.success) {
-      out.plane_found = true;
-      Eigen::Vector4d c = plane.coefficients;
-      const double dv = c.head<3>().dot(viewpoint) + c(3);
-      if (std::abs(dv) <= seed) {
-        // The viewpoint lies in the plane (table coordinates): orient the plane
-        // towards the side holding more voxels and look from high above it.
-        std::size_t pos = 0, neg = 0;
-        for (const auto& p : voxels.centroids) {
-          const double d = c.head<3>().dot(p) + c(3);
-          if (d > pp.distance_threshold) ++pos;
-          if (d < -pp.distance_threshold) ++neg;
-        }
-        if (neg > pos) c = -c;
-        const double diag = (box.max - box.min).norm();
-        const Eigen::Vector3d foot = -c.head<3>() * c(3);  // the plane's point nearest the (recentred) origin
-        viewpoint = foot + c.head<3>() * diag;
-      } else if (dv < 0.0) {
-        c = -c;
-      }
-      // Back to input coordinates: n . (p - centre) + d = n . p + (d - n . centre).
-      out.plane = c;
-      out.plane(3) = c(3) - c.head<3>().dot(centre);
-      for (const std::uint32_t i : plane.inliers) fg[i] = 0;
-      out.plane_voxels = plane.inliers.size();
-    }
-  }
+  const std::vector<char> fg = remove_plane(voxels, params, voxel, seed, frame, out);
   out.timing_ms.plane = ms_since(t);
 
-  // Statistical outliers among the remaining voxels.
   t = Clock::now();
-  std::vector<std::uint32_t> kept;
-  std::vector<Eigen::Vector3d> kept_pts;
-  for (std::size_t i = 0; i < voxels.size(); ++i)
-    if (fg[i]) kept.push_back(static_cast<std::uint32_t>(i));
-  if (params.outlier_k > 0 && kept.size() > static_cast<std::size_t>(params.outlier_k)) {
-    kept_pts.resize(kept.size());
-    for (std::size_t i = 0; i < kept.size(); ++i) kept_pts[i] = voxels.centroids[kept[i]];
-    const FilterResult f =
-        remove_statistical_outliers(NeighborIndex(kept_pts), StatisticalOutlierParams{params.outlier_k, params.outlier_std_mul});
-    std::vector<std::uint32_t> k2;
-    k2.reserve(f.kept.size());
-    for (const std::uint32_t j : f.kept) k2.push_back(kept[j]);
-    out.outlier_voxels = f.removed.size();
-    kept.swap(k2);
-  }
+  const std::vector<std::uint32_t> kept = drop_outliers(voxels, fg, params, out);
   out.foreground_voxels = kept.size();
-  kept_pts.resize(kept.size());
-  for (std::size_t i = 0; i < kept.size(); ++i) kept_pts[i] = voxels.centroids[kept[i]];
   out.timing_ms.outliers = ms_since(t);
   if (kept.empty()) {
     out.timing_ms.total = ms_since(t_total);
     return out;
   }
 
-  // Normals over the foreground voxel centroids.
   t = Clock::now();
-  NormalParams np;
-  np.k = params.normal_k;
-  np.radius = params.normal_radius * voxel;
-  np.viewpoint = viewpoint;
-  const std::vector<Eigen::Vector3f> normals = estimate_normals(NeighborIndex(kept_pts), np);
-  const VoxelGraph graph = voxel_graph(voxels, kept, normals);
+  const VoxelGraph graph = foreground_graph(voxels, kept, frame.viewpoint, voxel, params);
   out.timing_ms.normals = ms_since(t);
 
-  std::vector<std::int32_t> point_instance(n, -1);  // instance per point before renumbering
+  std::vector<std::int32_t> point_instance;  // instance per point before renumbering, -1 = none
   if (params.merge.method == MergeMethod::Euclidean) {
     t = Clock::now();
-    std::size_t count = 0;
-    const std::vector<std::int32_t> comp = graph_components(graph, count);
-    std::vector<std::int32_t> voxel_comp(voxels.size(), -1);
-    for (std::size_t i = 0; i < graph.size(); ++i) voxel_comp[graph.voxel[i]] = comp[i];
-    for (std::size_t i = 0; i < n; ++i) point_instance[i] = voxel_comp[voxels.point_to_voxel[i]];
-    out.merge.instances = count;
+    point_instance = component_instances(graph, voxels, out);
     out.timing_ms.merge = ms_since(t);
   } else {
-    t = Clock::now();
-    const std::vector<std::uint32_t> seeds = seed_vccs(graph, vccs);
-    const VccsSupervoxels sv = grow_vccs(graph, seeds, vccs);
-    out.seeds = seeds.size();
-    out.supervoxels = sv.size();
-    out.timing_ms.supervoxels = ms_since(t);
-
-    t = Clock::now();
-    const Patches patches = refine_mls(pts, voxels.point_to_voxel, graph, sv, viewpoint, vccs, params.mls);
-    out.supervoxel_points = patches.input_points;
-    out.kept_points = patches.kept_points;
-    out.timing_ms.refine = ms_since(t);
-
-    t = Clock::now();
-    out.merge = merge_patches(patches, seed, params.merge);
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::int32_t s = patches.point_patch[i];
-      if (s >= 0) point_instance[i] = out.merge.patch_instance[static_cast<std::size_t>(s)];
-    }
-    // Candidates (points the fit dropped near their patch's surface) rejoin
-    // their patch's instance when the kept points in their voxel and its
-    // 26-neighbours (the voxel graph) all have that instance, and there is at
-    // least one: the mixed points at a contact have kept points of the other
-    // object near them and stay out. Reads only the kept points' labels, so
-    // the candidates' order does not matter.
-    std::vector<std::int32_t> voxel_node(voxels.size(), -1);
-    for (std::size_t q = 0; q < graph.size(); ++q) voxel_node[graph.voxel[q]] = static_cast<std::int32_t>(q);
-    if (params.rejoin) {
-      const std::vector<std::int32_t> node_inst = node_instances(graph, voxels, voxel_node, point_instance);
-      std::vector<std::int32_t> rejoined(n, -1);
-      for (std::size_t i = 0; i < n; ++i) {
-        const std::int32_t c = patches.point_candidate[i];
-        if (c < 0 || point_instance[i] >= 0) continue;
-        const std::int32_t q = voxel_node[voxels.point_to_voxel[i]];
-        if (q < 0) continue;
-        const std::int32_t inst = out.merge.patch_instance[static_cast<std::size_t>(c)];
-        bool any = false, agree = inst >= 0;
-        auto visit = [&](std::uint32_t u) {
-          const std::int32_t v = node_inst[u];
-          if (v == kNoInstance) return;
-          any = true;
-          agree = agree && v == inst;
-        };
-        visit(static_cast<std::uint32_t>(q));
-        for (const std::uint32_t u : graph.of(static_cast<std::size_t>(q))) visit(u);
-        if (any && agree) rejoined[i] = inst;
-      }
-      for (std::size_t i = 0; i < n; ++i)
-        if (rejoined[i] >= 0) {
-          point_instance[i] = rejoined[i];
-          ++out.kept_points;
-        }
-    }
-    // Pieces of one occluded cylinder (fused merging, the full method).
-    if (params.bridge.enabled && params.merge.method == MergeMethod::Fused && out.merge.instances >= 2) {
-      const std::vector<std::int32_t> node_inst = node_instances(graph, voxels, voxel_node, point_instance);
-      const BridgeResult br = bridge_occlusions(pts, point_instance, out.merge.instances, graph, node_inst, viewpoint,
-                                                seed, params.bridge);
-      for (std::int32_t& c : point_instance)
-        if (c >= 0) c = br.instance_map[static_cast<std::size_t>(c)];
-      out.bridged_pairs = br.bridged_pairs;  // ids < br.instances <= merge.instances: renumbered below
-      out.junction_pairs = br.junction_pairs;
-    }
-    out.timing_ms.merge = ms_since(t);
+    point_instance = patch_instances(frame, voxels, graph, seed, params, out);
   }
 
-  // Labels renumbered 1..n by first point (cloud order = file order).
   t = Clock::now();
-  std::vector<std::int32_t> renum(out.merge.instances, 0);
-  std::int32_t next = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::int32_t c = point_instance[i];
-    if (c < 0) continue;
-    auto& r = renum[static_cast<std::size_t>(c)];
-    if (r == 0) r = ++next;
-    out.labels[i] = r;
-    ++out.labelled_points;
-  }
-  out.instances = static_cast<std::size_t>(next);
+  renumber_labels(point_instance, out);
   out.timing_ms.labels = ms_since(t);
   out.timing_ms.total = ms_since(t_total);
   return out;
