@@ -381,6 +381,16 @@ SynthScene random_scene(const SynthSceneParams& params) {
     b.object = id;
     scene.primitives.push_back(b);
   };
+  // An upright cylinder of radius r and height h standing on the ground at f.
+  const auto add_cylinder = [&](std::int32_t id, const Footprint& f, double r, double h) {
+    SynthPrimitive c;
+    c.kind = SynthPrimitive::Kind::Cylinder;
+    c.center = {f.c.x(), f.c.y(), ground + 0.5 * h};
+    c.half_size = {r, r, 0.5 * h};
+    c.radius = r;
+    c.object = id;
+    scene.primitives.push_back(c);
+  };
 
   for (int i = 0; i < params.walls; ++i) {
     const Eigen::Vector3d half(0.5 * rng.uniform(6.0, 20.0), 0.15, 0.5 * rng.uniform(2.5, 6.0));
@@ -394,14 +404,7 @@ SynthScene random_scene(const SynthSceneParams& params) {
     const double r = rng.uniform(0.05, 0.15), h = rng.uniform(3.0, 8.0), refl = rng.uniform(0.5, 0.9);
     Footprint f;
     if (!place(Eigen::Vector2d(r, r), f)) continue;
-    const auto id = scene.add_object(SynthClass::Pole, refl);
-    SynthPrimitive c;
-    c.kind = SynthPrimitive::Kind::Cylinder;
-    c.center = {f.c.x(), f.c.y(), ground + 0.5 * h};
-    c.half_size = {r, r, 0.5 * h};
-    c.radius = r;
-    c.object = id;
-    scene.primitives.push_back(c);
+    add_cylinder(scene.add_object(SynthClass::Pole, refl), f, r, h);
   }
   for (int i = 0; i < params.people; ++i) {
     const double r = rng.uniform(0.17, 0.25), h = rng.uniform(1.3, 1.55), refl = rng.uniform(0.2, 0.5);
@@ -409,13 +412,7 @@ SynthScene random_scene(const SynthSceneParams& params) {
     Footprint f;
     if (!place(Eigen::Vector2d(r, r), f)) continue;
     const auto id = scene.add_object(SynthClass::Person, refl);
-    SynthPrimitive body;
-    body.kind = SynthPrimitive::Kind::Cylinder;
-    body.center = {f.c.x(), f.c.y(), ground + 0.5 * h};
-    body.half_size = {r, r, 0.5 * h};
-    body.radius = r;
-    body.object = id;
-    scene.primitives.push_back(body);
+    add_cylinder(id, f, r, h);  // the body
     SynthPrimitive head;
     head.kind = SynthPrimitive::Kind::Sphere;
     head.center = {f.c.x(), f.c.y(), ground + h + 0.8 * kHead};

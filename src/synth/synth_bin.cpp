@@ -14,6 +14,7 @@
 #include <fstream>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -435,6 +436,376 @@ Eigen::Matrix4d to_matrix(const Instance& p) {
   return m;
 }
 
+// ---- placement ------------------------------------------------------------------
+
+/// Height map of the pile's top surface (table = 0) on a square grid of
+/// kHeightCell cells centred on the origin, for choosing among candidate
+/// drops cheaply; the exact sweep follows.
+class HeightMap {
+ public:
+  explicit HeightMap(double half_grid)
+      : half_grid_(half_grid), cells_(static_cast<std::size_t>(std::ceil(2.0 * half_grid / kHeightCell))),
+        height_(cells_ * cells_, 0.0f) {}
+  /// The height under w; 0 (the table) outside the grid.
+  [[nodiscard]] double at(const Eigen::Vector3d& w) const {
+    const std::ptrdiff_t cell = cell_of(w);
+    return cell < 0 ? 0.0 : height_[static_cast<std::size_t>(cell)];
+  }
+  /// Raises the cell under s to s's height.
+  void raise(const Eigen::Vector3d& s) {
+    const std::ptrdiff_t cell = cell_of(s);
+    if (cell < 0) return;
+    float& h = height_[static_cast<std::size_t>(cell)];
+    h = std::max(h, static_cast<float>(s.z()));
+  }
+
+ private:
+  [[nodiscard]] std::ptrdiff_t cell_of(const Eigen::Vector3d& w) const {
+    const auto cx = static_cast<std::ptrdiff_t>(std::floor((w.x() + half_grid_) / kHeightCell));
+    const auto cy = static_cast<std::ptrdiff_t>(std::floor((w.y() + half_grid_) / kHeightCell));
+    const auto n = static_cast<std::ptrdiff_t>(cells_);
+    if (cx < 0 || cy < 0 || cx >= n || cy >= n) return -1;
+    return cy * n + cx;
+  }
+  double half_grid_;
+  std::size_t cells_;
+  std::vector<float> height_;
+};
+
+/// The best of kCandidates random rest poses over a pile of side `side`: the
+/// one whose samples land lowest on the height map. Rest pose: the part's
+/// plane (template z) about horizontal, random yaw, a small tilt; some parts
+/// lean more.
+Instance lowest_drop(detail::SeededRng& rng, const std::vector<Eigen::Vector3d>& samples, const HeightMap& heights,
+                     double side) {
+  Instance p;
+  double best_z = kInf;
+  for (int cand = 0; cand < kCandidates; ++cand) {
+    const double yaw = rng.uniform(0.0, 2.0 * kPi);
+    const bool flip = rng.unit() < 0.5;
+    const bool steep = rng.unit() < 0.15;
+    const double tilt = (steep ? rng.uniform(8.0, 25.0) : rng.uniform(0.0, 5.0)) * kDegToRad;
+    const double tilt_dir = rng.uniform(0.0, 2.0 * kPi);
+    const Eigen::Matrix3d flat = flip ? axis_angle(Eigen::Vector3d::UnitX(), kPi) : Eigen::Matrix3d::Identity();
+    Instance c;
+    c.R = axis_angle({std::cos(tilt_dir), std::sin(tilt_dir), 0.0}, tilt) *
+          axis_angle(Eigen::Vector3d::UnitZ(), yaw) * flat;
+    c.t = {rng.uniform(-0.5 * side, 0.5 * side), rng.uniform(-0.5 * side, 0.5 * side), 0.0};
+    double z = 0.0;
+    for (const auto& v : samples) {
+      const Eigen::Vector3d r = c.R * v;
+      z = std::max(z, heights.at(c.t + r) - r.z());
+    }
+    if (z < best_z) {
+      best_z = z;
+      p = c;
+    }
+  }
+  return p;
+}
+
+/// Moves part p down onto the pile (`scene`, world samples `placed`), slides
+/// it towards the pile centre and drops it again; returns its world samples
+/// at rest.
+std::vector<Eigen::Vector3d> settle(Instance& p, const Scene& scene, const Bvh& bvh,
+                                    const std::vector<Eigen::Vector3d>& samples,
+                                    const std::vector<std::vector<Eigen::Vector3d>>& placed) {
+  Scene moving(scene.tpl(), bvh);
+  moving.parts.push_back(p);
+  std::vector<Eigen::Vector3d> ms(samples.size());
+  auto update = [&] {
+    moving.parts[0] = p;
+    for (std::size_t i = 0; i < samples.size(); ++i) ms[i] = p.to_world(samples[i]);
+  };
+  auto move = [&](const Eigen::Vector3d& d, double limit) {
+    update();
+    const double s = sweep(scene, moving, ms, placed, d, limit);
+    p.t += std::max(0.0, s - kPlacementGap) * d;
+  };
+  const Eigen::Vector3d down(0.0, 0.0, -1.0);
+  move(down, kInf);
+  const Eigen::Vector2d xy(p.t.x(), p.t.y());
+  if (xy.norm() > 1.0) {
+    p.t.z() += 1.0;  // lift off the support, slide in, settle
+    move(Eigen::Vector3d(-xy.x(), -xy.y(), 0.0).normalized(), kSlide * xy.norm());
+    move(down, kInf);
+  }
+  update();
+  return ms;
+}
+
+/// The pile: params.parts parts placed one after the other, each dropped
+/// from above the highest point so far and settled.
+Scene place_parts(const BinTemplate& tpl, const Bvh& bvh, const SynthBinParams& params) {
+  // Collision samples: the template sample plus every mesh vertex (rims and
+  // seams).
+  std::vector<Eigen::Vector3d> samples = tpl.cloud.positions;
+  samples.insert(samples.end(), tpl.mesh.vertices.begin(), tpl.mesh.vertices.end());
+
+  detail::SeededRng rng(params.seed);
+  Scene scene(tpl, bvh);
+  std::vector<std::vector<Eigen::Vector3d>> placed;
+  const BoundingBox tbox = bounding_box(tpl.mesh.vertices);
+  const double footprint = (tbox.max.x() - tbox.min.x()) * (tbox.max.y() - tbox.min.y());
+  const double side = std::sqrt(params.parts * footprint * kPileArea / params.pile_density);
+  HeightMap heights(0.5 * side + tpl.size);
+  double top = 0.0;  // highest placed point
+  for (int k = 0; k < params.parts; ++k) {
+    Instance p = lowest_drop(rng, samples, heights, side);
+    double low = kInf;
+    for (const auto& v : tpl.mesh.vertices) low = std::min(low, (p.R * v).z());
+    p.t.z() = top + 5.0 - low;
+    std::vector<Eigen::Vector3d> ms = settle(p, scene, bvh, samples, placed);
+    scene.parts.push_back(p);
+    for (const auto& s : ms) {
+      top = std::max(top, s.z());
+      heights.raise(s);
+    }
+    placed.push_back(std::move(ms));
+  }
+  return scene;
+}
+
+// ---- the depth camera -----------------------------------------------------------
+
+/// A pinhole camera camera_height above the table origin looking down -z,
+/// image_width x image_height pixels (row-major, v down), with its projector
+/// kProjectorBaseline along +x.
+struct Camera {
+  int W, H;
+  double f;  ///< focal length [pixels]
+  Eigen::Vector3d centre, projector;
+  double height, depth_noise;
+  explicit Camera(const SynthBinParams& params)
+      : W(params.image_width), H(params.image_height),
+        f(0.5 * W / std::tan(0.5 * params.fov_deg * kDegToRad)), centre(0.0, 0.0, params.camera_height),
+        projector(kProjectorBaseline, 0.0, params.camera_height), height(params.camera_height),
+        depth_noise(params.depth_noise) {}
+  [[nodiscard]] std::size_t pixels() const { return static_cast<std::size_t>(W) * static_cast<std::size_t>(H); }
+  [[nodiscard]] std::size_t pixel(int u, int v) const {
+    return static_cast<std::size_t>(v) * static_cast<std::size_t>(W) + static_cast<std::size_t>(u);
+  }
+  [[nodiscard]] bool inside(int u, int v) const { return u >= 0 && v >= 0 && u < W && v < H; }
+  /// Unit direction of the ray through the centre of pixel (u, v).
+  [[nodiscard]] Eigen::Vector3d ray_dir(int u, int v) const {
+    return Eigen::Vector3d((u + 0.5 - 0.5 * W) / f, -(v + 0.5 - 0.5 * H) / f, -1.0).normalized();
+  }
+  /// The same for pixel index i = v W + u.
+  [[nodiscard]] Eigen::Vector3d ray_dir(std::size_t i) const {
+    const auto w = static_cast<std::size_t>(W);
+    return ray_dir(static_cast<int>(i % w), static_cast<int>(i / w));
+  }
+  /// Standard deviation of the depth noise at depth z [mm]: grows with z^2.
+  [[nodiscard]] double sigma_at(double z) const {
+    const double r = z / height;
+    return depth_noise * r * r;
+  }
+};
+
+/// Per pixel: label (-1 no return, 0 table, k part k) and depth along the
+/// optical axis [mm]; after glue_parts, `kind` 1 for adhesion and 2 for
+/// flying pixels (0 otherwise).
+struct DepthImage {
+  std::vector<int> label;
+  std::vector<double> depth;
+  std::vector<std::uint8_t> kind;
+};
+
+/// Ray casting with noisy depth; returns are lost at grazing incidence, in
+/// the projector's shadow and at random (speckle). Pixel i draws from
+/// pixel_rng(seed, 1, i).
+DepthImage cast_depth(const Scene& scene, const Camera& camera, std::uint64_t seed) {
+  const std::size_t npix = camera.pixels();
+  DepthImage img;
+  img.label.assign(npix, -1);
+  img.depth.assign(npix, 0.0);
+  const Eigen::Vector3d& cam = camera.centre;
+  const TriangleMesh& mesh = scene.tpl().mesh;
+  detail::parallel_for(detail::Range<std::size_t>(0, npix, 2048), [&](const detail::Range<std::size_t>& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const Eigen::Vector3d d = camera.ray_dir(i);
+      detail::IndexedRng prng = pixel_rng(seed, 1, i);
+      const double t_table = cam.z() / -d.z();
+      const Hit h = scene.intersect(cam, d, 0.0, t_table);
+      const double t = h.part >= 0 ? h.t : t_table;
+      const Eigen::Vector3d n = h.part >= 0 ? Eigen::Vector3d(scene.parts[static_cast<std::size_t>(h.part)].R *
+                                                             face_normal(mesh, h.face))
+                                            : Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d x = cam + t * d;
+      const double c = std::abs(n.dot(d));
+      const double keep = std::clamp((c - kGrazingLostCos) / (kGrazingRampCos - kGrazingLostCos), 0.0, 1.0);
+      if (prng.unit() >= keep || prng.unit() < kRandomDropout) continue;
+      const Eigen::Vector3d to_proj = camera.projector - x;
+      const double dist = to_proj.norm();
+      const Hit s = scene.intersect(x + kShadowEps * n, to_proj / dist, 0.0, dist);
+      if (s.part >= 0) continue;
+      const double z = t * -d.z();
+      const double z_noisy = z + camera.sigma_at(z) * prng.normal();
+      if (!(z_noisy > 0.0)) continue;  // noise beyond the camera: a lost return
+      img.depth[i] = z_noisy;
+      img.label[i] = h.part + 1;
+    }
+  });
+  return img;
+}
+
+/// For a pixel (u, v) in the gap between two different parts A and B (within
+/// w pixels of both, and roughly on the image segment between them): the
+/// depth interpolated between A's and B's nearest pixels; nullopt elsewhere.
+std::optional<double> gap_depth(const DepthImage& img, const Camera& camera, int u, int v, int w) {
+  // Nearest pixel of each part label around (u, v).
+  struct Near {
+    int label = 0;
+    double d2 = kInf;
+    int u = 0, v = 0;
+  };
+  std::array<Near, 8> near{};
+  std::size_t found = 0;
+  for (int dv = -w; dv <= w; ++dv)
+    for (int du = -w; du <= w; ++du) {
+      const int uu = u + du, vv = v + dv;
+      if (!camera.inside(uu, vv)) continue;
+      const int l = img.label[camera.pixel(uu, vv)];
+      const double d2 = du * du + dv * dv;
+      if (l <= 0 || d2 > w * w + 0.5) continue;
+      std::size_t k = 0;
+      while (k < found && near[k].label != l) ++k;
+      if (k == found) {
+        if (found == near.size()) continue;
+        ++found;
+        near[k].label = l;
+      }
+      if (d2 < near[k].d2) near[k] = {l, d2, uu, vv};
+    }
+  if (found < 2) return std::nullopt;
+  // The two nearest labels (lowest label on ties).
+  auto before = [](const Near& x, const Near& y) { return x.d2 < y.d2 || (x.d2 == y.d2 && x.label < y.label); };
+  std::size_t ia = 0;
+  for (std::size_t k = 1; k < found; ++k)
+    if (before(near[k], near[ia])) ia = k;
+  std::size_t ib = ia == 0 ? 1 : 0;
+  for (std::size_t k = 0; k < found; ++k)
+    if (k != ia && before(near[k], near[ib])) ib = k;
+  const Near& a = near[ia];
+  const Near& b = near[ib];
+  const double da = std::sqrt(a.d2), db = std::sqrt(b.d2);
+  const double dab = std::hypot(a.u - b.u, a.v - b.v);
+  if (!(da + db <= 1.3 * dab + 0.5)) return std::nullopt;
+  const double za = img.depth[camera.pixel(a.u, a.v)], zb = img.depth[camera.pixel(b.u, b.v)];
+  return za + da / (da + db) * (zb - za);
+}
+
+/// Adhesion and flying pixels, labelled 0. A table or lost pixel in the gap
+/// between two parts (gap_depth) is measured on the surface spanned between
+/// them; a part pixel just below the edge of a higher part, or a table pixel
+/// at a part's edge, becomes a flying pixel mixed between the two depths.
+/// Reads only `img`, so pixels are independent; pixel i draws from
+/// pixel_rng(seed, 2, i).
+DepthImage glue_parts(const DepthImage& img, const Camera& camera, const SynthBinParams& params) {
+  DepthImage out;
+  out.label = img.label;
+  out.depth = img.depth;
+  out.kind.assign(camera.pixels(), 0);
+  const int w = static_cast<int>(std::ceil(2.0 * params.adhesion));
+  const int W = camera.W, H = camera.H;
+  detail::parallel_for(detail::Range<int>(0, H, 8), [&](const detail::Range<int>& rows) {
+    for (int v = rows.begin(); v != rows.end(); ++v)
+      for (int u = 0; u < W; ++u) {
+        const std::size_t i = camera.pixel(u, v);
+        const int own = img.label[i];
+        detail::IndexedRng prng = pixel_rng(params.seed, 2, i);
+        if (w > 0 && own <= 0) {
+          if (const std::optional<double> z = gap_depth(img, camera, u, v, w)) {
+            out.depth[i] = *z + 2.0 * camera.sigma_at(*z) * prng.normal();
+            out.label[i] = 0;
+            out.kind[i] = 1;
+            continue;
+          }
+        }
+        if (own < 0) continue;
+        // Depth edges one pixel away: flying pixels.
+        double z_near = kInf;
+        int near_label = own;
+        for (int dv = -1; dv <= 1; ++dv)
+          for (int du = -1; du <= 1; ++du) {
+            const int uu = u + du, vv = v + dv;
+            if (!camera.inside(uu, vv)) continue;
+            const std::size_t j = camera.pixel(uu, vv);
+            if (img.label[j] > 0 && img.label[j] != own && img.depth[j] < z_near) {
+              z_near = img.depth[j];
+              near_label = img.label[j];
+            }
+          }
+        if (near_label == own || z_near > img.depth[i] - 1.0) continue;  // no higher neighbour part
+        const double p = own == 0 ? params.flying_pixels : std::min(1.0, 0.7 * params.adhesion);
+        if (prng.unit() >= p) continue;
+        const double s = 0.2 + 0.6 * prng.unit();
+        out.depth[i] = img.depth[i] + s * (z_near - img.depth[i]);
+        out.label[i] = 0;
+        out.kind[i] = own == 0 ? 2 : 1;
+      }
+  });
+  return out;
+}
+
+/// The organised cloud of the image into out.cloud, with the per-part point
+/// counts and the adhesion and flying pixel counts.
+void organised_cloud(const DepthImage& img, const Camera& camera, int parts, SynthBinScene& out) {
+  const std::size_t npix = camera.pixels();
+  PointCloud& cloud = out.cloud;
+  cloud.width = static_cast<std::uint32_t>(camera.W);
+  cloud.height = static_cast<std::uint32_t>(camera.H);
+  cloud.file_point_count = npix;
+  cloud.sensor_origin = camera.centre;
+  out.part_points.assign(static_cast<std::size_t>(parts), 0);
+  for (std::size_t i = 0; i < npix; ++i) {
+    if (img.label[i] < 0 || !(img.depth[i] > 0.0)) continue;  // lost, or pushed behind the camera by noise
+    const Eigen::Vector3d d = camera.ray_dir(i);
+    cloud.positions.push_back(camera.centre + (img.depth[i] / -d.z()) * d);
+    cloud.labels.push_back(img.label[i]);
+    cloud.file_index.push_back(static_cast<std::uint32_t>(i));
+    if (img.label[i] > 0) ++out.part_points[static_cast<std::size_t>(img.label[i] - 1)];
+    out.adhesion_points += img.kind[i] == 1;
+    out.flying_points += img.kind[i] == 2;
+  }
+  if (cloud.size() == npix) cloud.file_index.clear();
+}
+
+/// Per part, the share of its template samples the camera sees: a sample is
+/// seen when it faces the camera, projects into the image and the camera ray
+/// reaches it before any other surface.
+std::vector<double> visible_fractions(const Scene& scene, const Camera& camera, int parts) {
+  const BinTemplate& tpl = scene.tpl();
+  const auto& tp = tpl.cloud.positions;
+  const Eigen::Vector3d& cam = camera.centre;
+  const double f = camera.f;
+  const int W = camera.W, H = camera.H;
+  std::vector<double> out(static_cast<std::size_t>(parts), 0.0);
+  for (std::size_t k = 0; k < scene.parts.size(); ++k) {
+    const Instance& p = scene.parts[k];
+    const std::size_t seen = detail::parallel_reduce(
+        detail::Range<std::size_t>(0, tp.size(), 1024), std::size_t{0},
+        [&](const detail::Range<std::size_t>& r, std::size_t c) {
+          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const Eigen::Vector3d x = p.to_world(tp[i]);
+            const Eigen::Vector3d n = p.R * tpl.cloud.normals[i].cast<double>();
+            const Eigen::Vector3d to = x - cam;
+            const double dist = to.norm();
+            const Eigen::Vector3d d = to / dist;
+            if (n.dot(d) >= 0.0) continue;
+            const double u = f * d.x() / -d.z() + 0.5 * W, v = -f * d.y() / -d.z() + 0.5 * H;
+            if (u < 0.0 || v < 0.0 || u >= W || v >= H) continue;
+            const Hit h = scene.intersect(cam, d, 0.0, dist - 0.05);
+            c += h.part < 0;
+          }
+          return c;
+        },
+        [](std::size_t a, std::size_t b) { return a + b; });
+    out[k] = tp.empty() ? 0.0 : static_cast<double>(seen) / static_cast<double>(tp.size());
+  }
+  return out;
+}
+
 using detail::format_number;
 
 }  // namespace
@@ -534,283 +905,18 @@ SynthBinScene synth_bin(const SynthBinParams& params) {
   const BinTemplate& tpl = out.part_template;
   const Bvh bvh(tpl.mesh);
 
-  // Collision samples: the template sample plus every mesh vertex (rims and
-  // seams).
-  std::vector<Eigen::Vector3d> samples = tpl.cloud.positions;
-  samples.insert(samples.end(), tpl.mesh.vertices.begin(), tpl.mesh.vertices.end());
-
-  // ---- placement: drop, slide towards the pile centre, drop again ----------
   const auto t_place = std::chrono::steady_clock::now();
-  detail::SeededRng rng(params.seed);
-  Scene scene(tpl, bvh);
-  std::vector<std::vector<Eigen::Vector3d>> placed;
-  const BoundingBox tbox = bounding_box(tpl.mesh.vertices);
-  const double footprint = (tbox.max.x() - tbox.min.x()) * (tbox.max.y() - tbox.min.y());
-  const double side = std::sqrt(params.parts * footprint * kPileArea / params.pile_density);
-  // Height map of the pile's top surface (table = 0), for choosing among
-  // candidate drops cheaply; the exact sweep follows.
-  const double half_grid = 0.5 * side + tpl.size;
-  const auto cells = static_cast<std::size_t>(std::ceil(2.0 * half_grid / kHeightCell));
-  std::vector<float> height(cells * cells, 0.0f);
-  auto cell_of = [&](const Eigen::Vector3d& w) -> std::ptrdiff_t {
-    const auto cx = static_cast<std::ptrdiff_t>(std::floor((w.x() + half_grid) / kHeightCell));
-    const auto cy = static_cast<std::ptrdiff_t>(std::floor((w.y() + half_grid) / kHeightCell));
-    const auto n = static_cast<std::ptrdiff_t>(cells);
-    if (cx < 0 || cy < 0 || cx >= n || cy >= n) return -1;
-    return cy * n + cx;
-  };
-  double top = 0.0;  // highest placed point
-  for (int k = 0; k < params.parts; ++k) {
-    Instance p;
-    double best_z = kInf;
-    for (int cand = 0; cand < kCandidates; ++cand) {
-      // Rest pose: the part's plane (template z) about horizontal, random
-      // yaw, a small tilt; some parts lean more.
-      const double yaw = rng.uniform(0.0, 2.0 * kPi);
-      const bool flip = rng.unit() < 0.5;
-      const bool steep = rng.unit() < 0.15;
-      const double tilt = (steep ? rng.uniform(8.0, 25.0) : rng.uniform(0.0, 5.0)) * kDegToRad;
-      const double tilt_dir = rng.uniform(0.0, 2.0 * kPi);
-      const Eigen::Matrix3d flat = flip ? axis_angle(Eigen::Vector3d::UnitX(), kPi) : Eigen::Matrix3d::Identity();
-      Instance c;
-      c.R = axis_angle({std::cos(tilt_dir), std::sin(tilt_dir), 0.0}, tilt) *
-            axis_angle(Eigen::Vector3d::UnitZ(), yaw) * flat;
-      c.t = {rng.uniform(-0.5 * side, 0.5 * side), rng.uniform(-0.5 * side, 0.5 * side), 0.0};
-      double z = 0.0;
-      for (const auto& v : samples) {
-        const Eigen::Vector3d r = c.R * v;
-        const std::ptrdiff_t cell = cell_of(c.t + r);
-        const double support = cell < 0 ? 0.0 : height[static_cast<std::size_t>(cell)];
-        z = std::max(z, support - r.z());
-      }
-      if (z < best_z) {
-        best_z = z;
-        p = c;
-      }
-    }
-    double low = kInf;
-    for (const auto& v : tpl.mesh.vertices) low = std::min(low, (p.R * v).z());
-    p.t.z() = top + 5.0 - low;
-
-    Scene moving(tpl, bvh);
-    moving.parts.push_back(p);
-    std::vector<Eigen::Vector3d> ms(samples.size());
-    auto update = [&] {
-      moving.parts[0] = p;
-      for (std::size_t i = 0; i < samples.size(); ++i) ms[i] = p.to_world(samples[i]);
-    };
-    auto move = [&](const Eigen::Vector3d& d, double limit) {
-      update();
-      const double s = sweep(scene, moving, ms, placed, d, limit);
-      p.t += std::max(0.0, s - kPlacementGap) * d;
-    };
-    const Eigen::Vector3d down(0.0, 0.0, -1.0);
-    move(down, kInf);
-    const Eigen::Vector2d xy(p.t.x(), p.t.y());
-    if (xy.norm() > 1.0) {
-      p.t.z() += 1.0;  // lift off the support, slide in, settle
-      move(Eigen::Vector3d(-xy.x(), -xy.y(), 0.0).normalized(), kSlide * xy.norm());
-      move(down, kInf);
-    }
-    update();
-    scene.parts.push_back(p);
-    placed.push_back(ms);
-    for (const auto& s : ms) {
-      top = std::max(top, s.z());
-      const std::ptrdiff_t cell = cell_of(s);
-      if (cell >= 0) height[static_cast<std::size_t>(cell)] = std::max(height[static_cast<std::size_t>(cell)], static_cast<float>(s.z()));
-    }
-  }
+  const Scene scene = place_parts(tpl, bvh, params);
   for (const Instance& p : scene.parts) out.poses.push_back(to_matrix(p));
   const auto t_camera = std::chrono::steady_clock::now();
   out.placement_ms = std::chrono::duration<double, std::milli>(t_camera - t_place).count();
 
-  // ---- the depth camera -----------------------------------------------------
-  const int W = params.image_width, H = params.image_height;
-  const double f = 0.5 * W / std::tan(0.5 * params.fov_deg * kDegToRad);
-  const Eigen::Vector3d cam(0.0, 0.0, params.camera_height);
-  const Eigen::Vector3d projector(kProjectorBaseline, 0.0, params.camera_height);
-  auto ray_dir = [&](int u, int v) {
-    return Eigen::Vector3d((u + 0.5 - 0.5 * W) / f, -(v + 0.5 - 0.5 * H) / f, -1.0).normalized();
-  };
-  const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
-  std::vector<int> label(npix, -1);  // -1 no return, 0 table, k part
-  std::vector<double> depth(npix, 0.0);  // noisy depth along the optical axis [mm]
-  auto sigma_at = [&](double z) {
-    const double r = z / params.camera_height;
-    return params.depth_noise * r * r;
-  };
-  detail::parallel_for(detail::Range<std::size_t>(0, npix, 2048), [&](const detail::Range<std::size_t>& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      const int u = static_cast<int>(i % static_cast<std::size_t>(W)), v = static_cast<int>(i / static_cast<std::size_t>(W));
-      const Eigen::Vector3d d = ray_dir(u, v);
-      detail::IndexedRng prng = pixel_rng(params.seed, 1, i);
-      const double t_table = cam.z() / -d.z();
-      const Hit h = scene.intersect(cam, d, 0.0, t_table);
-      const double t = h.part >= 0 ? h.t : t_table;
-      const Eigen::Vector3d n = h.part >= 0 ? Eigen::Vector3d(scene.parts[static_cast<std::size_t>(h.part)].R *
-                                                             face_normal(tpl.mesh, h.face))
-                                            : Eigen::Vector3d::UnitZ();
-      const Eigen::Vector3d x = cam + t * d;
-      // Lost returns: grazing incidence, projector shadow, speckle.
-      const double c = std::abs(n.dot(d));
-      const double keep = std::clamp((c - kGrazingLostCos) / (kGrazingRampCos - kGrazingLostCos), 0.0, 1.0);
-      if (prng.unit() >= keep || prng.unit() < kRandomDropout) continue;
-      const Eigen::Vector3d to_proj = projector - x;
-      const double dist = to_proj.norm();
-      const Hit s = scene.intersect(x + kShadowEps * n, to_proj / dist, 0.0, dist);
-      if (s.part >= 0) continue;
-      const double z = t * -d.z();
-      const double z_noisy = z + sigma_at(z) * prng.normal();
-      if (!(z_noisy > 0.0)) continue;  // noise beyond the camera: a lost return
-      depth[i] = z_noisy;
-      label[i] = h.part + 1;
-    }
-  });
-
-  // ---- adhesion and flying pixels ------------------------------------------
-  // A pixel between two different parts A and B (within `w` pixels of both,
-  // and roughly on the image segment between them) is measured on the
-  // surface spanned between them; a part pixel just below the edge of a
-  // higher part, or a table pixel at a part's edge, becomes a flying pixel
-  // mixed between the two depths. All are labelled 0.
-  std::vector<int> adh_label = label;
-  std::vector<double> adh_depth = depth;
-  std::vector<std::uint8_t> kind(npix, 0);  // 1 adhesion, 2 flying
-  const int w = static_cast<int>(std::ceil(2.0 * params.adhesion));
-  auto pixel = [&](int uu, int vv) {
-    return static_cast<std::size_t>(vv) * static_cast<std::size_t>(W) + static_cast<std::size_t>(uu);
-  };
-  detail::parallel_for(detail::Range<int>(0, H, 8), [&](const detail::Range<int>& rows) {
-    for (int v = rows.begin(); v != rows.end(); ++v)
-      for (int u = 0; u < W; ++u) {
-        const std::size_t i = pixel(u, v);
-        const int own = label[i];
-        detail::IndexedRng prng = pixel_rng(params.seed, 2, i);
-        if (w > 0 && own <= 0) {
-          // Nearest pixel of each part label around (u, v).
-          struct Near {
-            int label = 0;
-            double d2 = kInf;
-            int u = 0, v = 0;
-          };
-          std::array<Near, 8> near{};
-          std::size_t found = 0;
-          for (int dv = -w; dv <= w; ++dv)
-            for (int du = -w; du <= w; ++du) {
-              const int uu = u + du, vv = v + dv;
-              if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
-              const int l = label[pixel(uu, vv)];
-              const double d2 = du * du + dv * dv;
-              if (l <= 0 || d2 > w * w + 0.5) continue;
-              std::size_t k = 0;
-              while (k < found && near[k].label != l) ++k;
-              if (k == found) {
-                if (found == near.size()) continue;
-                ++found;
-                near[k].label = l;
-              }
-              if (d2 < near[k].d2) near[k] = {l, d2, uu, vv};
-            }
-          if (found >= 2) {
-            // The two nearest labels (lowest label on ties).
-            auto before = [](const Near& x, const Near& y) {
-              return x.d2 < y.d2 || (x.d2 == y.d2 && x.label < y.label);
-            };
-            std::size_t ia = 0;
-            for (std::size_t k = 1; k < found; ++k)
-              if (before(near[k], near[ia])) ia = k;
-            std::size_t ib = ia == 0 ? 1 : 0;
-            for (std::size_t k = 0; k < found; ++k)
-              if (k != ia && before(near[k], near[ib])) ib = k;
-            const Near& a = near[ia];
-            const Near& b = near[ib];
-            const double da = std::sqrt(a.d2), db = std::sqrt(b.d2);
-            const double dab = std::hypot(a.u - b.u, a.v - b.v);
-            if (da + db <= 1.3 * dab + 0.5) {
-              // A table / lost pixel in the gap between two parts.
-              const double za = depth[pixel(a.u, a.v)], zb = depth[pixel(b.u, b.v)];
-              const double z = za + da / (da + db) * (zb - za);
-              adh_depth[i] = z + 2.0 * sigma_at(z) * prng.normal();
-              adh_label[i] = 0;
-              kind[i] = 1;
-              continue;
-            }
-          }
-        }
-        if (own < 0) continue;
-        // Depth edges one pixel away: flying pixels.
-        double z_near = kInf;
-        int near_label = own;
-        for (int dv = -1; dv <= 1; ++dv)
-          for (int du = -1; du <= 1; ++du) {
-            const int uu = u + du, vv = v + dv;
-            if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
-            const std::size_t j = pixel(uu, vv);
-            if (label[j] > 0 && label[j] != own && depth[j] < z_near) {
-              z_near = depth[j];
-              near_label = label[j];
-            }
-          }
-        if (near_label == own || z_near > depth[i] - 1.0) continue;  // no higher neighbour part
-        const double p = own == 0 ? params.flying_pixels : std::min(1.0, 0.7 * params.adhesion);
-        if (prng.unit() >= p) continue;
-        const double s = 0.2 + 0.6 * prng.unit();
-        adh_depth[i] = depth[i] + s * (z_near - depth[i]);
-        adh_label[i] = 0;
-        kind[i] = own == 0 ? 2 : 1;
-      }
-  });
-
-  // ---- the organised cloud --------------------------------------------------
-  PointCloud& cloud = out.cloud;
-  cloud.width = static_cast<std::uint32_t>(W);
-  cloud.height = static_cast<std::uint32_t>(H);
-  cloud.file_point_count = npix;
-  cloud.sensor_origin = cam;
-  out.part_points.assign(static_cast<std::size_t>(params.parts), 0);
-  for (std::size_t i = 0; i < npix; ++i) {
-    if (adh_label[i] < 0 || !(adh_depth[i] > 0.0)) continue;  // lost, or pushed behind the camera by noise
-    const int u = static_cast<int>(i % static_cast<std::size_t>(W)), v = static_cast<int>(i / static_cast<std::size_t>(W));
-    const Eigen::Vector3d d = ray_dir(u, v);
-    cloud.positions.push_back(cam + (adh_depth[i] / -d.z()) * d);
-    cloud.labels.push_back(adh_label[i]);
-    cloud.file_index.push_back(static_cast<std::uint32_t>(i));
-    if (adh_label[i] > 0) ++out.part_points[static_cast<std::size_t>(adh_label[i] - 1)];
-    out.adhesion_points += kind[i] == 1;
-    out.flying_points += kind[i] == 2;
-  }
-  if (cloud.size() == npix) cloud.file_index.clear();
-
+  const Camera camera(params);
+  const DepthImage image = glue_parts(cast_depth(scene, camera, params.seed), camera, params);
+  organised_cloud(image, camera, params.parts, out);
   out.camera_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_camera).count();
 
-  // ---- visible fractions ------------------------------------------------------
-  // A template sample is seen when it faces the camera, projects into the
-  // image and the camera ray reaches it before any other surface.
-  const auto& tp = tpl.cloud.positions;
-  out.visible_fraction.assign(static_cast<std::size_t>(params.parts), 0.0);
-  for (std::size_t k = 0; k < scene.parts.size(); ++k) {
-    const Instance& p = scene.parts[k];
-    const std::size_t seen = detail::parallel_reduce(
-        detail::Range<std::size_t>(0, tp.size(), 1024), std::size_t{0},
-        [&](const detail::Range<std::size_t>& r, std::size_t c) {
-          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            const Eigen::Vector3d x = p.to_world(tp[i]);
-            const Eigen::Vector3d n = p.R * tpl.cloud.normals[i].cast<double>();
-            const Eigen::Vector3d to = x - cam;
-            const double dist = to.norm();
-            const Eigen::Vector3d d = to / dist;
-            if (n.dot(d) >= 0.0) continue;
-            const double u = f * d.x() / -d.z() + 0.5 * W, v = -f * d.y() / -d.z() + 0.5 * H;
-            if (u < 0.0 || v < 0.0 || u >= W || v >= H) continue;
-            const Hit h = scene.intersect(cam, d, 0.0, dist - 0.05);
-            c += h.part < 0;
-          }
-          return c;
-        },
-        [](std::size_t a, std::size_t b) { return a + b; });
-    out.visible_fraction[k] = tp.empty() ? 0.0 : static_cast<double>(seen) / static_cast<double>(tp.size());
-  }
+  out.visible_fraction = visible_fractions(scene, camera, params.parts);
   return out;
 }
 
