@@ -12,12 +12,12 @@
 //     (both normals equally close) is computed from each side;
 //  4. FPFH of each keypoint = its SPFH + the distance-weighted mean of its
 //     neighbours' SPFH, each 11-bin part renormalised to 100.
-// The descriptors are bit for bit those of the earlier per-point SPFH code
-// (a kd-tree radius search per point, every pair computed twice): measured
-// on the synthetic pile's template and segments. Pair angles are computed in
-// double from coordinates relative to the pair (differences of the stored
-// doubles), so far-from-origin data keeps its precision; descriptors are
-// stored as float.
+// On the synthetic pile's template and segments the descriptors are bit for
+// bit those of a per-point computation (a kd-tree radius search per point,
+// every pair computed from both sides). Pair angles are computed in double
+// from coordinates relative to the pair (differences of the stored doubles),
+// so far-from-origin data keeps its precision; descriptors are stored as
+// float.
 #include "svkit/fpfh.h"
 
 #include <algorithm>

@@ -116,8 +116,8 @@ PatchFit fit_patch(std::vector<Eigen::Vector3d>& pts, std::vector<char>& keep, s
     // member_floor x R_voxel of the plane through the mean point are
     // candidates, as in a fitted patch (no fit, so no sigma): the small
     // supervoxels of sparse, grazing or tiny parts lose most of their points
-    // to the radius test, and without this they stayed background (measured:
-    // 28-71 % of the failing small parts of the piles, doc/segment.md).
+    // to the radius test, and without this they stay background (28-71 % of
+    // the failing small parts of the piles, doc/segment.md).
     out.centroid = mean;
     out.normal = voxel_normal.squaredNorm() > 0.0 ? voxel_normal.normalized() : w;
     out.kept = static_cast<std::uint32_t>(m);
