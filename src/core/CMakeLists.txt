@@ -2,4 +2,4 @@
 target_sources(svkit PRIVATE
   mesh.cpp metrics.cpp neighbors.cpp normals.cpp normals_internal.h normals_jet.cpp outliers.cpp
   parallel.cpp parallel_internal.h plane.cpp point_cloud.cpp random_internal.h text_internal.h
-  topology.cpp voxel_grid.cpp)
+  topology.cpp union_find.h voxel_grid.cpp)

@@ -9,7 +9,6 @@
 #include <limits>
 #include <numbers>
 #include <ostream>
-#include <random>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -34,39 +33,8 @@ constexpr std::array<double, 32> kHdl32eElevationsDeg = {
 
 // ---- random numbers with defined results on every standard library --------
 
-using detail::splitmix64;
-using detail::to_unit;
-
-class SceneRng {
- public:
-  explicit SceneRng(std::uint64_t seed) {
-    std::uint64_t s = seed;
-    engine_.seed(splitmix64(s));
-  }
-  double uniform(double lo, double hi) { return lo + (hi - lo) * to_unit(engine_()); }
-
- private:
-  std::mt19937_64 engine_;
-};
-
 /// Per-ray stream: a function of (seed, ray index) only.
-class RayRng {
- public:
-  RayRng(std::uint64_t seed, std::uint64_t ray) {
-    state_ = seed ^ 0x5DEECE66Dull;
-    state_ = splitmix64(state_) ^ (ray * 0xD1B54A32D192ED03ull);
-  }
-  double unit() { return to_unit(splitmix64(state_)); }
-  /// Standard normal (Box-Muller).
-  double normal() {
-    const double u1 = 1.0 - unit();  // (0, 1]
-    const double u2 = unit();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
-  }
-
- private:
-  std::uint64_t state_;
-};
+detail::IndexedRng ray_rng(std::uint64_t seed, std::uint64_t ray) { return {seed ^ 0x5DEECE66Dull, ray}; }
 
 // ---- primitive geometry ----------------------------------------------------
 
@@ -364,7 +332,7 @@ bool overlaps(const Footprint& a, const Footprint& b, double margin) {
 
 SynthScene random_scene(const SynthSceneParams& params) {
   params.validate();
-  SceneRng rng(params.seed);
+  detail::SeededRng rng(params.seed);
   SynthScene scene;
   const double ground = -params.sensor_height;
   const auto ground_id = scene.add_object(SynthClass::Ground, rng.uniform(0.15, 0.3));
@@ -413,6 +381,16 @@ SynthScene random_scene(const SynthSceneParams& params) {
     b.object = id;
     scene.primitives.push_back(b);
   };
+  // An upright cylinder of radius r and height h standing on the ground at f.
+  const auto add_cylinder = [&](std::int32_t id, const Footprint& f, double r, double h) {
+    SynthPrimitive c;
+    c.kind = SynthPrimitive::Kind::Cylinder;
+    c.center = {f.c.x(), f.c.y(), ground + 0.5 * h};
+    c.half_size = {r, r, 0.5 * h};
+    c.radius = r;
+    c.object = id;
+    scene.primitives.push_back(c);
+  };
 
   for (int i = 0; i < params.walls; ++i) {
     const Eigen::Vector3d half(0.5 * rng.uniform(6.0, 20.0), 0.15, 0.5 * rng.uniform(2.5, 6.0));
@@ -426,14 +404,7 @@ SynthScene random_scene(const SynthSceneParams& params) {
     const double r = rng.uniform(0.05, 0.15), h = rng.uniform(3.0, 8.0), refl = rng.uniform(0.5, 0.9);
     Footprint f;
     if (!place(Eigen::Vector2d(r, r), f)) continue;
-    const auto id = scene.add_object(SynthClass::Pole, refl);
-    SynthPrimitive c;
-    c.kind = SynthPrimitive::Kind::Cylinder;
-    c.center = {f.c.x(), f.c.y(), ground + 0.5 * h};
-    c.half_size = {r, r, 0.5 * h};
-    c.radius = r;
-    c.object = id;
-    scene.primitives.push_back(c);
+    add_cylinder(scene.add_object(SynthClass::Pole, refl), f, r, h);
   }
   for (int i = 0; i < params.people; ++i) {
     const double r = rng.uniform(0.17, 0.25), h = rng.uniform(1.3, 1.55), refl = rng.uniform(0.2, 0.5);
@@ -441,13 +412,7 @@ SynthScene random_scene(const SynthSceneParams& params) {
     Footprint f;
     if (!place(Eigen::Vector2d(r, r), f)) continue;
     const auto id = scene.add_object(SynthClass::Person, refl);
-    SynthPrimitive body;
-    body.kind = SynthPrimitive::Kind::Cylinder;
-    body.center = {f.c.x(), f.c.y(), ground + 0.5 * h};
-    body.half_size = {r, r, 0.5 * h};
-    body.radius = r;
-    body.object = id;
-    scene.primitives.push_back(body);
+    add_cylinder(id, f, r, h);  // the body
     SynthPrimitive head;
     head.kind = SynthPrimitive::Kind::Sphere;
     head.center = {f.c.x(), f.c.y(), ground + h + 0.8 * kHead};
@@ -516,7 +481,7 @@ SynthLidarFrame synth_lidar_frame(const SynthScene& scene, const SynthLidarParam
         const Eigen::Vector3d dir(cos_el[l] * ca, cos_el[l] * sa, sin_el[l]);
         const auto hit = scene.intersect(o, dir, params.min_range, params.max_range);
         if (!hit) continue;
-        RayRng rng(params.seed, index);
+        detail::IndexedRng rng = ray_rng(params.seed, index);
         double range = hit->t;
         if (params.noise_sigma > 0.0) range += params.noise_sigma * rng.normal();
         if (params.dropout > 0.0 && rng.unit() < params.dropout) continue;
