@@ -30,7 +30,6 @@ double ms_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
-std::string num(double v) { return detail::format_number(v, 10); }
 
 // The voxel normals and whether each voxel's neighbourhood spans a surface.
 struct VoxelNormals {
@@ -68,16 +67,20 @@ void voxel_normal(std::size_t i, std::span<const Eigen::Vector3d> pts, std::span
 
 void LidarMeshParams::validate() const {
   const auto fail = [](const std::string& m) { throw InvalidArgument(m); };
-  if (!(voxel_size > 0.0) || !std::isfinite(voxel_size)) fail("voxel size must be finite and > 0, got " + num(voxel_size));
+  if (!(voxel_size > 0.0) || !std::isfinite(voxel_size)) fail("voxel size must be finite and > 0, got " +
+      detail::format_number(voxel_size, 10));
   if (normal_k < 3) fail("normal_k must be >= 3, got " + std::to_string(normal_k));
   if (normal_k > 256) fail("normal_k must be <= 256, got " + std::to_string(normal_k));
   if (!sensor.allFinite()) fail("sensor position must be finite");
-  if (!(min_range >= 0.0) || !std::isfinite(min_range)) fail("min range must be finite and >= 0, got " + num(min_range));
+  if (!(min_range >= 0.0) || !std::isfinite(min_range)) fail("min range must be finite and >= 0, got " +
+      detail::format_number(min_range, 10));
   if (!(seed_size >= voxel_size) || !std::isfinite(seed_size))
-    fail("seed size must be finite and >= the voxel size " + num(voxel_size) + ", got " + num(seed_size));
+    fail("seed size must be finite and >= the voxel size " + detail::format_number(voxel_size, 10) + ", got " +
+        detail::format_number(seed_size, 10));
   seed_params().validate();
   grow_params().validate();
-  if (!(max_edge > 0.0) || !std::isfinite(max_edge)) fail("max edge must be finite and > 0, got " + num(max_edge));
+  if (!(max_edge > 0.0) || !std::isfinite(max_edge)) fail("max edge must be finite and > 0, got " +
+      detail::format_number(max_edge, 10));
   if (k_max > 255) fail("k_max must be <= 255, got " + std::to_string(k_max));
   adjacency_params().validate();
   surface_params().validate();
@@ -280,7 +283,8 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   out.seeds = seeds.size();
 
   // Step 3: growth.
-  const ProgressCallback grow_progress = progress ? ProgressCallback([&](double f) { return progress(0.45 + 0.3 * f); })
+  const ProgressCallback grow_progress = progress ? ProgressCallback([&](double f) { return progress(0.45 +
+      0.3 * f); })
                                                   : ProgressCallback();
   out.supervoxels = grow_supervoxels(voxels, normals, lists, seeds, params.grow_params(), grow_progress);
   Supervoxels& sv = out.supervoxels;

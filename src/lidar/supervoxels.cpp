@@ -30,7 +30,6 @@ namespace {
 constexpr int kAxisBits = 21;  // voxel key layout of voxel_grid.h
 constexpr std::uint64_t kAxisMask = (std::uint64_t{1} << kAxisBits) - 1;
 
-std::string num(double v) { return detail::format_number(v, 10); }
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw InvalidArgument(what);
@@ -242,12 +241,15 @@ class CellSeeder {
 }  // namespace
 
 void SeedParams::validate() const {
-  require(seed_size > 0.0 && std::isfinite(seed_size), "seed size must be finite and > 0, got " + num(seed_size));
-  require(min_fraction >= 0.0 && min_fraction <= 1.0, "seed min_fraction must be in [0, 1], got " + num(min_fraction));
+  require(seed_size > 0.0 && std::isfinite(seed_size), "seed size must be finite and > 0, got " +
+      detail::format_number(seed_size, 10));
+  require(min_fraction >= 0.0 && min_fraction <= 1.0, "seed min_fraction must be in [0, 1], got " +
+      detail::format_number(min_fraction, 10));
   require(min_voxels >= 1, "seed min_voxels must be >= 1, got " + std::to_string(min_voxels));
   require(range_window >= 1, "seed range_window must be >= 1, got " + std::to_string(range_window));
   require(seed_levels >= 0 && seed_levels <= 8, "seed levels must be in [0, 8], got " + std::to_string(seed_levels));
-  require(split_fill >= 0.0 && std::isfinite(split_fill), "seed split fill must be finite and >= 0, got " + num(split_fill));
+  require(split_fill >= 0.0 && std::isfinite(split_fill), "seed split fill must be finite and >= 0, got " +
+      detail::format_number(split_fill, 10));
   require(sensor.allFinite(), "sensor position must be finite");
 }
 
@@ -256,8 +258,9 @@ SupervoxelSeeds seed_variable_scale(const Voxels& voxels, std::span<const Eigen:
   params.validate();
   check_normals(voxels, normals, "seed_variable_scale");
   if (voxels.size() > 0 && params.seed_size < voxels.voxel_size)
-    throw InvalidArgument("seed size " + num(params.seed_size) + " is smaller than the voxel size " +
-                          num(voxels.voxel_size));
+    throw InvalidArgument("seed size " + detail::format_number(params.seed_size, 10) +
+        " is smaller than the voxel size " +
+                          detail::format_number(voxels.voxel_size, 10));
   SupervoxelSeeds out;
   out.seed_size = params.seed_size;
   const std::size_t n = voxels.size();
@@ -553,12 +556,12 @@ void Growth::finish(Supervoxels& out) const {
 
 void GrowParams::validate() const {
   require(spatial_weight >= 0.0 && std::isfinite(spatial_weight),
-          "spatial weight mu must be finite and >= 0, got " + num(spatial_weight));
+          "spatial weight mu must be finite and >= 0, got " + detail::format_number(spatial_weight, 10));
   require(normal_weight >= 0.0 && std::isfinite(normal_weight),
-          "normal weight theta must be finite and >= 0, got " + num(normal_weight));
+          "normal weight theta must be finite and >= 0, got " + detail::format_number(normal_weight, 10));
   require(spatial_weight + normal_weight > 0.0, "spatial and normal weights must not both be 0");
   require(reach_factor > 0.0 && std::isfinite(reach_factor),
-          "reach factor must be finite and > 0, got " + num(reach_factor));
+          "reach factor must be finite and > 0, got " + detail::format_number(reach_factor, 10));
   require(k_initial >= 1, "k_initial must be >= 1, got " + std::to_string(k_initial));
   require(k_step >= 0, "k_step must be >= 0, got " + std::to_string(k_step));
   require(k_max >= k_initial, "k_max (" + std::to_string(k_max) + ") must be >= k_initial (" +
@@ -924,10 +927,10 @@ std::size_t SupervoxelAdjacency::isolated() const {
 
 void AdjacencyParams::validate() const {
   require(reliable_factor >= 0.0 && std::isfinite(reliable_factor),
-          "reliable factor must be finite and >= 0, got " + num(reliable_factor));
+          "reliable factor must be finite and >= 0, got " + detail::format_number(reliable_factor, 10));
   require(max_gap_slope_deg >= 0.0 && max_gap_slope_deg <= 90.0,
-          "max gap slope must be in [0, 90] degrees, got " + num(max_gap_slope_deg));
-  require(max_distance > 0.0, "adjacency max distance must be > 0, got " + num(max_distance));
+          "max gap slope must be in [0, 90] degrees, got " + detail::format_number(max_gap_slope_deg, 10));
+  require(max_distance > 0.0, "adjacency max distance must be > 0, got " + detail::format_number(max_distance, 10));
 }
 
 SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels& sv, const AdjacencyParams& params) {

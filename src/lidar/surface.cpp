@@ -192,7 +192,6 @@ std::size_t split_bow_ties(std::vector<Tri>& faces, std::size_t vertex_count, st
   return bow_ties;
 }
 
-std::string num(double v) { return detail::format_number(v, 10); }
 
 }  // namespace
 
@@ -208,10 +207,11 @@ std::string_view to_string(Projection projection) {
 
 void SurfaceParams::validate() const {
   if (!(max_edge > 0.0) || !std::isfinite(max_edge))
-    throw InvalidArgument("max edge must be finite and > 0, got " + num(max_edge));
+    throw InvalidArgument("max edge must be finite and > 0, got " + detail::format_number(max_edge, 10));
   if (!sensor.allFinite()) throw InvalidArgument("sensor position must be finite");
   if (!(max_normal_deviation_deg >= 0.0 && max_normal_deviation_deg <= 180.0))
-    throw InvalidArgument("max normal deviation must be in [0, 180] degrees, got " + num(max_normal_deviation_deg));
+    throw InvalidArgument("max normal deviation must be in [0, 180] degrees, got " +
+        detail::format_number(max_normal_deviation_deg, 10));
   if (projection != Projection::Spherical && projection != Projection::Xy)
     throw InvalidArgument("unknown projection " + std::to_string(static_cast<int>(projection)));
 }
@@ -226,14 +226,16 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
                           " supervoxels, " + std::to_string(n) + " centres");
   if (n >= kNoId) throw InvalidArgument("triangulate_dual: too many centres");
   if (!normals.empty() && normals.size() != n)
-    throw InvalidArgument("triangulate_dual: " + std::to_string(normals.size()) + " normals for " + std::to_string(n) +
+    throw InvalidArgument("triangulate_dual: " + std::to_string(normals.size()) + " normals for " +
+        std::to_string(n) +
                           " centres");
   const bool normal_test = !normals.empty() && params.max_normal_deviation_deg < 180.0;
   const double min_cos = std::cos(params.max_normal_deviation_deg * 3.14159265358979323846 / 180.0);
   DualTriangulation out;
   std::vector<Eigen::Vector3d> rel(n);
   for (std::size_t i = 0; i < n; ++i) {
-    if (!centres[i].allFinite()) throw InvalidArgument("triangulate_dual: centre " + std::to_string(i) + " is not finite");
+    if (!centres[i].allFinite()) throw InvalidArgument("triangulate_dual: centre " + std::to_string(i) +
+        " is not finite");
     rel[i] = centres[i] - params.sensor;
   }
   if (n < 3) return out;
