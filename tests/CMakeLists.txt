@@ -14,6 +14,7 @@ set(SVKIT_TESTS
   # core
   neighbors_test voxel_grid_test normals_test outliers_test plane_test topology_test metrics_test
   openmesh_crosscheck_test params_test determinism_test
+  parallel_test
   # io
   io_test io_bad_input_test render_test fuzz_regression_test
   # capture
