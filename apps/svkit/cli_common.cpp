@@ -188,13 +188,24 @@ ProgressCallback ProgressBar::callback() {
 void ProgressBar::update(double fraction) {
   if (!enabled_) return;
   std::lock_guard lock(mutex_);
+  redraw(fraction);
+}
+
+void ProgressBar::update(double fraction, std::string status) {
+  if (!enabled_) return;
+  std::lock_guard lock(mutex_);
+  status_ = std::move(status);
+  redraw(fraction);
+}
+
+void ProgressBar::redraw(double fraction) {
   if (finished_) return;
   if (!(fraction >= 0.0)) fraction = 0.0;  // NaN too
   fraction = std::min(fraction, 1.0);
   const int permille = static_cast<int>(fraction * 1000.0);
   const auto now = std::chrono::steady_clock::now();
-  // Redraw at most 10 times a second, and only when the figure changed.
-  if (permille == last_permille_) return;
+  // Redraw at most 10 times a second, and only when a figure changed.
+  if (permille == last_permille_ && status_ == drawn_status_) return;
   if (drawn_ && now - last_draw_ < std::chrono::milliseconds(100) && permille < 1000) return;
   last_permille_ = permille;
   last_draw_ = now;
@@ -223,11 +234,13 @@ void ProgressBar::draw(double fraction) {
   } else if (fraction > 0.01) {
     eta = "ETA " + format_seconds(elapsed * (1.0 - fraction) / fraction);
   }
+  if (!status_.empty()) eta += ", " + status_;
   // \r back to the start of the line, \x1b[K clears what a longer line left.
   std::fprintf(stderr, "\r%s [%s] %3d%%  %s elapsed, %s\x1b[K", label_.c_str(), bar.c_str(),
                static_cast<int>(fraction * 100.0), format_seconds(elapsed).c_str(), eta.c_str());
   std::fflush(stderr);
   drawn_ = true;
+  drawn_status_ = status_;
 }
 
 void write_json(const std::filesystem::path& path, const nlohmann::json& report) {

@@ -100,8 +100,9 @@ void require_plain_unsigned(CLI::App& app);
 [[nodiscard]] svkit::FileFormat resolve_format(const std::string& name, const std::filesystem::path& path);
 
 /// A progress bar on stderr, drawn only when stderr is a terminal and not
-/// quiet: label, bar, percent, elapsed time and the estimated time left.
-/// update() may be called from any thread.
+/// quiet: label, bar, percent, elapsed time, the estimated time left and an
+/// optional status (e.g. "12 frames, 3.1 frames/s"). update() may be called
+/// from any thread.
 class ProgressBar {
  public:
   ProgressBar(std::string label, bool quiet);
@@ -112,18 +113,23 @@ class ProgressBar {
   /// outlive the stage.
   ProgressCallback callback();
   void update(double fraction);
+  /// The same, with `status` shown after the times from now on; a new status
+  /// is drawn even when the fraction has not moved.
+  void update(double fraction, std::string status);
   /// Draws 100 % and ends the line (once).
   void finish();
   [[nodiscard]] bool enabled() const { return enabled_; }
 
  private:
-  void draw(double fraction);  // mutex_ held
+  void redraw(double fraction);  // mutex_ held
+  void draw(double fraction);    // mutex_ held
 
   std::string label_;
   bool enabled_;
   bool finished_ = false;
   bool drawn_ = false;
   int last_permille_ = -1;
+  std::string status_, drawn_status_;
   std::chrono::steady_clock::time_point start_;
   std::chrono::steady_clock::time_point last_draw_;
   std::mutex mutex_;

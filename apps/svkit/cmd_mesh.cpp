@@ -2,30 +2,21 @@
 // supervoxels -> dual Delaunay surface mesh with sharp supervoxels
 // (reconstruct_lidar_frame, lidar_mesh.h). One input file: OUT is the mesh
 // file. Several inputs or a folder: OUT is a folder with one mesh per input
-// (named after the input's stem), frames processed in parallel. A Velodyne
-// capture (.pcap/.pcapng): OUT is a folder with one mesh per frame, named by
-// frame index, frames streamed from the capture through a bounded window and
-// meshed in parallel, written in frame order.
+// (named after the input's stem). A Velodyne capture (.pcap/.pcapng): OUT is
+// a folder with one mesh per frame, named by frame index, frames streamed
+// from the capture. Several frames are meshed in parallel and written in
+// input order with a bounded number in flight (ordered_pipeline, parallel.h).
 #include <algorithm>
-#include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdio>
-#include <deque>
-#include <map>
-#include <mutex>
-#include <exception>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
+#include <mutex>
+#include <optional>
 #include <set>
-#include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
-
-#include <unistd.h>
 
 #include "cli_common.h"
 #include "commands.h"
@@ -177,6 +168,18 @@ Json params_report(const LidarMeshParams& p, bool sensor_given) {
   return j;
 }
 
+// The thread count --threads asks for (0: all hardware threads).
+int thread_count(const CommonOptions& c) { return c.threads > 0 ? c.threads : hardware_threads(); }
+
+// Extension of the meshes written into a folder (several inputs, a capture).
+std::string folder_mesh_extension(const CommonOptions& c) {
+  if (c.output_format == "auto") return ".ply";
+  const FileFormat f = parse_file_format(c.output_format);
+  if (f != FileFormat::Ply && f != FileFormat::Off && f != FileFormat::Obj)
+    throw InvalidArgument("mesh: --output-format must be ply, off or obj, got " + c.output_format);
+  return "." + std::string(to_string(f));
+}
+
 struct FrameJob {
   fs::path input, mesh, labels;
   Json report;
@@ -189,16 +192,13 @@ struct FrameOutput {
   Json report;
 };
 
-// Reconstructs one loaded frame; nothing is written. A worker meshing frame
-// after frame keeps its buffers in `ws` (the same result as without); a
-// single frame goes without one (its buffers are freed stage by stage).
+// Reconstructs one loaded frame; nothing is written.
 FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool want_labels, bool want_report,
-                          const ProgressCallback& progress, LidarMeshWorkspace* ws) {
+                          const ProgressCallback& progress) {
   FrameOutput out;
   LidarMeshParams params = o.params;
   params.sensor = o.sensor.resolve(cloud);
-  LidarMeshResult r =
-      ws ? reconstruct_lidar_frame(cloud, params, *ws, progress) : reconstruct_lidar_frame(cloud, params, progress);
+  LidarMeshResult r = reconstruct_lidar_frame(cloud, params, progress);
   if (want_labels) {
     // One line per point of the file: "supervoxel_id sharp" (-1 0 for
     // invalid points and points in no supervoxel).
@@ -228,7 +228,7 @@ FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool wa
     const std::vector<double> dist = distances_to_mesh(r.mesh, valid);
     const MeshCoverage cov = mesh_coverage(valid, dist, cp);
     out.report = frame_report(r, &cov, cp);
-    // The figure: points within 12 m of the sensor within 0.2 m of the mesh.
+    // Near-field coverage: points within 12 m of the sensor within 0.2 m of the mesh.
     CoverageParams near = cp;
     near.max_range = 12.0;
     const MeshCoverage c12 = mesh_coverage(valid, dist, near);
@@ -245,11 +245,8 @@ void write_frame(const FrameJob& job, const FrameOutput& out, const WriteOptions
   if (!job.labels.empty()) write_atomically(job.labels, [&](std::ostream& os) { os << out.labels; });
 }
 
-// One frame file: read, reconstruct, write the mesh (and labels), fill the report.
-void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
-               bool want_report, const ProgressCallback& progress, LidarMeshWorkspace* ws) {
-  const PointCloud cloud = read_point_cloud(job.input, ropt);
-  FrameOutput out = compute_frame(cloud, o, !job.labels.empty(), want_report, progress, ws);
+// A frame file's outputs written and its report filled in.
+void finish_frame(FrameJob& job, FrameOutput& out, const WriteOptions& wopt, bool want_report) {
   write_frame(job, out, wopt);
   if (want_report) {
     job.report = std::move(out.report);
@@ -258,46 +255,40 @@ void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, con
   }
 }
 
-// The progress line of a capture: frames done, frames per second, and the
-// time left, estimated from the bytes of the capture read (or the frames
-// selected, whichever is further along). Drawn on stderr when it is a terminal.
-class FrameProgress {
- public:
-  FrameProgress(bool quiet) : enabled_(!quiet && ::isatty(::fileno(stderr)) == 1), start_(std::chrono::steady_clock::now()) {}
-  ~FrameProgress() {
-    if (enabled_ && drawn_ && !finished_) std::fputc('\n', stderr);
-  }
-  // Called in frame order by the writer.
-  void update(std::size_t done, double fraction, bool force = false) {
-    if (!enabled_) return;
-    const auto now = std::chrono::steady_clock::now();
-    if (!force && drawn_ && now - last_ < std::chrono::milliseconds(100)) return;
-    last_ = now;
-    drawn_ = true;
-    const double s = ms_since(start_) / 1000.0;
-    const double fps = s > 0 ? double(done) / s : 0.0;
-    fraction = std::clamp(fraction, 0.0, 1.0);
-    char eta[32] = "ETA --";
-    if (force) {
-      std::snprintf(eta, sizeof eta, "done");
-    } else if (fraction > 0.01) {
-      std::snprintf(eta, sizeof eta, "ETA %.1f s", s * (1.0 - fraction) / fraction);
-    }
-    std::fprintf(stderr, "\rmesh: %zu frames, %.1f frames/s, %3d%%, %.1f s elapsed, %s\x1b[K", done, fps,
-                 static_cast<int>(fraction * 100.0), s, eta);
-    std::fflush(stderr);
-  }
-  void finish(std::size_t done) {
-    if (!enabled_) return;
-    update(done, 1.0, true);
-    std::fputc('\n', stderr);
-    finished_ = true;
-  }
+// One frame file: read, reconstruct, write.
+void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
+               bool want_report, const ProgressCallback& progress) {
+  const PointCloud cloud = read_point_cloud(job.input, ropt);
+  FrameOutput out = compute_frame(cloud, o, !job.labels.empty(), want_report, progress);
+  finish_frame(job, out, wopt, want_report);
+}
 
- private:
-  bool enabled_, drawn_ = false, finished_ = false;
-  std::chrono::steady_clock::time_point start_, last_;
-};
+// Several frame files: read and meshed in parallel, written in input order
+// (at most 2 x threads meshes held). On an error the files before the first
+// failing input are written, none after it.
+void run_frames(std::vector<FrameJob>& jobs, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
+                bool want_report, ProgressBar& bar) {
+  struct Meshed {
+    std::size_t job;
+    FrameOutput out;
+  };
+  std::size_t next = 0, done = 0;
+  const int threads = thread_count(o.common);
+  ordered_pipeline(
+      [&]() -> std::optional<std::size_t> {
+        if (next == jobs.size()) return std::nullopt;
+        return next++;
+      },
+      [&](std::size_t i) {
+        const PointCloud cloud = read_point_cloud(jobs[i].input, ropt);
+        return Meshed{i, compute_frame(cloud, o, !jobs[i].labels.empty(), want_report, {})};
+      },
+      [&](Meshed&& m) {
+        finish_frame(jobs[m.job], m.out, wopt, want_report);
+        bar.update(double(++done) / double(jobs.size()));
+      },
+      {.max_in_flight = 2 * static_cast<std::size_t>(threads), .threads = threads});
+}
 
 Json capture_report(const VelodyneFrameReader& reader) {
   const VelodyneCaptureStats& s = reader.stats();
@@ -319,176 +310,188 @@ Json capture_report(const VelodyneFrameReader& reader) {
               {"frames_read", s.frames}};
 }
 
-// svkit mesh CAPTURE -o FOLDER: frames stream from the reader (main thread)
-// into a window of at most 2 x workers frames in flight; workers mesh them;
-// whoever finishes the oldest outstanding frame writes it and every later
-// one that is ready, so files and report entries appear in frame order.
-void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions& wopt) {
-  const FrameSelection sel = parse_frame_selection(o.capture.frames, o.capture.every);
-  VelodyneFrameReader reader(input, capture_params(o.capture));
-  fs::create_directories(o.output);
-  if (!o.supervoxels.empty()) fs::create_directories(o.supervoxels);
-  std::string ext = ".ply";
-  if (o.common.output_format != "auto") {
-    const FileFormat f = parse_file_format(o.common.output_format);
-    if (f != FileFormat::Ply && f != FileFormat::Off && f != FileFormat::Obj)
-      throw InvalidArgument("mesh: --output-format must be ply, off or obj, got " + o.common.output_format);
-    ext = "." + std::string(to_string(f));
+// svkit mesh CAPTURE -o FOLDER: frames are decoded one at a time (the
+// pipeline's source), meshed in parallel and written in frame order (its
+// sink), at most 2 x threads frames in flight. Phases: the constructor opens
+// the capture and makes the folders, run() meshes, finish() reports.
+class CaptureMesher {
+ public:
+  CaptureMesher(const MeshOptions& o, const fs::path& input, const WriteOptions& wopt)
+      : o_(o),
+        input_(input),
+        wopt_(wopt),
+        sel_(parse_frame_selection(o.capture.frames, o.capture.every)),
+        reader_(input, capture_params(o.capture)),
+        threads_(thread_count(o.common)),
+        bar_("mesh", o.common.quiet) {
+    fs::create_directories(o.output);
+    if (!o.supervoxels.empty()) fs::create_directories(o.supervoxels);
+    ext_ = folder_mesh_extension(o.common);
+    start_ = std::chrono::steady_clock::now();
   }
-  const bool want_report = !o.report.empty();
-  const bool want_labels = !o.supervoxels.empty();
-  const std::size_t workers =
-      static_cast<std::size_t>(std::max(1, o.common.threads > 0 ? o.common.threads : hardware_threads()));
-  const std::size_t window = 2 * workers;
-  const auto start = std::chrono::steady_clock::now();
 
-  struct Slot {
-    std::size_t seq = 0;
+  void run() {
+    ordered_pipeline([this] { return next_frame(); }, [this](Taken&& t) { return mesh(std::move(t)); },
+                     [this](Meshed&& m) { write(std::move(m)); },
+                     {.max_in_flight = 2 * static_cast<std::size_t>(threads_), .threads = threads_});
+    bar_.finish();
+  }
+
+  void finish();
+
+ private:
+  // A selected frame as read, and as meshed.
+  struct Taken {
     VelodyneFrame frame;
     FrameJob job;
+  };
+  struct Meshed {
+    std::size_t index;
+    double timestamp;
+    bool complete;
+    FrameJob job;
     FrameOutput out;
-    std::exception_ptr error;
-  };
-  std::mutex m;
-  std::condition_variable work_cv, space_cv;
-  std::deque<std::unique_ptr<Slot>> todo;
-  std::map<std::size_t, std::unique_ptr<Slot>> finished;
-  std::size_t in_flight = 0, next_write = 0, written = 0, queued = 0;
-  double read_share = 0.0;  // of the capture's bytes, when its size is known
-  bool eof = false, writing = false;
-  std::exception_ptr first_error;
-  Json frames = Json::array();
-  std::size_t points = 0;
-  FrameProgress progress(o.common.quiet);
-  const double capture_size = static_cast<double>(reader.pcap().size());
-  const std::size_t selected = sel.count();
-
-  const auto write_ready = [&](std::unique_lock<std::mutex>& lock) {
-    if (writing) return;
-    writing = true;
-    while (true) {
-      auto it = finished.find(next_write);
-      if (it == finished.end()) break;
-      std::unique_ptr<Slot> slot = std::move(it->second);
-      finished.erase(it);
-      lock.unlock();
-      std::exception_ptr err = slot->error;
-      if (!err) {
-        try {
-          write_frame(slot->job, slot->out, wopt);
-        } catch (...) {
-          err = std::current_exception();
-        }
-      }
-      lock.lock();
-      if (err && !first_error) first_error = err;
-      if (!err && want_report) {
-        Json& r = slot->out.report;
-        r["frame"] = slot->frame.index;
-        r["timestamp"] = slot->frame.timestamp;
-        r["complete"] = slot->frame.complete;
-        r["output"] = slot->job.mesh.string();
-        frames.push_back(std::move(r));
-      }
-      ++next_write;
-      ++written;
-      --in_flight;
-      space_cv.notify_one();
-      // Frames expected: those queued so far, scaled by the share of the
-      // capture's bytes read (capped by a bounded selection).
-      double expected = read_share > 0 ? double(queued) / read_share : 0.0;
-      if (selected != SIZE_MAX) expected = expected > 0 ? std::min(expected, double(selected)) : double(selected);
-      progress.update(written, expected > 0 ? double(written) / expected : 0.0);
-    }
-    writing = false;
   };
 
-  const auto worker = [&] {
-    LidarMeshWorkspace ws;
-    std::unique_lock lock(m);
-    while (true) {
-      work_cv.wait(lock, [&] { return !todo.empty() || eof; });
-      if (todo.empty()) return;
-      std::unique_ptr<Slot> slot = std::move(todo.front());
-      todo.pop_front();
-      lock.unlock();
-      try {
-        slot->out = compute_frame(slot->frame.cloud, o, want_labels, want_report, {}, &ws);
-      } catch (...) {
-        slot->error = std::current_exception();
-      }
-      slot->frame.cloud = PointCloud{};  // the points are no longer needed
-      lock.lock();
-      const std::size_t seq = slot->seq;
-      finished.emplace(seq, std::move(slot));
-      write_ready(lock);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (std::size_t w = 0; w < workers; ++w) pool.emplace_back(worker);
+  std::optional<Taken> next_frame();
+  Meshed mesh(Taken&& t) const;
+  void write(Meshed&& m);
 
-  std::exception_ptr read_error;
-  try {
-    VelodyneFrame frame;
-    std::size_t seq = 0;
-    while (reader.next(frame)) {
-      if (frame.index >= sel.end) break;
-      if (!sel.contains(frame.index) || (o.capture.complete_only && !frame.complete)) continue;
-      auto slot = std::make_unique<Slot>();
-      slot->seq = seq++;
-      char name[32];
-      std::snprintf(name, sizeof name, "%06zu", frame.index);
-      slot->job.mesh = fs::path(o.output) / (std::string(name) + ext);
-      if (want_labels) slot->job.labels = fs::path(o.supervoxels) / (std::string(name) + ".txt");
-      points += frame.cloud.size();
-      slot->frame = std::move(frame);
-      frame = VelodyneFrame{};
-      const double share = capture_size > 0 ? double(reader.pcap().stats().bytes) / capture_size : 0.0;
-      std::unique_lock lock(m);
-      space_cv.wait(lock, [&] { return in_flight < window; });
-      ++in_flight;
-      ++queued;
-      read_share = share;
-      todo.push_back(std::move(slot));
-      work_cv.notify_one();
-    }
-  } catch (...) {
-    read_error = std::current_exception();
+  const MeshOptions& o_;
+  const fs::path input_;
+  const WriteOptions& wopt_;
+  const FrameSelection sel_;
+  VelodyneFrameReader reader_;
+  const int threads_;
+  ProgressBar bar_;
+  std::chrono::steady_clock::time_point start_;  // once the capture is open and the folders made
+  std::string ext_;
+  const bool want_report_ = !o_.report.empty();
+  const bool want_labels_ = !o_.supervoxels.empty();
+  Json frames_ = Json::array();  // report entries, sink side
+  std::size_t points_ = 0;       // source side
+  std::size_t written_ = 0;      // sink side
+  // Frames taken and the share of the capture's bytes read then: the source
+  // sets them, the sink's progress line reads them.
+  std::mutex read_mutex_;
+  std::size_t taken_ = 0;
+  double read_share_ = 0.0;
+};
+
+// The next selected frame, with the paths of its outputs.
+std::optional<CaptureMesher::Taken> CaptureMesher::next_frame() {
+  const double capture_size = static_cast<double>(reader_.pcap().size());
+  Taken t;
+  while (reader_.next(t.frame)) {
+    if (t.frame.index >= sel_.end) break;
+    if (!sel_.contains(t.frame.index) || (o_.capture.complete_only && !t.frame.complete)) continue;
+    char name[32];
+    std::snprintf(name, sizeof name, "%06zu", t.frame.index);
+    t.job.mesh = fs::path(o_.output) / (std::string(name) + ext_);
+    if (want_labels_) t.job.labels = fs::path(o_.supervoxels) / (std::string(name) + ".txt");
+    points_ += t.frame.cloud.size();
+    const std::lock_guard lock(read_mutex_);
+    ++taken_;
+    read_share_ = capture_size > 0 ? double(reader_.pcap().stats().bytes) / capture_size : 0.0;
+    return t;
   }
+  const std::lock_guard lock(read_mutex_);
+  read_share_ = 1.0;
+  return std::nullopt;
+}
+
+// The frame's points are freed when this returns.
+CaptureMesher::Meshed CaptureMesher::mesh(Taken&& t) const {
+  FrameOutput out = compute_frame(t.frame.cloud, o_, want_labels_, want_report_, {});
+  return Meshed{t.frame.index, t.frame.timestamp, t.frame.complete, std::move(t.job), std::move(out)};
+}
+
+// Called in frame order.
+void CaptureMesher::write(Meshed&& m) {
+  write_frame(m.job, m.out, wopt_);
+  if (want_report_) {
+    Json& r = m.out.report;
+    r["frame"] = m.index;
+    r["timestamp"] = m.timestamp;
+    r["complete"] = m.complete;
+    r["output"] = m.job.mesh.string();
+    frames_.push_back(std::move(r));
+  }
+  ++written_;
+  if (!bar_.enabled()) return;
+  // Frames expected: those taken so far, scaled by the share of the
+  // capture's bytes read (capped by a bounded selection).
+  double expected = 0.0;
   {
-    std::lock_guard lock(m);
-    eof = true;
-    read_share = 1.0;
+    const std::lock_guard lock(read_mutex_);
+    if (read_share_ > 0) expected = double(taken_) / read_share_;
   }
-  work_cv.notify_all();
-  for (auto& t : pool) t.join();
-  if (read_error) std::rethrow_exception(read_error);
-  if (first_error) std::rethrow_exception(first_error);
-  progress.finish(written);
+  const std::size_t selected = sel_.count();
+  if (selected != SIZE_MAX) expected = expected > 0 ? std::min(expected, double(selected)) : double(selected);
+  const double s = ms_since(start_) / 1000.0;
+  char status[64];
+  std::snprintf(status, sizeof status, "%zu frames, %.1f frames/s", written_, s > 0 ? double(written_) / s : 0.0);
+  bar_.update(expected > 0 ? double(written_) / expected : 0.0, status);
+}
 
-  const VelodyneCaptureStats& st = reader.stats();
-  const PcapStats& ps = reader.pcap().stats();
-  if (st.data_packets == 0) throw FormatError(input.string() + ": " + capture_summary(st, ps, o.capture.port));
-  const double wall = ms_since(start);
-  if (want_report) {
+// The capture's checks, the report and the summary lines.
+void CaptureMesher::finish() {
+  const VelodyneCaptureStats& st = reader_.stats();
+  const PcapStats& ps = reader_.pcap().stats();
+  if (st.data_packets == 0) throw FormatError(input_.string() + ": " + capture_summary(st, ps, o_.capture.port));
+  const double wall = ms_since(start_);
+  if (want_report_) {
     Json report;
-    report["capture"] = capture_report(reader);
-    report["frames"] = std::move(frames);
-    report["params"] = params_report(o.params, !o.sensor.text.empty());
-    report["threads"] = static_cast<int>(workers);
+    report["capture"] = capture_report(reader_);
+    report["frames"] = std::move(frames_);
+    report["params"] = params_report(o_.params, !o_.sensor.text.empty());
+    report["threads"] = threads_;
     report["wall_ms"] = wall;
-    report["frames_per_second"] = wall > 0 ? 1000.0 * double(written) / wall : 0.0;
-    write_json(o.report, report);
+    report["frames_per_second"] = wall > 0 ? 1000.0 * double(written_) / wall : 0.0;
+    write_json(o_.report, report);
   }
   const bool trouble = st.bad_packets || st.bad_blocks || ps.truncated_records || !ps.stop_reason.empty() || ps.truncated || ps.malformed;
-  if (trouble) std::cerr << "warning: " << input.string() << ": " << capture_summary(st, ps, o.capture.port) << "\n";
-  if (!o.common.quiet) {
+  if (trouble) std::cerr << "warning: " << input_.string() << ": " << capture_summary(st, ps, o_.capture.port) << "\n";
+  if (!o_.common.quiet) {
     char buf[160];
-    std::snprintf(buf, sizeof buf, "wrote %zu meshes (%zu points) to %s in %.1f s, %.1f frames/s\n", written, points,
-                  o.output.c_str(), wall / 1000.0, wall > 0 ? 1000.0 * double(written) / wall : 0.0);
+    std::snprintf(buf, sizeof buf, "wrote %zu meshes (%zu points) to %s in %.1f s, %.1f frames/s\n", written_, points_,
+                  o_.output.c_str(), wall / 1000.0, wall > 0 ? 1000.0 * double(written_) / wall : 0.0);
     std::cout << buf;
-    if (!trouble) std::cout << capture_summary(st, ps, o.capture.port) << "\n";
+    if (!trouble) std::cout << capture_summary(st, ps, o_.capture.port) << "\n";
   }
+}
+
+void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions& wopt) {
+  CaptureMesher capture(o, input, wopt);
+  capture.run();
+  capture.finish();
+}
+
+// The jobs of plain frame files: one input gives OUT itself; several inputs
+// or a folder give OUT/<stem>.<ext> (and --supervoxels/<stem>.txt).
+std::vector<FrameJob> frame_jobs(const MeshOptions& o, bool& batch) {
+  const std::vector<fs::path> inputs = expand_inputs(o.inputs, batch);
+  std::vector<FrameJob> jobs(inputs.size());
+  if (!batch) {
+    jobs[0].input = inputs[0];
+    jobs[0].mesh = o.output;
+    if (!o.supervoxels.empty()) jobs[0].labels = o.supervoxels;
+    return jobs;
+  }
+  fs::create_directories(o.output);
+  if (!o.supervoxels.empty()) fs::create_directories(o.supervoxels);
+  const std::string ext = folder_mesh_extension(o.common);
+  std::set<std::string> stems;
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    const std::string stem = frame_stem(inputs[i]);
+    if (!stems.insert(stem).second)
+      throw InvalidArgument("mesh: two inputs have the stem '" + stem + "' (" + inputs[i].string() +
+                            "); their meshes would overwrite each other");
+    jobs[i].input = inputs[i];
+    jobs[i].mesh = fs::path(o.output) / (stem + ext);
+    if (!o.supervoxels.empty()) jobs[i].labels = fs::path(o.supervoxels) / (stem + ".txt");
+  }
+  return jobs;
 }
 
 void run_mesh(MeshOptions& o) {
@@ -511,65 +514,14 @@ void run_mesh(MeshOptions& o) {
     throw InvalidArgument("mesh: --frames, --every, --calibration and --complete-only apply to .pcap/.pcapng inputs");
 
   bool batch = false;
-  const std::vector<fs::path> inputs = expand_inputs(o.inputs, batch);
-  std::vector<FrameJob> jobs(inputs.size());
-  if (!batch) {
-    jobs[0].input = inputs[0];
-    jobs[0].mesh = o.output;
-    if (!o.supervoxels.empty()) jobs[0].labels = o.supervoxels;
-  } else {
-    // OUT (and --supervoxels) are folders; one file per input, by stem.
-    fs::create_directories(o.output);
-    if (!o.supervoxels.empty()) fs::create_directories(o.supervoxels);
-    std::string ext = ".ply";
-    if (o.common.output_format != "auto") {
-      const FileFormat f = parse_file_format(o.common.output_format);
-      if (f != FileFormat::Ply && f != FileFormat::Off && f != FileFormat::Obj)
-        throw InvalidArgument("mesh: --output-format must be ply, off or obj, got " + o.common.output_format);
-      ext = "." + std::string(to_string(f));
-    }
-    std::set<std::string> stems;
-    for (std::size_t i = 0; i < inputs.size(); ++i) {
-      const std::string stem = frame_stem(inputs[i]);
-      if (!stems.insert(stem).second)
-        throw InvalidArgument("mesh: two inputs have the stem '" + stem + "' (" + inputs[i].string() +
-                              "); their meshes would overwrite each other");
-      jobs[i].input = inputs[i];
-      jobs[i].mesh = fs::path(o.output) / (stem + ext);
-      if (!o.supervoxels.empty()) jobs[i].labels = fs::path(o.supervoxels) / (stem + ".txt");
-    }
-  }
+  std::vector<FrameJob> jobs = frame_jobs(o, batch);
   const bool want_report = !o.report.empty();
   const auto start = std::chrono::steady_clock::now();
-
   ProgressBar bar(batch ? "mesh " + std::to_string(jobs.size()) + " frames" : "mesh", o.common.quiet);
   if (!batch) {
-    run_frame(jobs[0], o, ropt, wopt, want_report, bar.callback(), nullptr);
+    run_frame(jobs[0], o, ropt, wopt, want_report, bar.callback());
   } else {
-    // Frames in parallel on plain threads (each frame's stages use the
-    // library's own thread pool, limited by --threads as well). The first
-    // failing frame in input order is the error reported.
-    const std::size_t workers = std::min<std::size_t>(
-        jobs.size(), static_cast<std::size_t>(o.common.threads > 0 ? o.common.threads : hardware_threads()));
-    std::atomic<std::size_t> next{0}, done{0};
-    std::vector<std::exception_ptr> errors(jobs.size());
-    const auto work = [&] {
-      LidarMeshWorkspace ws;
-      for (std::size_t i = next++; i < jobs.size(); i = next++) {
-        try {
-          run_frame(jobs[i], o, ropt, wopt, want_report, {}, &ws);
-        } catch (...) {
-          errors[i] = std::current_exception();
-        }
-        bar.update(double(++done) / double(jobs.size()));
-      }
-    };
-    std::vector<std::thread> pool;
-    for (std::size_t w = 1; w < workers; ++w) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
-    for (const auto& e : errors)
-      if (e) std::rethrow_exception(e);
+    run_frames(jobs, o, ropt, wopt, want_report, bar);
   }
   bar.finish();
 
@@ -583,7 +535,7 @@ void run_mesh(MeshOptions& o) {
       report["frames"] = std::move(frames);
     }
     report["params"] = params_report(o.params, !o.sensor.text.empty());
-    report["threads"] = o.common.threads > 0 ? o.common.threads : hardware_threads();
+    report["threads"] = thread_count(o.common);
     report["wall_ms"] = ms_since(start);
     write_json(o.report, report);
   }
