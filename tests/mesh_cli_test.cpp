@@ -154,6 +154,25 @@ TEST(MeshCli, SensorDefaultsToTheSensorOriginTheFileRecords) {
   EXPECT_EQ(test::read_file(dir / "p.ply"), test::read_file(dir / "origin.ply"));
 }
 
+// A bad input in a batch fails the run (first failure in input order, exit
+// 2) but does not cost the other inputs their meshes, before or after it.
+TEST(MeshCli, ABadFileInABatchDoesNotStopTheOthers) {
+  const test::TempDir dir;
+  fs::create_directories(dir / "in");
+  fs::copy_file(kFrameA, dir / "in" / "a.pcd");
+  std::ofstream(dir / "in" / "b.pcd") << "VERSION 0.7\nFIELDS x y z\n";  // truncated header
+  fs::copy_file(kFrameB, dir / "in" / "c.pcd");
+  for (const char* threads : {"1", "2"}) {
+    const fs::path out = dir / (std::string("out") + threads);
+    const auto r = run_svkit("mesh " + q(dir / "in") + " -o " + q(out) + " --quiet --threads " + threads);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("b.pcd"), std::string::npos) << r.err;
+    EXPECT_TRUE(fs::exists(out / "a.ply")) << threads;
+    EXPECT_FALSE(fs::exists(out / "b.ply")) << threads;
+    EXPECT_TRUE(fs::exists(out / "c.ply")) << threads;
+  }
+}
+
 TEST(MeshCli, ErrorsMapToExitCodes) {
   const test::TempDir dir;
   EXPECT_EQ(run_svkit("mesh " + q(dir / "missing.pcd") + " -o " + q(dir / "m.ply")).exit_code, 2);

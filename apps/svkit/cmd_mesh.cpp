@@ -8,6 +8,7 @@
 // input order with a bounded number in flight (ordered_pipeline, parallel.h).
 #include <algorithm>
 #include <chrono>
+#include <exception>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -264,15 +265,18 @@ void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, con
 }
 
 // Several frame files: read and meshed in parallel, written in input order
-// (at most 2 x threads meshes held). On an error the files before the first
-// failing input are written, none after it.
+// (at most 2 x threads meshes held). A failing input does not stop the
+// others: every input that can be meshed is written, then the first failure
+// in input order is reported.
 void run_frames(std::vector<FrameJob>& jobs, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
                 bool want_report, ProgressBar& bar) {
   struct Meshed {
     std::size_t job;
     FrameOutput out;
+    std::exception_ptr error;
   };
   std::size_t next = 0, done = 0;
+  std::exception_ptr first_error;
   const int threads = thread_count(o.common);
   ordered_pipeline(
       [&]() -> std::optional<std::size_t> {
@@ -280,14 +284,28 @@ void run_frames(std::vector<FrameJob>& jobs, const MeshOptions& o, const ReadOpt
         return next++;
       },
       [&](std::size_t i) {
-        const PointCloud cloud = read_point_cloud(jobs[i].input, ropt);
-        return Meshed{i, compute_frame(cloud, o, !jobs[i].labels.empty(), want_report, {})};
+        Meshed m{i, {}, {}};
+        try {
+          const PointCloud cloud = read_point_cloud(jobs[i].input, ropt);
+          m.out = compute_frame(cloud, o, !jobs[i].labels.empty(), want_report, {});
+        } catch (...) {
+          m.error = std::current_exception();
+        }
+        return m;
       },
       [&](Meshed&& m) {
-        finish_frame(jobs[m.job], m.out, wopt, want_report);
+        if (!m.error) {
+          try {
+            finish_frame(jobs[m.job], m.out, wopt, want_report);
+          } catch (...) {
+            m.error = std::current_exception();
+          }
+        }
+        if (m.error && !first_error) first_error = m.error;
         bar.update(double(++done) / double(jobs.size()));
       },
       {.max_in_flight = 2 * static_cast<std::size_t>(threads), .threads = threads});
+  if (first_error) std::rethrow_exception(first_error);
 }
 
 Json capture_report(const VelodyneFrameReader& reader) {
@@ -330,10 +348,21 @@ class CaptureMesher {
     start_ = std::chrono::steady_clock::now();
   }
 
+  // A frame that fails to mesh or write does not stop the others; a capture
+  // that cannot be read further stops the stream (the frames taken before
+  // are written). Then the read error is reported, else the first failing
+  // frame's.
   void run() {
-    ordered_pipeline([this] { return next_frame(); }, [this](Taken&& t) { return mesh(std::move(t)); },
-                     [this](Meshed&& m) { write(std::move(m)); },
-                     {.max_in_flight = 2 * static_cast<std::size_t>(threads_), .threads = threads_});
+    std::exception_ptr read_error;
+    try {
+      ordered_pipeline([this] { return next_frame(); }, [this](Taken&& t) { return mesh(std::move(t)); },
+                       [this](Meshed&& m) { write(std::move(m)); },
+                       {.max_in_flight = 2 * static_cast<std::size_t>(threads_), .threads = threads_});
+    } catch (...) {
+      read_error = std::current_exception();
+    }
+    if (read_error) std::rethrow_exception(read_error);
+    if (first_error_) std::rethrow_exception(first_error_);
     bar_.finish();
   }
 
@@ -351,6 +380,7 @@ class CaptureMesher {
     bool complete;
     FrameJob job;
     FrameOutput out;
+    std::exception_ptr error;
   };
 
   std::optional<Taken> next_frame();
@@ -371,6 +401,7 @@ class CaptureMesher {
   Json frames_ = Json::array();  // report entries, sink side
   std::size_t points_ = 0;       // source side
   std::size_t written_ = 0;      // sink side
+  std::exception_ptr first_error_;  // sink side: of the first failing frame
   // Frames taken and the share of the capture's bytes read then: the source
   // sets them, the sink's progress line reads them.
   std::mutex read_mutex_;
@@ -402,14 +433,26 @@ std::optional<CaptureMesher::Taken> CaptureMesher::next_frame() {
 
 // The frame's points are freed when this returns.
 CaptureMesher::Meshed CaptureMesher::mesh(Taken&& t) const {
-  FrameOutput out = compute_frame(t.frame.cloud, o_, want_labels_, want_report_, {});
-  return Meshed{t.frame.index, t.frame.timestamp, t.frame.complete, std::move(t.job), std::move(out)};
+  Meshed m{t.frame.index, t.frame.timestamp, t.frame.complete, std::move(t.job), {}, {}};
+  try {
+    m.out = compute_frame(t.frame.cloud, o_, want_labels_, want_report_, {});
+  } catch (...) {
+    m.error = std::current_exception();
+  }
+  return m;
 }
 
 // Called in frame order.
 void CaptureMesher::write(Meshed&& m) {
-  write_frame(m.job, m.out, wopt_);
-  if (want_report_) {
+  if (!m.error) {
+    try {
+      write_frame(m.job, m.out, wopt_);
+    } catch (...) {
+      m.error = std::current_exception();
+    }
+  }
+  if (m.error && !first_error_) first_error_ = m.error;
+  if (!m.error && want_report_) {
     Json& r = m.out.report;
     r["frame"] = m.index;
     r["timestamp"] = m.timestamp;
