@@ -142,7 +142,7 @@ TEST(MeshCli, SensorDefaultsToTheSensorOriginTheFileRecords) {
   EXPECT_EQ(given["params"]["sensor"], nlohmann::json({6.0, -4.0, 0.0}));
   EXPECT_EQ(test::read_file(dir / "default.ply"), test::read_file(dir / "given.ply"));
   EXPECT_NE(test::read_file(dir / "default.ply"), test::read_file(dir / "origin.ply"));
-  // Seen from the right place, the near points are covered (the 90 %).
+  // Seen from the right place, 90 % of the near points are covered.
   EXPECT_GE(dflt["coverage"]["within_12m"]["share"].get<double>(), 0.9);
   // A file without a sensor pose (PLY) meshes from the origin.
   const fs::path ply = dir / "scan.ply";

@@ -711,7 +711,7 @@ TEST(Segment, JunctionKeepsPerpendicularPiecesApartWhenTheTableIsSeenBetween) {
   EXPECT_EQ(tee_piece_label(s, joined.labels, false), tee_piece_label(s, joined.labels, true));
 }
 
-// Issue 4 acceptance on synthetic piles (svkit synth bin, mm, --voxel 2
+// Acceptance on synthetic piles (svkit synth bin, mm, --voxel 2
 // --seed 8 as in S2 Table 2), tee and elbow, seeds 1-6 (the piles the
 // parameters were chosen on): S2's recognition rate (precision > 0.95) and
 // the stricter one (and recall > 0.5) >= 0.95 over the instances of all piles
@@ -755,7 +755,7 @@ TEST(Segment, SyntheticPilesMeetTheIssueAccuracyWithRecall) {
 // The stricter recognition rate (precision > 0.95 AND recall > 0.5: S2's
 // rate alone rewards over-segmentation) on piles NOT used for choosing the
 // parameters (those were tee and elbow seeds 1-6; but the junctions' reach
-// rule came from looking at tee 8 part 1 here, doc/segment.md): the issue's
+// rule came from looking at tee 8 part 1 here, doc/segment.md): target
 // 0.95, measured 0.965 pooled over these 8 piles (83 of 86; 0.978 on seeds
 // 1-6, 0.991 on 11-20, 0.973 on 21-30, 0.986 on the fresh seeds 31-40, run
 // once). Each addition to S2 must raise it
@@ -766,8 +766,8 @@ TEST(Segment, SyntheticPilesMeetTheIssueAccuracyWithRecall) {
 // and branch of tees with a hidden junction (BridgeParams::junctions; 0.942
 // with the straight bridge only). doc/segment.md has the per-pile figures.
 TEST(Segment, SyntheticPilesStrictRecognitionHeldOutMeetsTarget) {
-  constexpr double kMinPrecision = 0.98;        // issue 4, per pile
-  constexpr double kMinRecognition = 0.95;      // issue 4, both rates, pooled
+  constexpr double kMinPrecision = 0.98;        // per pile
+  constexpr double kMinRecognition = 0.95;      // both rates, pooled
   SegmentParams p;
   p.voxel_size = 2.0;
   p.seed_size = 8.0;

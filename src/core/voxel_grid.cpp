@@ -3,8 +3,8 @@
 // like the public 64-bit key); one pass through a hash table of occupied
 // cells that accumulates member sums in input order; then a radix sort of the
 // distinct cells only (far fewer than the points) gives ascending-key order.
-// Sorting (cell, point) pairs of all points instead was measured slower on the
-// 69k HDL-32E frame (doc/benchmarks.md). Deterministic: sums are taken in
+// Sorting (cell, point) pairs of all points instead is slower on a 69k-point
+// HDL-32E frame. Deterministic: sums are taken in
 // input order whatever the thread count, and the output order is by key.
 #include "svkit/voxel_grid.h"
 
