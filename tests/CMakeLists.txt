@@ -39,6 +39,10 @@ endforeach()
 # OpenMesh's halfedge mesh is the independent check of svkit's topology figures.
 target_link_libraries(openmesh_crosscheck_test PRIVATE OpenMeshCore)
 
+# The modules include each other only in the directions doc/architecture.md allows.
+add_test(NAME module_dependencies
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/module_dependencies.py ${PROJECT_SOURCE_DIR})
+
 # Files svkit writes, read back by a reader that is not ours (Debian's meshio).
 add_test(NAME meshio_reads_svkit_files
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/meshio_roundtrip.py $<TARGET_FILE:svkit_cli> ${PROJECT_SOURCE_DIR}/data)
