@@ -5,6 +5,7 @@
 // for identical clouds; same pose for the same seed and any thread count;
 // far from the origin and at 1e-3 scale; bad input reported as data; the
 // unit-mismatch warning; localisation of moved copies in a labelled scene.
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -110,6 +111,21 @@ TEST(Registration, IdenticalCloudsGiveTheIdentity) {
   EXPECT_LT(d.rotation_deg, 1e-6);
   EXPECT_LT(d.translation, 1e-8);
   EXPECT_GT(r.inlier_fraction, 0.999);
+}
+
+TEST(Registration, ProgressReportsAndCancels) {
+  const PointCloud c = chef();
+  std::vector<double> seen;
+  const RegistrationResult r = register_clouds(c, c, RegistrationParams{}, [&](double x) {
+    seen.push_back(x);
+    return true;
+  });
+  ASSERT_TRUE(r.success) << r.message;
+  ASSERT_FALSE(seen.empty());
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+  EXPECT_DOUBLE_EQ(seen.back(), 1.0);
+  EXPECT_EQ(r.pose, register_clouds(c, c, RegistrationParams{}).pose);  // reporting changes nothing
+  EXPECT_THROW((void)register_clouds(c, c, RegistrationParams{}, [](double x) { return x < 0.5; }), Cancelled);
 }
 
 TEST(Registration, SameSeedSamePoseForAnyThreadCount) {

@@ -194,6 +194,23 @@ TEST(Segment, TwoSeparatedDomesOnAPlane) {
   EXPECT_LT(double(table_labelled), 0.001 * double(table));
 }
 
+TEST(Segment, ProgressReportsAndCancels) {
+  Scene s;
+  add_table(s);
+  add_dome(s, {-0.15, 0.05}, 0.15, 0.06, 1);
+  std::vector<double> seen;
+  const SegmentResult r = segment_instances(s.cloud, scene_params(), [&](double x) {
+    seen.push_back(x);
+    return true;
+  });
+  ASSERT_FALSE(seen.empty());
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+  EXPECT_DOUBLE_EQ(seen.back(), 1.0);
+  // Reporting changes nothing.
+  EXPECT_EQ(r.labels, segment_instances(s.cloud, scene_params()).labels);
+  EXPECT_THROW((void)segment_instances(s.cloud, scene_params(), [](double x) { return x < 0.5; }), Cancelled);
+}
+
 TEST(Segment, TwoSeparatedBoxesAreNeverMixed) {
   // Fused merging (S2) keeps sharp 90-degree convex edges apart (delta about
   // 0.5 > 0.35), so a box may come out as faces; but no instance holds

@@ -109,7 +109,9 @@ void run_register(RegisterOptions& o) {
   if (source.size() < 3 || target.size() < 3)
     throw InvalidArgument("register: " + o.source + " has " + std::to_string(source.size()) + " and " + o.target +
                           " " + std::to_string(target.size()) + " valid points; at least 3 each are needed");
-  const RegistrationResult r = register_clouds(source, target, o.params);
+  ProgressBar bar("register", o.common.quiet);
+  const RegistrationResult r = register_clouds(source, target, o.params, bar.callback());
+  bar.finish();
   for (const auto& w : r.warnings) std::cerr << "warning: " << w << "\n";
   if (!o.report.empty()) {
     Json rep;

@@ -101,7 +101,9 @@ void run_segment(SegmentOptions& o) {
   PointCloud cloud = read_point_cloud(o.input, read_options(o.common), &info);
   o.params.viewpoint = o.viewpoint.resolve(cloud);
   const double read_ms = ms_since(start);
-  const SegmentResult r = segment_instances(cloud, o.params);
+  ProgressBar bar("segment", o.common.quiet);
+  const SegmentResult r = segment_instances(cloud, o.params, bar.callback());
+  bar.finish();
 
   auto t = std::chrono::steady_clock::now();
   PointCloud out;

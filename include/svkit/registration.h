@@ -307,9 +307,12 @@ struct RegistrationResult {
                                           const NearestWithin& target, std::span<const Eigen::Vector3f> target_normals,
                                           const SacIaResult& coarse, const IcpParams& params);
 
-/// Registers `source` into `target`'s frame.
+/// Registers `source` into `target`'s frame. `progress` gets the fraction
+/// done after the preparation, SAC-IA and ICP; returning false cancels
+/// (svkit::Cancelled).
 [[nodiscard]] RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target,
-                                                 const RegistrationParams& params = {});
+                                                 const RegistrationParams& params = {},
+                                                 const ProgressCallback& progress = {});
 
 /// The automatic voxel size of RegistrationParams (see voxel_size).
 /// O(N log N) per tried size (5 tries), plus one neighbour index.

@@ -36,6 +36,7 @@
 #include <Eigen/Core>
 
 #include "svkit/point_cloud.h"
+#include "svkit/progress.h"
 #include "svkit/voxel_grid.h"
 
 namespace svkit {
@@ -375,7 +376,9 @@ struct SegmentResult {
   }
 };
 
-/// The whole method on `cloud`. O(N log N).
-[[nodiscard]] SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& params = {});
+/// The whole method on `cloud`. O(N log N). `progress` gets the fraction
+/// done after each stage; returning false cancels (svkit::Cancelled).
+[[nodiscard]] SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& params = {},
+                                              const ProgressCallback& progress = {});
 
 }  // namespace svkit

@@ -220,8 +220,12 @@ IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::
   return icp(icp_source, target, target_normals, best_fit.pose, params);
 }
 
-RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target, const RegistrationParams& params) {
+RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target, const RegistrationParams& params,
+                                   const ProgressCallback& progress) {
   params.validate();
+  const auto report = [&](double f) {
+    if (progress && !progress(f)) throw Cancelled();
+  };
   const auto start = Clock::now();
   RegistrationResult res;
   if (source.size() < 3 || target.size() < 3) {
@@ -264,6 +268,7 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
     res.target_keypoints = tgt.keypoints.size();
   }
   res.timing_ms.prepare = ms_since(t0);
+  report(0.3);
 
   Eigen::Matrix4d initial = params.initial;
   if (need_features) {
@@ -279,6 +284,7 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
       return res;
     }
     initial = res.coarse.pose;
+    report(0.7);
   }
 
   // ICP clouds: the prepared ones when the voxel sizes agree.
@@ -327,6 +333,7 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
   res.success = res.fine.inliers >= 3;
   if (!res.success) res.message = res.fine.message;
   res.timing_ms.total = ms_since(start);
+  report(1.0);
   return res;
 }
 

@@ -322,8 +322,12 @@ void SegmentParams::validate() const {
   bridge.validate();
 }
 
-SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& params) {
+SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& params,
+                                const ProgressCallback& progress) {
   params.validate();
+  const auto report = [&](double f) {
+    if (progress && !progress(f)) throw Cancelled();
+  };
   const auto t_total = Clock::now();
   SegmentResult out;
   const std::size_t n = cloud.size();
@@ -344,10 +348,12 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
   const Voxels voxels = voxel_grid(frame.points, VoxelGridParams{voxel});
   out.voxels = voxels.size();
   out.timing_ms.voxel = ms_since(t);
+  report(0.1);
 
   t = Clock::now();
   const std::vector<char> fg = remove_plane(voxels, params, voxel, seed, frame, out);
   out.timing_ms.plane = ms_since(t);
+  report(0.2);
 
   t = Clock::now();
   const std::vector<std::uint32_t> kept = drop_outliers(voxels, fg, params, out);
@@ -355,12 +361,15 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
   out.timing_ms.outliers = ms_since(t);
   if (kept.empty()) {
     out.timing_ms.total = ms_since(t_total);
+    report(1.0);
     return out;
   }
+  report(0.3);
 
   t = Clock::now();
   const VoxelGraph graph = foreground_graph(voxels, kept, frame.viewpoint, voxel, params);
   out.timing_ms.normals = ms_since(t);
+  report(0.4);
 
   std::vector<std::int32_t> point_instance;  // instance per point before renumbering, -1 = none
   if (params.merge.method == MergeMethod::Euclidean) {
@@ -370,11 +379,13 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
   } else {
     point_instance = patch_instances(frame, voxels, graph, seed, params, out);
   }
+  report(0.9);
 
   t = Clock::now();
   renumber_labels(point_instance, out);
   out.timing_ms.labels = ms_since(t);
   out.timing_ms.total = ms_since(t_total);
+  report(1.0);
   return out;
 }
 
