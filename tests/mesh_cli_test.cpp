@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "svkit/io.h"
+#include "svkit/lidar_mesh.h"
 #include "svkit/topology.h"
 #include "test_support.h"
 
@@ -106,6 +107,12 @@ TEST(MeshCli, SeveralFramesGoToAFolderWithOneReportObjectEach) {
   const nlohmann::json rep = nlohmann::json::parse(test::read_file(dir / "r.json"));
   ASSERT_EQ(rep["frames"].size(), 2u);
   EXPECT_EQ(rep["params"]["projection"], "xy");
+  // Every LidarMeshParams field (the sensor only when --sensor gives it).
+  const nlohmann::json fields = nlohmann::json::parse(LidarMeshParams{}.to_json());
+  for (const auto& [key, value] : fields.items()) {
+    if (key == "sensor") continue;
+    EXPECT_TRUE(rep["params"].contains(key)) << key;
+  }
   for (const auto& f : rep["frames"]) {
     EXPECT_GT(f["faces"].get<int>(), 0);
     EXPECT_TRUE(f["timing_ms"].contains("pipeline"));

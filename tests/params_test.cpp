@@ -6,11 +6,16 @@
 // a NaN in a file. One test per command walks its table, so each ctest process
 // makes only the inputs it needs. Table and findings: doc/robustness.md
 // ("Parameters at and beyond their range").
+//
+// Then every Params struct's to_json(): one key per field, and each field, changed
+// alone, changes its own key and no other.
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
+#include <limits>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -22,8 +27,26 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "svkit/eval.h"
+#include "svkit/fpfh.h"
 #include "svkit/io.h"
+#include "svkit/lidar_mesh.h"
+#include "svkit/metrics.h"
+#include "svkit/normals.h"
+#include "svkit/outliers.h"
+#include "svkit/parallel.h"
+#include "svkit/pcap.h"
+#include "svkit/plane.h"
+#include "svkit/registration.h"
+#include "svkit/render.h"
+#include "svkit/segment.h"
+#include "svkit/sharp.h"
+#include "svkit/supervoxels.h"
+#include "svkit/surface.h"
+#include "svkit/synth.h"
+#include "svkit/synth_bin.h"
 #include "svkit/velodyne.h"
+#include "svkit/voxel_grid.h"
 #include "test_support.h"
 
 namespace svkit {
@@ -671,6 +694,240 @@ TEST(Params, Localize) {
                           {"--seed", "0", kOk},
                           {"--seed", "18446744073709551615", kOk},
                           {"--viewpoint", "nan,0,0", kUsage, "--viewpoint"}}));
+}
+
+// ------------------------------------------------------------ to_json()
+
+// One field of a Params struct: its name and a change of its default value.
+template <class P>
+struct Field {
+  const char* name;
+  std::function<void(P&)> change;
+};
+#define SVKIT_FIELD(name, ...) {#name, [](auto& p) { __VA_ARGS__; }}
+
+// The fields listed are exactly the keys of to_json() (a field left out of
+// to_json() fails the count or the lookup), and each one, changed alone,
+// changes its own key and no other.
+template <class P>
+void expect_json_fields(const std::vector<Field<P>>& fields) {
+  const nlohmann::json base = nlohmann::json::parse(P{}.to_json());
+  ASSERT_TRUE(base.is_object());
+  EXPECT_EQ(base.size(), fields.size()) << base.dump();
+  for (const Field<P>& f : fields) {
+    ASSERT_TRUE(base.contains(f.name)) << f.name << " missing from " << base.dump();
+    P p{};
+    f.change(p);
+    nlohmann::json changed = nlohmann::json::parse(p.to_json());
+    EXPECT_NE(changed[f.name], base[f.name]) << f.name;
+    changed.erase(f.name);
+    nlohmann::json rest = base;
+    rest.erase(f.name);
+    EXPECT_EQ(changed, rest) << f.name << " changed other keys";
+  }
+}
+
+TEST(ParamsJson, Core) {
+  expect_json_fields<VoxelGridParams>({SVKIT_FIELD(voxel_size, p.voxel_size *= 2)});
+  expect_json_fields<NormalParams>({SVKIT_FIELD(k, ++p.k), SVKIT_FIELD(radius, p.radius += 1),
+                                    SVKIT_FIELD(viewpoint, p.viewpoint.y() = 1),
+                                    SVKIT_FIELD(method, p.method = NormalMethod::Jet)});
+  expect_json_fields<StatisticalOutlierParams>({SVKIT_FIELD(k, ++p.k), SVKIT_FIELD(std_mul, p.std_mul += 1)});
+  expect_json_fields<RadiusOutlierParams>(
+      {SVKIT_FIELD(radius, p.radius += 1), SVKIT_FIELD(min_neighbors, ++p.min_neighbors)});
+  expect_json_fields<PlaneParams>(
+      {SVKIT_FIELD(distance_threshold, p.distance_threshold *= 2), SVKIT_FIELD(max_iterations, ++p.max_iterations),
+       SVKIT_FIELD(confidence, p.confidence = 0.5), SVKIT_FIELD(min_inlier_fraction, p.min_inlier_fraction = 0.5),
+       SVKIT_FIELD(seed, ++p.seed), SVKIT_FIELD(refine, p.refine = !p.refine)});
+  expect_json_fields<CoverageParams>({SVKIT_FIELD(threshold, p.threshold *= 2),
+                                      SVKIT_FIELD(band_width, p.band_width *= 2),
+                                      SVKIT_FIELD(max_range, p.max_range += 1),
+                                      SVKIT_FIELD(sensor, p.sensor.z() = 1)});
+  expect_json_fields<SurfaceSampleParams>({SVKIT_FIELD(seed, ++p.seed), SVKIT_FIELD(samples, ++p.samples),
+                                           SVKIT_FIELD(center, p.center.x() = 1),
+                                           SVKIT_FIELD(radius, p.radius += 1)});
+  expect_json_fields<PipelineParams>(
+      {SVKIT_FIELD(max_in_flight, ++p.max_in_flight), SVKIT_FIELD(threads, ++p.threads)});
+}
+
+TEST(ParamsJson, Lidar) {
+  expect_json_fields<SeedParams>(
+      {SVKIT_FIELD(seed_size, p.seed_size *= 2), SVKIT_FIELD(min_fraction, p.min_fraction *= 2),
+       SVKIT_FIELD(min_voxels, ++p.min_voxels), SVKIT_FIELD(range_window, ++p.range_window),
+       SVKIT_FIELD(seed_levels, ++p.seed_levels), SVKIT_FIELD(split_fill, p.split_fill *= 2),
+       SVKIT_FIELD(sensor, p.sensor.x() = 1)});
+  expect_json_fields<GrowParams>(
+      {SVKIT_FIELD(spatial_weight, p.spatial_weight *= 2), SVKIT_FIELD(normal_weight, p.normal_weight *= 2),
+       SVKIT_FIELD(reach_factor, p.reach_factor *= 2), SVKIT_FIELD(k_initial, ++p.k_initial),
+       SVKIT_FIELD(k_step, ++p.k_step), SVKIT_FIELD(k_max, ++p.k_max), SVKIT_FIELD(max_expansions, ++p.max_expansions)});
+  expect_json_fields<AdjacencyParams>({SVKIT_FIELD(reliable_factor, p.reliable_factor *= 2),
+                                       SVKIT_FIELD(max_gap_slope_deg, p.max_gap_slope_deg = 45),
+                                       SVKIT_FIELD(max_distance, p.max_distance = 3)});
+  expect_json_fields<SurfaceParams>(
+      {SVKIT_FIELD(projection, p.projection = Projection::Xy), SVKIT_FIELD(max_edge, p.max_edge *= 2),
+       SVKIT_FIELD(sensor, p.sensor.x() = 1),
+       SVKIT_FIELD(split_nonmanifold_vertices, p.split_nonmanifold_vertices = !p.split_nonmanifold_vertices),
+       SVKIT_FIELD(max_normal_deviation_deg, p.max_normal_deviation_deg = 10)});
+  expect_json_fields<SharpParams>({SVKIT_FIELD(threshold, p.threshold = 0.5), SVKIT_FIELD(min_voxels, ++p.min_voxels)});
+  expect_json_fields<LidarMeshParams>(
+      {SVKIT_FIELD(voxel_size, p.voxel_size *= 2), SVKIT_FIELD(normal_k, ++p.normal_k),
+       SVKIT_FIELD(sensor, p.sensor.x() = 1), SVKIT_FIELD(min_range, p.min_range *= 2),
+       SVKIT_FIELD(seed_size, p.seed_size *= 2), SVKIT_FIELD(seed_min_fraction, p.seed_min_fraction *= 2),
+       SVKIT_FIELD(seed_min_voxels, ++p.seed_min_voxels), SVKIT_FIELD(seed_range_window, ++p.seed_range_window),
+       SVKIT_FIELD(seed_levels, ++p.seed_levels), SVKIT_FIELD(seed_split_fill, p.seed_split_fill *= 2),
+       SVKIT_FIELD(spatial_weight, p.spatial_weight *= 2), SVKIT_FIELD(normal_weight, p.normal_weight *= 2),
+       SVKIT_FIELD(reach_factor, p.reach_factor *= 2), SVKIT_FIELD(k_initial, ++p.k_initial),
+       SVKIT_FIELD(k_step, ++p.k_step), SVKIT_FIELD(k_max, ++p.k_max),
+       SVKIT_FIELD(max_expansions, ++p.max_expansions), SVKIT_FIELD(reliable_factor, p.reliable_factor *= 2),
+       SVKIT_FIELD(max_gap_slope_deg, p.max_gap_slope_deg = 45), SVKIT_FIELD(projection, p.projection = Projection::Xy),
+       SVKIT_FIELD(max_edge, p.max_edge *= 2),
+       SVKIT_FIELD(split_nonmanifold_vertices, p.split_nonmanifold_vertices = !p.split_nonmanifold_vertices),
+       SVKIT_FIELD(max_normal_deviation_deg, p.max_normal_deviation_deg = 10),
+       SVKIT_FIELD(sharp_threshold, p.sharp_threshold = 0.5), SVKIT_FIELD(sharp_min_voxels, ++p.sharp_min_voxels)});
+}
+
+TEST(ParamsJson, Segment) {
+  expect_json_fields<VccsParams>(
+      {SVKIT_FIELD(seed_size, p.seed_size *= 2), SVKIT_FIELD(density_divisor, p.density_divisor *= 2),
+       SVKIT_FIELD(spatial_weight, p.spatial_weight *= 2), SVKIT_FIELD(normal_weight, p.normal_weight *= 2),
+       SVKIT_FIELD(reach_factor, p.reach_factor *= 2), SVKIT_FIELD(max_iterations, ++p.max_iterations),
+       SVKIT_FIELD(centre_tolerance, p.centre_tolerance *= 2)});
+  expect_json_fields<MlsParams>(
+      {SVKIT_FIELD(enabled, p.enabled = !p.enabled), SVKIT_FIELD(radius_factor, p.radius_factor *= 2),
+       SVKIT_FIELD(min_neighbors, ++p.min_neighbors), SVKIT_FIELD(bandwidth_factor, p.bandwidth_factor *= 2),
+       SVKIT_FIELD(residual_sigma, p.residual_sigma *= 2), SVKIT_FIELD(residual_floor, p.residual_floor *= 2),
+       SVKIT_FIELD(robust_iterations, ++p.robust_iterations), SVKIT_FIELD(member_sigma, p.member_sigma *= 2),
+       SVKIT_FIELD(member_radius_outliers, p.member_radius_outliers = !p.member_radius_outliers),
+       SVKIT_FIELD(min_fit_points, ++p.min_fit_points), SVKIT_FIELD(member_floor, p.member_floor *= 2)});
+  expect_json_fields<MergeParams>(
+      {SVKIT_FIELD(method, p.method = MergeMethod::Lccp), SVKIT_FIELD(threshold, p.threshold *= 2),
+       SVKIT_FIELD(concavity_tolerance_deg, p.concavity_tolerance_deg *= 2),
+       SVKIT_FIELD(sanity_criterion, p.sanity_criterion = !p.sanity_criterion)});
+  expect_json_fields<BridgeParams>(
+      {SVKIT_FIELD(enabled, p.enabled = !p.enabled), SVKIT_FIELD(junctions, p.junctions = !p.junctions),
+       SVKIT_FIELD(min_nodes, ++p.min_nodes), SVKIT_FIELD(max_fit_rms, p.max_fit_rms *= 2),
+       SVKIT_FIELD(max_union_rms_ratio, p.max_union_rms_ratio *= 2), SVKIT_FIELD(min_radial, p.min_radial /= 2),
+       SVKIT_FIELD(max_axis_angle_deg, p.max_axis_angle_deg *= 2),
+       SVKIT_FIELD(max_junction_angle_deg, p.max_junction_angle_deg *= 2),
+       SVKIT_FIELD(max_radius_ratio, p.max_radius_ratio *= 2), SVKIT_FIELD(min_radius, p.min_radius *= 2),
+       SVKIT_FIELD(max_radius, p.max_radius *= 2), SVKIT_FIELD(max_gap, p.max_gap *= 2),
+       SVKIT_FIELD(min_occluded, p.min_occluded /= 2), SVKIT_FIELD(max_conflict, p.max_conflict *= 2)});
+  expect_json_fields<SegmentParams>(
+      {SVKIT_FIELD(voxel_size, p.voxel_size += 1), SVKIT_FIELD(seed_size, p.seed_size += 1),
+       SVKIT_FIELD(plane_threshold, p.plane_threshold *= 2), SVKIT_FIELD(plane_iterations, ++p.plane_iterations),
+       SVKIT_FIELD(plane_min_fraction, p.plane_min_fraction *= 2), SVKIT_FIELD(plane_seed, ++p.plane_seed),
+       SVKIT_FIELD(outlier_k, ++p.outlier_k), SVKIT_FIELD(outlier_std_mul, p.outlier_std_mul *= 2),
+       SVKIT_FIELD(normal_k, ++p.normal_k), SVKIT_FIELD(normal_radius, p.normal_radius *= 2),
+       SVKIT_FIELD(viewpoint, p.viewpoint.x() = 1), SVKIT_FIELD(rejoin, p.rejoin = !p.rejoin),
+       SVKIT_FIELD(vccs, p.vccs.max_iterations += 1), SVKIT_FIELD(mls, p.mls.enabled = !p.mls.enabled),
+       SVKIT_FIELD(merge, p.merge.method = MergeMethod::Euclidean), SVKIT_FIELD(bridge, p.bridge.max_gap *= 2)});
+  expect_json_fields<SegmentationScoreParams>({SVKIT_FIELD(background_below, ++p.background_below),
+                                               SVKIT_FIELD(precision_threshold, p.precision_threshold = 0.5),
+                                               SVKIT_FIELD(recall_threshold, p.recall_threshold = 0.25)});
+}
+
+TEST(ParamsJson, Registration) {
+  expect_json_fields<FpfhParams>({SVKIT_FIELD(radius, p.radius *= 2)});
+  expect_json_fields<PrepareParams>(
+      {SVKIT_FIELD(voxel_size, p.voxel_size *= 2), SVKIT_FIELD(normal_radius, p.normal_radius *= 2),
+       SVKIT_FIELD(normal_k, ++p.normal_k), SVKIT_FIELD(feature_radius, p.feature_radius *= 2),
+       SVKIT_FIELD(keypoint_spacing, p.keypoint_spacing += 1), SVKIT_FIELD(viewpoint, p.viewpoint.x() = 1),
+       SVKIT_FIELD(outward_normals, p.outward_normals = !p.outward_normals),
+       SVKIT_FIELD(use_input_normals, p.use_input_normals = !p.use_input_normals),
+       SVKIT_FIELD(build_feature_index, p.build_feature_index = !p.build_feature_index),
+       SVKIT_FIELD(nearest_distance, p.nearest_distance += 1)});
+  expect_json_fields<SacIaParams>(
+      {SVKIT_FIELD(seed, ++p.seed), SVKIT_FIELD(samples, ++p.samples),
+       SVKIT_FIELD(correspondence_k, ++p.correspondence_k),
+       SVKIT_FIELD(min_sample_distance, p.min_sample_distance += 1),
+       SVKIT_FIELD(max_correspondence_distance, p.max_correspondence_distance *= 2),
+       SVKIT_FIELD(loss, p.loss = RobustLoss::Huber), SVKIT_FIELD(max_iterations, ++p.max_iterations),
+       SVKIT_FIELD(edge_similarity, p.edge_similarity /= 2),
+       SVKIT_FIELD(stop_inlier_fraction, p.stop_inlier_fraction /= 2),
+       SVKIT_FIELD(max_score_points, ++p.max_score_points), SVKIT_FIELD(candidates, ++p.candidates)});
+  expect_json_fields<IcpParams>({SVKIT_FIELD(method, p.method = IcpMethod::PointToPoint),
+                                 SVKIT_FIELD(max_correspondence_distance, p.max_correspondence_distance *= 2),
+                                 SVKIT_FIELD(max_iterations, ++p.max_iterations),
+                                 SVKIT_FIELD(relative_tolerance, p.relative_tolerance *= 2)});
+  expect_json_fields<RegistrationParams>(
+      {SVKIT_FIELD(voxel_size, p.voxel_size += 1), SVKIT_FIELD(auto_voxel_points, ++p.auto_voxel_points),
+       SVKIT_FIELD(normal_radius, p.normal_radius += 1), SVKIT_FIELD(feature_radius, p.feature_radius += 1),
+       SVKIT_FIELD(keypoint_spacing, p.keypoint_spacing += 1),
+       SVKIT_FIELD(max_correspondence_distance, p.max_correspondence_distance += 1),
+       SVKIT_FIELD(icp_voxel_size, p.icp_voxel_size += 1), SVKIT_FIELD(source_viewpoint, p.source_viewpoint.x() = 1),
+       SVKIT_FIELD(target_viewpoint, p.target_viewpoint.x() = 1), SVKIT_FIELD(icp_only, p.icp_only = !p.icp_only),
+       SVKIT_FIELD(initial, p.initial(0, 3) = 1), SVKIT_FIELD(sac_ia, ++p.sac_ia.seed),
+       SVKIT_FIELD(icp, ++p.icp.max_iterations)});
+  expect_json_fields<LocalizeParams>(
+      {SVKIT_FIELD(registration, p.registration.icp_only = true), SVKIT_FIELD(viewpoint, p.viewpoint.x() = 1),
+       SVKIT_FIELD(high_match_mse, p.high_match_mse *= 2), SVKIT_FIELD(min_points, ++p.min_points)});
+}
+
+TEST(ParamsJson, RenderSynthCapture) {
+  expect_json_fields<RenderParams>(
+      {SVKIT_FIELD(width, ++p.width), SVKIT_FIELD(height, ++p.height),
+       SVKIT_FIELD(eye, p.eye = Eigen::Vector3d(1, 2, 3)), SVKIT_FIELD(target, p.target = Eigen::Vector3d::Zero()),
+       SVKIT_FIELD(up, p.up = Eigen::Vector3d::UnitY()), SVKIT_FIELD(fov_deg, p.fov_deg *= 2),
+       SVKIT_FIELD(orthographic, p.orthographic = !p.orthographic), SVKIT_FIELD(ortho_height, p.ortho_height += 1),
+       SVKIT_FIELD(background, p.background.r = 0), SVKIT_FIELD(mesh_color, p.mesh_color.g = 0),
+       SVKIT_FIELD(ambient, p.ambient /= 2), SVKIT_FIELD(light, p.light.z() = 1),
+       SVKIT_FIELD(wireframe, p.wireframe = !p.wireframe), SVKIT_FIELD(wire_color, p.wire_color.b = 0),
+       SVKIT_FIELD(wire_width_px, p.wire_width_px *= 2), SVKIT_FIELD(point_color, p.point_color.r = 0),
+       SVKIT_FIELD(point_size_px, ++p.point_size_px), SVKIT_FIELD(supersample, ++p.supersample)});
+  expect_json_fields<SynthSceneParams>(
+      {SVKIT_FIELD(seed, ++p.seed), SVKIT_FIELD(sensor_height, p.sensor_height *= 2),
+       SVKIT_FIELD(extent, p.extent *= 2), SVKIT_FIELD(clear_radius, p.clear_radius *= 2),
+       SVKIT_FIELD(flat, p.flat = !p.flat), SVKIT_FIELD(walls, ++p.walls), SVKIT_FIELD(boxes, ++p.boxes),
+       SVKIT_FIELD(poles, ++p.poles), SVKIT_FIELD(people, ++p.people)});
+  expect_json_fields<SynthLidarParams>(
+      {SVKIT_FIELD(seed, ++p.seed), SVKIT_FIELD(sensor_position, p.sensor_position.z() = 2),
+       SVKIT_FIELD(elevations_deg, p.elevations_deg = {-10.0, 10.0}), SVKIT_FIELD(azimuth_steps, ++p.azimuth_steps),
+       SVKIT_FIELD(azimuth_offset_deg, p.azimuth_offset_deg += 1), SVKIT_FIELD(min_range, p.min_range *= 2),
+       SVKIT_FIELD(max_range, p.max_range *= 2), SVKIT_FIELD(noise_sigma, p.noise_sigma *= 2),
+       SVKIT_FIELD(dropout, p.dropout = 0.5)});
+  expect_json_fields<SynthBinParams>(
+      {SVKIT_FIELD(seed, ++p.seed), SVKIT_FIELD(part, p.part = BinPart::Elbow), SVKIT_FIELD(parts, ++p.parts),
+       SVKIT_FIELD(camera_height, p.camera_height *= 2), SVKIT_FIELD(image_width, ++p.image_width),
+       SVKIT_FIELD(image_height, ++p.image_height), SVKIT_FIELD(fov_deg, p.fov_deg /= 2),
+       SVKIT_FIELD(depth_noise, p.depth_noise *= 2), SVKIT_FIELD(adhesion, p.adhesion *= 2),
+       SVKIT_FIELD(flying_pixels, p.flying_pixels *= 2), SVKIT_FIELD(pile_density, p.pile_density *= 2)});
+  expect_json_fields<PcapWriterOptions>(
+      {SVKIT_FIELD(format, p.format = CaptureFormat::PcapNg), SVKIT_FIELD(big_endian, p.big_endian = !p.big_endian),
+       SVKIT_FIELD(nanosecond, p.nanosecond = !p.nanosecond), SVKIT_FIELD(link_type, p.link_type = link_type::kRaw),
+       SVKIT_FIELD(snap_length, --p.snap_length)});
+  expect_json_fields<VelodyneCalibration>({SVKIT_FIELD(lasers, p.lasers.push_back(LaserCorrection{})),
+                                           SVKIT_FIELD(distance_resolution, p.distance_resolution /= 2)});
+  expect_json_fields<VelodyneFrameParams>(
+      {SVKIT_FIELD(port, ++p.port), SVKIT_FIELD(model, p.model = VelodyneModel::Vlp16),
+       SVKIT_FIELD(calibration, p.calibration.distance_resolution /= 2), SVKIT_FIELD(cut_angle_deg, p.cut_angle_deg += 1),
+       SVKIT_FIELD(max_frame_packets, ++p.max_frame_packets)});
+  expect_json_fields<VelodyneCaptureParams>(
+      {SVKIT_FIELD(model, p.model = VelodyneModel::Vlp16), SVKIT_FIELD(pcap, p.pcap.nanosecond = true),
+       SVKIT_FIELD(start_time, p.start_time += 1), SVKIT_FIELD(sensor, ++p.sensor.port),
+       SVKIT_FIELD(host, p.host.ip[0] = 10), SVKIT_FIELD(position_every, ++p.position_every),
+       SVKIT_FIELD(mode, p.mode = return_mode::kLast)});
+}
+#undef SVKIT_FIELD
+
+// What the JSON holds: values that read back as the same double, nested params
+// as objects, enums by name, vectors as arrays, and "inf" for an unbounded distance.
+TEST(ParamsJson, ValuesReadBack) {
+  VoxelGridParams v;
+  v.voxel_size = 0.1 + 0.2;  // 0.30000000000000004: needs all 17 digits
+  EXPECT_EQ(nlohmann::json::parse(v.to_json())["voxel_size"].get<double>(), v.voxel_size);
+
+  const nlohmann::json seg = nlohmann::json::parse(SegmentParams{}.to_json());
+  EXPECT_EQ(seg["merge"]["method"], "fused");
+  EXPECT_EQ(seg["viewpoint"], nlohmann::json({0.0, 0.0, 0.0}));
+  EXPECT_TRUE(seg["bridge"].is_object());
+
+  EXPECT_EQ(nlohmann::json::parse(AdjacencyParams{}.to_json())["max_distance"], "inf");
+  EXPECT_EQ(nlohmann::json::parse(RenderParams{}.to_json())["eye"], nullptr);
+  const nlohmann::json reg = nlohmann::json::parse(RegistrationParams{}.to_json());
+  EXPECT_EQ(reg["initial"][3], nlohmann::json({0.0, 0.0, 0.0, 1.0}));
+  EXPECT_EQ(reg["icp"]["method"], "plane");
+  const nlohmann::json cap = nlohmann::json::parse(VelodyneCaptureParams{}.to_json());
+  EXPECT_EQ(cap["sensor"], nlohmann::json({{"ip", "192.168.1.201"}, {"port", 2368}}));
 }
 
 }  // namespace

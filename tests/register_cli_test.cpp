@@ -85,6 +85,13 @@ TEST(RegisterCli, ChefFoundInTheClutteredScene) {
   EXPECT_LT(rep["fitness_mse"].get<double>(), 0.0125 * 0.0125);
   for (const char* key : {"pose", "inlier_rmse", "sac_ia", "icp", "params", "timing_ms", "source_voxels"})
     EXPECT_TRUE(rep.contains(key)) << key;
+  // Every RegistrationParams field, the distances as used.
+  const nlohmann::json fields = nlohmann::json::parse(RegistrationParams{}.to_json());
+  for (const auto& [key, value] : fields.items())
+    EXPECT_TRUE(rep["params"].contains(key)) << key;
+  EXPECT_EQ(rep["params"]["normal_radius"], 0.01);
+  EXPECT_EQ(rep["params"]["icp"]["max_correspondence_distance"], 0.0125);
+  EXPECT_EQ(rep["params"]["sac_ia"]["seed"], 1);
   expect_rigid(read_pose_file(dir / "T.txt"));
 }
 

@@ -13,6 +13,7 @@
 
 #include "svkit/eval.h"
 #include "svkit/io.h"
+#include "svkit/segment.h"
 #include "test_support.h"
 
 namespace svkit {
@@ -119,6 +120,10 @@ TEST(SegmentCli, RejoinOnlyAddsPointsToExistingInstances) {
   const Scored without = segment_scene("test16", "--no-rejoin", dir);
   EXPECT_TRUE(with.report["params"]["rejoin"].get<bool>());
   EXPECT_FALSE(without.report["params"]["rejoin"].get<bool>());
+  const nlohmann::json fields = nlohmann::json::parse(SegmentParams{}.to_json());
+  for (const auto& [key, value] : fields.items())
+    EXPECT_TRUE(with.report["params"].contains(key)) << key;
+  EXPECT_EQ(with.report["params"]["mls"]["enabled"], true);
   ASSERT_EQ(with.labels.size(), without.labels.size());
   EXPECT_EQ(with.report["instances"], without.report["instances"]);
   std::map<std::int32_t, std::int32_t> to_with;
@@ -171,10 +176,11 @@ TEST(SegmentCli, BridgeOnlyJoinsWholeInstancesOfAPile) {
   const auto [with, with_report] = segment("with", "");
   const auto [without, without_report] = segment("without", "--no-bridge");
   const auto [straight, straight_report] = segment("straight", "--no-junction");
-  EXPECT_TRUE(with_report["params"]["bridge"].get<bool>());
-  EXPECT_FALSE(without_report["params"]["bridge"].get<bool>());
+  EXPECT_TRUE(with_report["params"]["bridge"]["enabled"].get<bool>());
+  EXPECT_FALSE(without_report["params"]["bridge"]["enabled"].get<bool>());
   EXPECT_TRUE(with_report["params"]["junctions"].get<bool>());
   EXPECT_FALSE(straight_report["params"]["junctions"].get<bool>());
+  EXPECT_FALSE(straight_report["params"]["bridge"]["junctions"].get<bool>());
   EXPECT_GT(with_report["bridged_pairs"].get<int>(), 0);
   EXPECT_EQ(without_report["bridged_pairs"].get<int>(), 0);
   EXPECT_GT(with_report["junction_pairs"].get<int>(), 0);

@@ -141,30 +141,13 @@ Json frame_report(const LidarMeshResult& r, const MeshCoverage* coverage, const 
   return j;
 }
 
-// `p.sensor` is reported only when --sensor gave it (each frame reports the
-// one it used).
+// Every LidarMeshParams field, plus "voxel" and "seed" (the names this block
+// used for voxel_size and seed_size). `p.sensor` is reported only when
+// --sensor gave it (each frame reports the one it used).
 Json params_report(const LidarMeshParams& p, bool sensor_given) {
-  Json j{{"voxel", p.voxel_size},
-         {"normal_k", p.normal_k},
-         {"sensor", to_json(p.sensor)},
-         {"min_range", p.min_range},
-         {"seed", p.seed_size},
-         {"seed_min_fraction", p.seed_min_fraction},
-         {"seed_min_voxels", p.seed_min_voxels},
-         {"seed_levels", p.seed_levels},
-         {"seed_split_fill", p.seed_split_fill},
-         {"spatial_weight", p.spatial_weight},
-         {"normal_weight", p.normal_weight},
-         {"reach_factor", p.reach_factor},
-         {"k_initial", p.k_initial},
-         {"k_step", p.k_step},
-         {"k_max", p.k_max},
-         {"reliable_factor", p.reliable_factor},
-         {"projection", std::string(to_string(p.projection))},
-         {"max_edge", p.max_edge},
-         {"max_normal_deviation_deg", p.max_normal_deviation_deg},
-         {"sharp_threshold", p.sharp_threshold},
-         {"sharp_min_voxels", p.sharp_min_voxels}};
+  Json j = Json::parse(p.to_json());
+  j["voxel"] = p.voxel_size;
+  j["seed"] = p.seed_size;
   if (!sensor_given) j.erase("sensor");
   return j;
 }

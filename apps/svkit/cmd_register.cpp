@@ -86,6 +86,31 @@ void write_pose(const fs::path& path, const Eigen::Matrix4d& m) {
   });
 }
 
+// RegistrationParams as run: the sizes derived from the data (0 in the
+// parameters) and the correspondence distance the pipeline gives SAC-IA and
+// ICP are the values used. Plus keys named after the options --voxel,
+// --icp-voxel, --seed, --iterations, --loss and --similarity (same values), so
+// a reader finds them without knowing the nesting.
+Json params_report(const RegisterOptions& o, const RegistrationResult& r) {
+  RegistrationParams used = o.params;
+  used.voxel_size = r.voxel_size;
+  used.normal_radius = r.normal_radius;
+  used.feature_radius = r.feature_radius;
+  used.keypoint_spacing = r.keypoint_spacing;
+  used.max_correspondence_distance = r.max_correspondence_distance;
+  used.icp_voxel_size = r.icp_voxel_size;
+  used.sac_ia.max_correspondence_distance = r.max_correspondence_distance;
+  used.icp.max_correspondence_distance = r.max_correspondence_distance;
+  Json j = Json::parse(used.to_json());
+  j["voxel"] = r.voxel_size;
+  j["icp_voxel"] = r.icp_voxel_size;
+  j["seed"] = o.params.sac_ia.seed;
+  j["iterations"] = o.params.sac_ia.max_iterations;
+  j["loss"] = o.loss;
+  j["similarity"] = o.params.sac_ia.edge_similarity;
+  return j;
+}
+
 void run_register(RegisterOptions& o) {
   o.source_viewpoint.check("--source-viewpoint");
   o.target_viewpoint.check("--target-viewpoint");
@@ -145,18 +170,7 @@ void run_register(RegisterOptions& o) {
                       {"fitness_mse", r.fine.fitness_mse},
                       {"inliers", r.fine.inliers},
                       {"inlier_fraction", r.fine.inlier_fraction}};
-    rep["params"] = Json{{"voxel", r.voxel_size},
-                         {"normal_radius", r.normal_radius},
-                         {"feature_radius", r.feature_radius},
-                         {"keypoint_spacing", r.keypoint_spacing},
-                         {"max_correspondence_distance", r.max_correspondence_distance},
-                         {"icp_voxel", r.icp_voxel_size},
-                         {"seed", o.params.sac_ia.seed},
-                         {"iterations", o.params.sac_ia.max_iterations},
-                         {"loss", o.loss},
-                         {"similarity", o.params.sac_ia.edge_similarity},
-                         {"icp_only", o.params.icp_only},
-                         {"icp", o.method}};
+    rep["params"] = params_report(o, r);
     rep["warnings"] = r.warnings;
     rep["timing_ms"] = Json{{"prepare", r.timing_ms.prepare},
                             {"sac_ia", r.timing_ms.sac_ia},

@@ -60,25 +60,24 @@ Rgb instance_colour(std::int32_t label) {
   return {c(r), c(g), c(b)};
 }
 
+// Every SegmentParams field as given (vccs, mls, merge and bridge as objects:
+// --merge is merge.method, --no-bridge bridge.enabled), plus the voxel and seed
+// sizes used and whether they were derived from the data, --refine, and
+// top-level copies of the nested fields a reader compares first.
 Json params_report(const SegmentOptions& o, const SegmentResult& r) {
   const SegmentParams& p = o.params;
-  return Json{{"voxel", r.voxel_size},
-              {"seed", r.seed_size},
-              {"voxel_derived", p.voxel_size == 0.0},
-              {"seed_derived", p.seed_size == 0.0},
-              {"plane_threshold", p.plane_threshold},
-              {"outlier_k", p.outlier_k},
-              {"outlier_std_mul", p.outlier_std_mul},
-              {"normal_k", p.normal_k},
-              {"spatial_weight", p.vccs.spatial_weight},
-              {"normal_weight", p.vccs.normal_weight},
-              {"refine", o.refine},
-              {"merge", o.merge},
-              {"rejoin", p.rejoin},
-              {"bridge", p.bridge.enabled},
-              {"junctions", p.bridge.junctions},
-              {"merge_threshold", p.merge.threshold},
-              {"concavity_tolerance_deg", p.merge.concavity_tolerance_deg}};
+  Json j = Json::parse(p.to_json());
+  j["voxel"] = r.voxel_size;
+  j["seed"] = r.seed_size;
+  j["voxel_derived"] = p.voxel_size == 0.0;
+  j["seed_derived"] = p.seed_size == 0.0;
+  j["spatial_weight"] = p.vccs.spatial_weight;
+  j["normal_weight"] = p.vccs.normal_weight;
+  j["refine"] = o.refine;
+  j["junctions"] = p.bridge.junctions;
+  j["merge_threshold"] = p.merge.threshold;
+  j["concavity_tolerance_deg"] = p.merge.concavity_tolerance_deg;
+  return j;
 }
 
 void run_segment(SegmentOptions& o) {

@@ -26,6 +26,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace svkit {
@@ -35,6 +36,9 @@ struct SegmentationScoreParams {
   double precision_threshold = 0.95;  ///< recognised when precision > this, in (0, 1]
   double recall_threshold = 0.5;      ///< and (stricter rate) recall > this, in [0, 1)
   void validate() const;              ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct InstanceScore {

@@ -34,6 +34,7 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -51,6 +52,9 @@ using Fpfh = std::array<float, kFpfhBins>;
 struct FpfhParams {
   double radius = 0.025;  ///< neighbourhood radius [input units], > 0 and finite (PCL's tutorial: 5 x voxel)
   void validate() const;  ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// FPFH of the points `keypoints` (indices into index.points()), one per

@@ -15,6 +15,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -66,6 +67,9 @@ struct LidarMeshParams {
   int sharp_min_voxels = 4;      ///< smaller supervoxels are not judged [count], >= 1
 
   void validate() const;  ///< throws svkit::InvalidArgument naming the field
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 
   [[nodiscard]] SeedParams seed_params() const;
   [[nodiscard]] GrowParams grow_params() const;

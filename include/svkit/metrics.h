@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <functional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -43,6 +44,9 @@ struct CoverageParams {
   double max_range = 0.0;       ///< points farther than this from the sensor are ignored [m], >= 0; 0 = none ignored
   Eigen::Vector3d sensor = Eigen::Vector3d::Zero();  ///< ranges are measured from here
   void validate() const;        ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Points and covered points in the range band [range_min, range_max).
@@ -81,6 +85,9 @@ struct SurfaceSampleParams {
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  ///< e.g. the sensor
   double radius = 0.0;            ///< keep samples within this distance of center [m], >= 0; 0 = no limit
   void validate() const;          ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct SurfaceSamples {

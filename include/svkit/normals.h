@@ -3,6 +3,7 @@
 /// Normal estimation, oriented towards a viewpoint.
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -22,6 +23,9 @@ struct NormalParams {
   Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();  ///< normals face it
   NormalMethod method = NormalMethod::Pca;
   void validate() const;  ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Unit normals, one per point, with n . (viewpoint - p) >= 0. A point with

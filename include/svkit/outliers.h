@@ -4,6 +4,7 @@
 /// so callers can map results back to the input.
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -21,6 +22,9 @@ struct StatisticalOutlierParams {
   int k = 6;             ///< neighbours [count] (the point itself excluded), 1..256
   double std_mul = 1.0;  ///< threshold = mean + std_mul * stddev of the mean neighbour distances, >= 0
   void validate() const;
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Statistical outlier removal (S2 Eq. 3): a point is removed when the mean
@@ -35,6 +39,9 @@ struct RadiusOutlierParams {
   double radius = 0.0;    ///< search radius [input units], > 0
   int min_neighbors = 2;  ///< neighbours needed within radius (the point itself excluded), 1..256
   void validate() const;
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Removes points with fewer than min_neighbors other points within radius.

@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <string>
 #include <type_traits>
 #include <utility>
 
@@ -42,6 +43,9 @@ struct PipelineParams {
   /// all hardware threads). Never more than a ThreadLimit in effect allows.
   int threads = 0;
   void validate() const;  ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 namespace detail {

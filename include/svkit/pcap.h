@@ -180,6 +180,9 @@ struct PcapWriterOptions {
   std::uint32_t link_type = link_type::kEthernet;  ///< kEthernet, kLinuxSll or kRaw for write_udp
   std::uint32_t snap_length = 65535;               ///< declared snap length [bytes], >= 1
   void validate() const;  ///< throws InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// An IPv4 address and UDP port.

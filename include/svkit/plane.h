@@ -3,6 +3,7 @@
 /// RANSAC plane fitting (seeded, deterministic).
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -17,6 +18,9 @@ struct PlaneParams {
   std::uint64_t seed = 1;            ///< random seed
   bool refine = true;                ///< least-squares refit on the inliers
   void validate() const;
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct PlaneResult {

@@ -136,6 +136,9 @@ struct PrepareParams {
   /// correspondence distance) [units], >= 0.
   double nearest_distance = 0.0;
   void validate() const;          ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Voxel downsampling, normals (the cloud's own, averaged per voxel, or PCA
@@ -173,6 +176,9 @@ struct SacIaParams {
   /// each and keep the best (near-symmetric parts: tubes), >= 1.
   int candidates = 4;
   void validate() const;               ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct SacIaResult {
@@ -211,6 +217,9 @@ struct IcpParams {
   /// by more than this share of that extent; in (0, 1).
   double relative_tolerance = 1e-6;
   void validate() const;  ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct IcpResult {
@@ -275,6 +284,9 @@ struct RegistrationParams {
   SacIaParams sac_ia;
   IcpParams icp;                  ///< its max_correspondence_distance is set by the pipeline
   void validate() const;          ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct RegistrationTiming {
@@ -340,6 +352,9 @@ struct LocalizeParams {
   double high_match_mse = 1.2;        ///< fitness below this is a high match [units^2] (S2: 1.2 mm^2), > 0
   std::size_t min_points = 30;        ///< segments with fewer points are not registered, >= 3
   void validate() const;              ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct InstancePose {

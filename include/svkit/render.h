@@ -53,6 +53,9 @@ struct RenderParams {
   int point_size_px = 2;          ///< side of the square drawn per point [px], >= 1
   int supersample = 2;            ///< render at k x k samples per pixel and average, 1..4
   void validate() const;          ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// The camera a render used (after defaults were filled in).

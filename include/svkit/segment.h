@@ -30,6 +30,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -83,6 +84,9 @@ struct VccsParams {
   /// Stop when no centre moved more than this share of the voxel size. >= 0
   double centre_tolerance = 0.1;
   void validate() const;        ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Seeds (S2 Eq. 4-6): graph nodes, ascending R_seed cell order.
@@ -157,6 +161,9 @@ struct MlsParams {
   int min_fit_points = 12;
   double member_floor = 1.0;
   void validate() const;
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Points -> patches: the refined supervoxels.
@@ -213,6 +220,9 @@ struct MergeParams {
   double concavity_tolerance_deg = 10.0;
   bool sanity_criterion = true;      ///< LCCP's sanity test (singular connections are not convex)
   void validate() const;
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Is the connection of patches s -> t convex (LCCP convexity test, plus the
@@ -280,6 +290,9 @@ struct BridgeParams {
   double min_occluded = 0.6;         ///< share of the hidden section's samples behind nearer points, [0, 1]
   double max_conflict = 0.1;         ///< share seen through, or on another instance at the cylinder's depth, [0, 1]
   void validate() const;             ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct BridgeResult {
@@ -343,6 +356,9 @@ struct SegmentParams {
   /// joined (bridge_occlusions; fused merging only). enabled = false: S2.
   BridgeParams bridge;
   void validate() const;              ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct SegmentTiming {

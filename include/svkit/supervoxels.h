@@ -13,6 +13,7 @@
 #include <functional>
 #include <limits>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -44,6 +45,9 @@ struct SeedParams {
   double split_fill = 0.3;
   Eigen::Vector3d sensor = Eigen::Vector3d::Zero();  ///< sensor position [m]
   void validate() const;      ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct SupervoxelSeeds {
@@ -79,6 +83,9 @@ struct GrowParams {
   int k_max = 16;          ///< K never exceeds this, <= the neighbour lists' k [count], >= k_initial
   int max_expansions = 64; ///< hard cap on expansions [count], >= 1
   void validate() const;   ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Sorted symmetric adjacency (CSR): the neighbours of supervoxel s are
@@ -156,6 +163,9 @@ struct AdjacencyParams {
   /// search local.
   double max_distance = std::numeric_limits<double>::infinity();
   void validate() const;  ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Touching pairs (voxels 26-neighbours in voxel coordinates) and reliable

@@ -30,6 +30,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -59,6 +60,9 @@ struct SurfaceParams {
   /// instead of lying on one surface. 68 chosen by measurement (doc/mesh.md).
   double max_normal_deviation_deg = 68.0;
   void validate() const;                   ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct DualTriangulation {

@@ -153,6 +153,9 @@ struct SynthSceneParams {
   int poles = 10;               ///< poles: radius 0.05-0.15 m, 3-8 m high cylinders, 0..1000
   int people = 8;               ///< people: body cylinder r 0.17-0.25 m, 1.3-1.55 m + head sphere, 0..1000
   void validate() const;        ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Random scene: object 0 is the ground plane, then walls, boxes, poles and
@@ -174,6 +177,9 @@ struct SynthLidarParams {
   double noise_sigma = 0.02;                        ///< Gaussian range noise, standard deviation [m], >= 0
   double dropout = 0.0;                             ///< probability that a return is lost, [0, 1)
   void validate() const;                            ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// One synthetic revolution with its ground truth.

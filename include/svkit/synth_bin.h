@@ -33,6 +33,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -61,6 +62,9 @@ struct SynthBinParams {
   double flying_pixels = 0.3;     ///< probability that a table pixel at a part's edge is a flying pixel, [0, 1]
   double pile_density = 1.0;      ///< pile area shrinks as this grows (more stacking), (0, 10]
   void validate() const;          ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// The part model: a triangle mesh (closed, consistently outward, genus 0)

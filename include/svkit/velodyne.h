@@ -99,6 +99,9 @@ struct VelodyneCalibration {
   /// Throws InvalidArgument: not 16 or 32 lasers, ids not 0..N-1 in order,
   /// non-finite or out-of-range values.
   void validate() const;
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
   /// Ring of each laser (see the file comment).
   [[nodiscard]] std::vector<std::uint16_t> rings() const;
   [[nodiscard]] std::size_t size() const { return lasers.size(); }
@@ -185,6 +188,9 @@ struct VelodyneFrameParams {
   /// default is 2.2 s of an HDL-32E (5 Hz spin: 362 packets per frame).
   std::size_t max_frame_packets = 4000;
   void validate() const;  ///< throws InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// One revolution.
@@ -310,6 +316,9 @@ struct VelodyneCaptureParams {
   std::size_t position_every = 0;  ///< a position packet (port 8308) after every N data packets; 0 = none
   std::uint8_t mode = return_mode::kStrongest;
   void validate() const;  ///< throws InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 /// Writes firings as data packets (sensor timing: HDL-32E 552.96 us per

@@ -8,6 +8,7 @@
 /// of the input order and of the thread count.
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -19,6 +20,9 @@ namespace svkit {
 struct VoxelGridParams {
   double voxel_size = 0.2;  ///< voxel edge length [input units], > 0 and finite
   void validate() const;    ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
 };
 
 struct Voxels {

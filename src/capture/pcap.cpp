@@ -10,8 +10,10 @@
 #include <fstream>
 #include <istream>
 #include <ostream>
+#include <string>
 #include <utility>
 
+#include "core/json_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -575,6 +577,16 @@ void PcapWriterOptions::validate() const {
       link_type != link_type::kIpv4 && link_type != link_type::kLinuxSll2 && link_type != link_type::kNull)
     throw InvalidArgument("PcapWriterOptions: link_type " + std::to_string(link_type) +
                           " is not one svkit writes (1, 0, 101, 113, 228, 276)");
+}
+
+std::string PcapWriterOptions::to_json() const {
+  detail::Json j;
+  j["format"] = std::string(to_string(format));
+  j["big_endian"] = big_endian;
+  j["nanosecond"] = nanosecond;
+  j["link_type"] = link_type;
+  j["snap_length"] = snap_length;
+  return detail::json_text(j);
 }
 
 namespace {

@@ -12,11 +12,22 @@
 #include <string>
 #include <utility>
 
+#include "core/json_internal.h"
 #include "svkit/error.h"
 #include "svkit/velodyne.h"
 
 namespace svkit {
 namespace {
+
+// {"ip": "a.b.c.d", "port": n}.
+detail::Json endpoint_json(const UdpEndpoint& e) {
+  detail::Json j;
+  j["ip"] = std::to_string(e.ip[0]) + "." + std::to_string(e.ip[1]) + "." + std::to_string(e.ip[2]) + "." +
+            std::to_string(e.ip[3]);
+  j["port"] = e.port;
+  return j;
+}
+
 
 constexpr std::uint16_t kBlockFlag = 0xEEFF;
 constexpr int kAzimuthUnits = 36000;
@@ -267,6 +278,16 @@ void VelodyneFrameParams::validate() const {
       static_cast<int>(calibration.size()) != laser_count(model))
     throw InvalidArgument("calibration has " + std::to_string(calibration.size()) + " lasers, the " +
                           std::string(to_string(model)) + " has " + std::to_string(laser_count(model)));
+}
+
+std::string VelodyneFrameParams::to_json() const {
+  detail::Json j;
+  j["port"] = port;
+  j["model"] = std::string(to_string(model));
+  j["calibration"] = detail::json_object(calibration.to_json());
+  j["cut_angle_deg"] = cut_angle_deg;
+  j["max_frame_packets"] = max_frame_packets;
+  return detail::json_text(j);
 }
 
 namespace {
@@ -630,6 +651,18 @@ void VelodyneCaptureParams::validate() const {
   if (!(start_time >= 0.0) || !std::isfinite(start_time))
     throw InvalidArgument("VelodyneCaptureParams: start_time must be finite and >= 0");
   pcap.validate();
+}
+
+std::string VelodyneCaptureParams::to_json() const {
+  detail::Json j;
+  j["model"] = std::string(to_string(model));
+  j["pcap"] = detail::json_object(pcap.to_json());
+  j["start_time"] = start_time;
+  j["sensor"] = endpoint_json(sensor);
+  j["host"] = endpoint_json(host);
+  j["position_every"] = position_every;
+  j["mode"] = mode;
+  return detail::json_text(j);
 }
 
 VelodyneCaptureWriter::VelodyneCaptureWriter(std::ostream& out, const VelodyneCaptureParams& params)

@@ -14,11 +14,29 @@
 #include <string_view>
 #include <vector>
 
+#include "core/json_internal.h"
 #include "svkit/error.h"
 #include "svkit/velodyne.h"
 
 namespace svkit {
 namespace {
+
+// One object per laser, LaserCorrection's fields by name.
+detail::Json lasers_json(const std::vector<LaserCorrection>& lasers) {
+  detail::Json a = detail::Json::array();
+  for (const LaserCorrection& l : lasers) {
+    detail::Json j;
+    j["laser_id"] = l.laser_id;
+    j["elevation_deg"] = l.elevation_deg;
+    j["azimuth_offset_deg"] = l.azimuth_offset_deg;
+    j["distance_offset"] = l.distance_offset;
+    j["vertical_offset"] = l.vertical_offset;
+    j["horizontal_offset"] = l.horizontal_offset;
+    a.push_back(std::move(j));
+  }
+  return a;
+}
+
 
 constexpr std::size_t kMaxCalibrationBytes = 16u * 1024u * 1024u;
 constexpr std::size_t kMaxLaserEntries = 256;
@@ -528,6 +546,13 @@ void VelodyneCalibration::validate() const {
     for (double v : {l.distance_offset, l.vertical_offset, l.horizontal_offset})
       if (!(std::abs(v) <= 100.0)) throw InvalidArgument(which + ": offsets must be within 100 m");
   }
+}
+
+std::string VelodyneCalibration::to_json() const {
+  detail::Json j;
+  j["lasers"] = lasers_json(lasers);
+  j["distance_resolution"] = distance_resolution;
+  return detail::json_text(j);
 }
 
 std::vector<std::uint16_t> VelodyneCalibration::rings() const {

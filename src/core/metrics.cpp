@@ -17,6 +17,7 @@
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/random_internal.h"
 #include "svkit/error.h"
@@ -132,6 +133,15 @@ void CoverageParams::validate() const {
   if (!sensor.allFinite()) throw InvalidArgument("coverage sensor position must be finite");
 }
 
+std::string CoverageParams::to_json() const {
+  detail::Json j;
+  j["threshold"] = threshold;
+  j["band_width"] = band_width;
+  j["max_range"] = max_range;
+  j["sensor"] = detail::json_value(sensor);
+  return detail::json_text(j);
+}
+
 MeshCoverage mesh_coverage(std::span<const Eigen::Vector3d> points, std::span<const double> distances,
                            const CoverageParams& params) {
   params.validate();
@@ -184,6 +194,15 @@ void SurfaceSampleParams::validate() const {
   if (!center.allFinite()) throw InvalidArgument("surface sampling centre must be finite");
   if (!(radius >= 0.0) || !std::isfinite(radius))
     throw InvalidArgument("surface sampling radius must be finite and >= 0, got " + std::to_string(radius));
+}
+
+std::string SurfaceSampleParams::to_json() const {
+  detail::Json j;
+  j["seed"] = seed;
+  j["samples"] = samples;
+  j["center"] = detail::json_value(center);
+  j["radius"] = radius;
+  return detail::json_text(j);
 }
 
 SurfaceSamples sample_mesh_surface(const TriangleMesh& mesh, const SurfaceSampleParams& params) {

@@ -15,6 +15,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "core/json_internal.h"
 #include "core/normals_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -97,6 +98,15 @@ void NormalParams::validate() const {
   if (!viewpoint.allFinite()) throw InvalidArgument("normals: the viewpoint is not finite");
   if (method != NormalMethod::Pca && method != NormalMethod::Jet)
     throw InvalidArgument("normals: unknown method " + std::to_string(static_cast<int>(method)));
+}
+
+std::string NormalParams::to_json() const {
+  detail::Json j;
+  j["k"] = k;
+  j["radius"] = radius;
+  j["viewpoint"] = detail::json_value(viewpoint);
+  j["method"] = method == NormalMethod::Jet ? "jet" : "pca";
+  return detail::json_text(j);
 }
 
 std::vector<Eigen::Vector3f> estimate_normals(std::span<const Eigen::Vector3d> points, const NormalParams& params) {

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <string>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -34,11 +35,25 @@ void StatisticalOutlierParams::validate() const {
     throw InvalidArgument("statistical outliers: std_mul must be finite and >= 0, got " + format_number(std_mul));
 }
 
+std::string StatisticalOutlierParams::to_json() const {
+  detail::Json j;
+  j["k"] = k;
+  j["std_mul"] = std_mul;
+  return detail::json_text(j);
+}
+
 void RadiusOutlierParams::validate() const {
   if (!(radius > 0.0) || !std::isfinite(radius))
     throw InvalidArgument("radius outliers: radius must be finite and > 0, got " + format_number(radius));
   if (min_neighbors < 1 || min_neighbors > 256)  // counted with a kNN search capped at min_neighbors
     throw InvalidArgument("radius outliers: min_neighbors must be in [1, 256], got " + std::to_string(min_neighbors));
+}
+
+std::string RadiusOutlierParams::to_json() const {
+  detail::Json j;
+  j["radius"] = radius;
+  j["min_neighbors"] = min_neighbors;
+  return detail::json_text(j);
 }
 
 FilterResult remove_statistical_outliers(std::span<const Eigen::Vector3d> points,

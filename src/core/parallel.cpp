@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "svkit/error.h"
 
@@ -135,6 +136,13 @@ class PipelineRun {
 void PipelineParams::validate() const {
   if (threads < 0)
     throw InvalidArgument("ordered_pipeline: threads must be >= 0 (0 = all), got " + std::to_string(threads));
+}
+
+std::string PipelineParams::to_json() const {
+  detail::Json j;
+  j["max_in_flight"] = max_in_flight;
+  j["threads"] = threads;
+  return detail::json_text(j);
 }
 
 #if defined(SVKIT_STD_THREADS)

@@ -15,6 +15,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -90,6 +91,17 @@ void PlaneParams::validate() const {
     throw InvalidArgument("plane: confidence must be in (0, 1), got " + format_number(confidence));
   if (!(min_inlier_fraction >= 0.0 && min_inlier_fraction <= 1.0))
     throw InvalidArgument("plane: min_inlier_fraction must be in [0, 1], got " + format_number(min_inlier_fraction));
+}
+
+std::string PlaneParams::to_json() const {
+  detail::Json j;
+  j["distance_threshold"] = distance_threshold;
+  j["max_iterations"] = max_iterations;
+  j["confidence"] = confidence;
+  j["min_inlier_fraction"] = min_inlier_fraction;
+  j["seed"] = seed;
+  j["refine"] = refine;
+  return detail::json_text(j);
 }
 
 PlaneResult fit_plane_ransac(std::span<const Eigen::Vector3d> points, const PlaneParams& params) {

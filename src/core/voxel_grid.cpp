@@ -15,6 +15,7 @@
 #include <limits>
 #include <string>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -203,6 +204,12 @@ struct Work {
 void VoxelGridParams::validate() const {
   if (!(voxel_size > 0.0) || !std::isfinite(voxel_size))
     throw InvalidArgument("voxel_size must be finite and > 0, got " + format_number(voxel_size));
+}
+
+std::string VoxelGridParams::to_json() const {
+  detail::Json j;
+  j["voxel_size"] = voxel_size;
+  return detail::json_text(j);
 }
 
 std::int64_t Voxels::find(const Eigen::Vector3i& c) const {

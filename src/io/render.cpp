@@ -13,6 +13,7 @@
 
 #include <Eigen/Geometry>
 
+#include "core/json_internal.h"
 #include "svkit/error.h"
 #include "svkit/io.h"
 
@@ -374,6 +375,29 @@ void RenderParams::validate() const {
   if (!(wire_width_px > 0.0)) throw InvalidArgument("wire width must be > 0 px");
   if (point_size_px < 1) throw InvalidArgument("point size must be >= 1 px, got " + std::to_string(point_size_px));
   if (supersample < 1 || supersample > 4) throw InvalidArgument("supersample must be 1..4, got " + std::to_string(supersample));
+}
+
+std::string RenderParams::to_json() const {
+  detail::Json j;
+  j["width"] = width;
+  j["height"] = height;
+  j["eye"] = detail::json_value(eye);
+  j["target"] = detail::json_value(target);
+  j["up"] = detail::json_value(up);
+  j["fov_deg"] = fov_deg;
+  j["orthographic"] = orthographic;
+  j["ortho_height"] = ortho_height;
+  j["background"] = detail::json_value(background);
+  j["mesh_color"] = detail::json_value(mesh_color);
+  j["ambient"] = ambient;
+  j["light"] = detail::json_value(light);
+  j["wireframe"] = wireframe;
+  j["wire_color"] = detail::json_value(wire_color);
+  j["wire_width_px"] = wire_width_px;
+  j["point_color"] = detail::json_value(point_color);
+  j["point_size_px"] = point_size_px;
+  j["supersample"] = supersample;
+  return detail::json_text(j);
 }
 
 RenderCamera default_camera(const BoundingBox& box, const RenderParams& params) {

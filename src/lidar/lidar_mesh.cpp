@@ -15,6 +15,7 @@
 #include <cmath>
 #include <string>
 
+#include "core/json_internal.h"
 #include "core/normals_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -85,6 +86,36 @@ void LidarMeshParams::validate() const {
   adjacency_params().validate();
   surface_params().validate();
   sharp_params().validate();
+}
+
+std::string LidarMeshParams::to_json() const {
+  detail::Json j;
+  j["voxel_size"] = voxel_size;
+  j["normal_k"] = normal_k;
+  j["sensor"] = detail::json_value(sensor);
+  j["min_range"] = min_range;
+  j["seed_size"] = seed_size;
+  j["seed_min_fraction"] = seed_min_fraction;
+  j["seed_min_voxels"] = seed_min_voxels;
+  j["seed_range_window"] = seed_range_window;
+  j["seed_levels"] = seed_levels;
+  j["seed_split_fill"] = seed_split_fill;
+  j["spatial_weight"] = spatial_weight;
+  j["normal_weight"] = normal_weight;
+  j["reach_factor"] = reach_factor;
+  j["k_initial"] = k_initial;
+  j["k_step"] = k_step;
+  j["k_max"] = k_max;
+  j["max_expansions"] = max_expansions;
+  j["reliable_factor"] = reliable_factor;
+  j["max_gap_slope_deg"] = max_gap_slope_deg;
+  j["projection"] = std::string(to_string(projection));
+  j["max_edge"] = max_edge;
+  j["split_nonmanifold_vertices"] = split_nonmanifold_vertices;
+  j["max_normal_deviation_deg"] = max_normal_deviation_deg;
+  j["sharp_threshold"] = sharp_threshold;
+  j["sharp_min_voxels"] = sharp_min_voxels;
+  return detail::json_text(j);
 }
 
 SeedParams LidarMeshParams::seed_params() const {

@@ -5,6 +5,7 @@
 #include <sstream>
 #include <string>
 
+#include "core/json_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -16,6 +17,13 @@ void SharpParams::validate() const {
     throw InvalidArgument(s.str());
   }
   if (min_voxels < 1) throw InvalidArgument("sharp min_voxels must be >= 1, got " + std::to_string(min_voxels));
+}
+
+std::string SharpParams::to_json() const {
+  detail::Json j;
+  j["threshold"] = threshold;
+  j["min_voxels"] = min_voxels;
+  return detail::json_text(j);
 }
 
 SharpResult detect_sharp(const Supervoxels& sv, std::span<const Eigen::Vector3f> voxel_normals,

@@ -19,6 +19,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
@@ -251,6 +252,18 @@ void SeedParams::validate() const {
   require(split_fill >= 0.0 && std::isfinite(split_fill), "seed split fill must be finite and >= 0, got " +
       detail::format_number(split_fill, 10));
   require(sensor.allFinite(), "sensor position must be finite");
+}
+
+std::string SeedParams::to_json() const {
+  detail::Json j;
+  j["seed_size"] = seed_size;
+  j["min_fraction"] = min_fraction;
+  j["min_voxels"] = min_voxels;
+  j["range_window"] = range_window;
+  j["seed_levels"] = seed_levels;
+  j["split_fill"] = split_fill;
+  j["sensor"] = detail::json_value(sensor);
+  return detail::json_text(j);
 }
 
 SupervoxelSeeds seed_variable_scale(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
@@ -567,6 +580,18 @@ void GrowParams::validate() const {
   require(k_max >= k_initial, "k_max (" + std::to_string(k_max) + ") must be >= k_initial (" +
                                   std::to_string(k_initial) + ")");
   require(max_expansions >= 1, "max_expansions must be >= 1, got " + std::to_string(max_expansions));
+}
+
+std::string GrowParams::to_json() const {
+  detail::Json j;
+  j["spatial_weight"] = spatial_weight;
+  j["normal_weight"] = normal_weight;
+  j["reach_factor"] = reach_factor;
+  j["k_initial"] = k_initial;
+  j["k_step"] = k_step;
+  j["k_max"] = k_max;
+  j["max_expansions"] = max_expansions;
+  return detail::json_text(j);
 }
 
 Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
@@ -931,6 +956,14 @@ void AdjacencyParams::validate() const {
   require(max_gap_slope_deg >= 0.0 && max_gap_slope_deg <= 90.0,
           "max gap slope must be in [0, 90] degrees, got " + detail::format_number(max_gap_slope_deg, 10));
   require(max_distance > 0.0, "adjacency max distance must be > 0, got " + detail::format_number(max_distance, 10));
+}
+
+std::string AdjacencyParams::to_json() const {
+  detail::Json j;
+  j["reliable_factor"] = reliable_factor;
+  j["max_gap_slope_deg"] = max_gap_slope_deg;
+  j["max_distance"] = detail::json_extended(max_distance);
+  return detail::json_text(j);
 }
 
 SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels& sv, const AdjacencyParams& params) {

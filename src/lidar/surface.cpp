@@ -31,6 +31,7 @@
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 #include <CGAL/spatial_sort_on_sphere.h>
 
+#include "core/json_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
 
@@ -214,6 +215,16 @@ void SurfaceParams::validate() const {
         detail::format_number(max_normal_deviation_deg, 10));
   if (projection != Projection::Spherical && projection != Projection::Xy)
     throw InvalidArgument("unknown projection " + std::to_string(static_cast<int>(projection)));
+}
+
+std::string SurfaceParams::to_json() const {
+  detail::Json j;
+  j["projection"] = std::string(to_string(projection));
+  j["max_edge"] = max_edge;
+  j["sensor"] = detail::json_value(sensor);
+  j["split_nonmanifold_vertices"] = split_nonmanifold_vertices;
+  j["max_normal_deviation_deg"] = max_normal_deviation_deg;
+  return detail::json_text(j);
 }
 
 DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, const SupervoxelAdjacency& adjacency,

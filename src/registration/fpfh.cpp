@@ -33,6 +33,7 @@
 
 #include <nanoflann.hpp>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -208,6 +209,12 @@ bool is_valid(const Fpfh& f) {
 void FpfhParams::validate() const {
   if (!(radius > 0.0) || !std::isfinite(radius))
     throw InvalidArgument("fpfh: radius must be finite and > 0, got " + format_number(radius));
+}
+
+std::string FpfhParams::to_json() const {
+  detail::Json j;
+  j["radius"] = radius;
+  return detail::json_text(j);
 }
 
 std::vector<Fpfh> fpfh(const NeighborIndex& index, std::span<const Eigen::Vector3f> normals,

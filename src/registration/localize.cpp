@@ -19,6 +19,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -54,6 +55,15 @@ void LocalizeParams::validate() const {
   if (!(high_match_mse > 0.0) || !std::isfinite(high_match_mse))
     throw InvalidArgument("localize: high_match_mse must be finite and > 0, got " + format_number(high_match_mse, 6));
   if (min_points < 3) throw InvalidArgument("localize: min_points must be >= 3, got " + std::to_string(min_points));
+}
+
+std::string LocalizeParams::to_json() const {
+  detail::Json j;
+  j["registration"] = detail::json_object(registration.to_json());
+  j["viewpoint"] = detail::json_value(viewpoint);
+  j["high_match_mse"] = high_match_mse;
+  j["min_points"] = min_points;
+  return detail::json_text(j);
 }
 
 LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::int32_t> labels, const PointCloud& part,

@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -75,6 +76,21 @@ void PrepareParams::validate() const {
   if (!viewpoint.allFinite()) throw InvalidArgument("registration: the viewpoint is not finite");
 }
 
+std::string PrepareParams::to_json() const {
+  detail::Json j;
+  j["voxel_size"] = voxel_size;
+  j["normal_radius"] = normal_radius;
+  j["normal_k"] = normal_k;
+  j["feature_radius"] = feature_radius;
+  j["keypoint_spacing"] = keypoint_spacing;
+  j["viewpoint"] = detail::json_value(viewpoint);
+  j["outward_normals"] = outward_normals;
+  j["use_input_normals"] = use_input_normals;
+  j["build_feature_index"] = build_feature_index;
+  j["nearest_distance"] = nearest_distance;
+  return detail::json_text(j);
+}
+
 PreparedCloud prepare_cloud(const PointCloud& cloud, const PrepareParams& params) {
   params.validate();
   PreparedCloud pc;
@@ -136,6 +152,24 @@ void RegistrationParams::validate() const {
   IcpParams i = icp;
   i.max_correspondence_distance = 1.0;
   i.validate();
+}
+
+std::string RegistrationParams::to_json() const {
+  detail::Json j;
+  j["voxel_size"] = voxel_size;
+  j["auto_voxel_points"] = auto_voxel_points;
+  j["normal_radius"] = normal_radius;
+  j["feature_radius"] = feature_radius;
+  j["keypoint_spacing"] = keypoint_spacing;
+  j["max_correspondence_distance"] = max_correspondence_distance;
+  j["icp_voxel_size"] = icp_voxel_size;
+  j["source_viewpoint"] = detail::json_value(source_viewpoint);
+  j["target_viewpoint"] = detail::json_value(target_viewpoint);
+  j["icp_only"] = icp_only;
+  j["initial"] = detail::json_value(initial);
+  j["sac_ia"] = detail::json_object(sac_ia.to_json());
+  j["icp"] = detail::json_object(icp.to_json());
+  return detail::json_text(j);
 }
 
 namespace {

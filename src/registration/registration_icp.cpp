@@ -23,6 +23,7 @@
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -260,6 +261,15 @@ void IcpParams::validate() const {
   if (max_iterations < 1) throw InvalidArgument("icp: max_iterations must be >= 1, got " + std::to_string(max_iterations));
   if (!(relative_tolerance > 0.0 && relative_tolerance < 1.0))
     throw InvalidArgument("icp: relative_tolerance must be in (0, 1), got " + format_number(relative_tolerance));
+}
+
+std::string IcpParams::to_json() const {
+  detail::Json j;
+  j["method"] = method == IcpMethod::PointToPoint ? "point" : "plane";
+  j["max_correspondence_distance"] = max_correspondence_distance;
+  j["max_iterations"] = max_iterations;
+  j["relative_tolerance"] = relative_tolerance;
+  return detail::json_text(j);
 }
 
 namespace {

@@ -22,6 +22,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -78,6 +79,22 @@ void SacIaParams::validate() const {
   if (candidates < 1) throw InvalidArgument("sac_ia: candidates must be >= 1, got " + std::to_string(candidates));
   if (max_score_points < 3)
     throw InvalidArgument("sac_ia: max_score_points must be >= 3, got " + std::to_string(max_score_points));
+}
+
+std::string SacIaParams::to_json() const {
+  detail::Json j;
+  j["seed"] = seed;
+  j["samples"] = samples;
+  j["correspondence_k"] = correspondence_k;
+  j["min_sample_distance"] = min_sample_distance;
+  j["max_correspondence_distance"] = max_correspondence_distance;
+  j["loss"] = loss == RobustLoss::Huber ? "huber" : "truncated";
+  j["max_iterations"] = max_iterations;
+  j["edge_similarity"] = edge_similarity;
+  j["stop_inlier_fraction"] = stop_inlier_fraction;
+  j["max_score_points"] = max_score_points;
+  j["candidates"] = candidates;
+  return detail::json_text(j);
 }
 
 SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, const SacIaParams& params) {

@@ -10,6 +10,7 @@
 #include <unordered_map>
 #include <utility>
 
+#include "core/json_internal.h"
 #include "svkit/error.h"
 
 namespace svkit {
@@ -33,6 +34,14 @@ void SegmentationScoreParams::validate() const {
     throw InvalidArgument("precision threshold must be in (0, 1], got " + std::to_string(precision_threshold));
   if (!(recall_threshold >= 0.0 && recall_threshold < 1.0))
     throw InvalidArgument("recall threshold must be in [0, 1), got " + std::to_string(recall_threshold));
+}
+
+std::string SegmentationScoreParams::to_json() const {
+  detail::Json j;
+  j["background_below"] = background_below;
+  j["precision_threshold"] = precision_threshold;
+  j["recall_threshold"] = recall_threshold;
+  return detail::json_text(j);
 }
 
 SegmentationScore score_segmentation(std::span<const std::int32_t> ground_truth, std::span<const std::int32_t> predicted,

@@ -16,6 +16,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "core/json_internal.h"
 #include "core/text_internal.h"
 #include "core/union_find.h"
 #include "svkit/error.h"
@@ -306,6 +307,15 @@ void MergeParams::validate() const {
                           format_number(concavity_tolerance_deg, 12));
 }
 
+std::string MergeParams::to_json() const {
+  detail::Json j;
+  j["method"] = std::string(to_string(method));
+  j["threshold"] = threshold;
+  j["concavity_tolerance_deg"] = concavity_tolerance_deg;
+  j["sanity_criterion"] = sanity_criterion;
+  return detail::json_text(j);
+}
+
 bool is_convex(const Eigen::Vector3d& xs, const Eigen::Vector3f& ns_f, const Eigen::Vector3d& xt,
                const Eigen::Vector3f& nt_f, double concavity_tolerance_deg, bool sanity_criterion) {
   const Eigen::Vector3d ns = ns_f.cast<double>(), nt = nt_f.cast<double>();
@@ -418,6 +428,25 @@ void BridgeParams::validate() const {
   check(max_gap > 0.0 && std::isfinite(max_gap), "max gap must be finite and > 0 [x radius]", max_gap);
   check(min_occluded >= 0.0 && min_occluded <= 1.0, "min occluded share must be in [0, 1]", min_occluded);
   check(max_conflict >= 0.0 && max_conflict <= 1.0, "max conflict share must be in [0, 1]", max_conflict);
+}
+
+std::string BridgeParams::to_json() const {
+  detail::Json j;
+  j["enabled"] = enabled;
+  j["junctions"] = junctions;
+  j["min_nodes"] = min_nodes;
+  j["max_fit_rms"] = max_fit_rms;
+  j["max_union_rms_ratio"] = max_union_rms_ratio;
+  j["min_radial"] = min_radial;
+  j["max_axis_angle_deg"] = max_axis_angle_deg;
+  j["max_junction_angle_deg"] = max_junction_angle_deg;
+  j["max_radius_ratio"] = max_radius_ratio;
+  j["min_radius"] = min_radius;
+  j["max_radius"] = max_radius;
+  j["max_gap"] = max_gap;
+  j["min_occluded"] = min_occluded;
+  j["max_conflict"] = max_conflict;
+  return detail::json_text(j);
 }
 
 BridgeResult bridge_occlusions(std::span<const Eigen::Vector3d> points, std::span<const std::int32_t> point_instance,

@@ -14,6 +14,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/Eigenvalues>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
@@ -228,6 +229,22 @@ void MlsParams::validate() const {
     throw InvalidArgument("segment: MLS min fit points must be >= 0, got " + std::to_string(min_fit_points));
   if (robust_iterations < 0)
     throw InvalidArgument("segment: MLS robust iterations must be >= 0, got " + std::to_string(robust_iterations));
+}
+
+std::string MlsParams::to_json() const {
+  detail::Json j;
+  j["enabled"] = enabled;
+  j["radius_factor"] = radius_factor;
+  j["min_neighbors"] = min_neighbors;
+  j["bandwidth_factor"] = bandwidth_factor;
+  j["residual_sigma"] = residual_sigma;
+  j["residual_floor"] = residual_floor;
+  j["robust_iterations"] = robust_iterations;
+  j["member_sigma"] = member_sigma;
+  j["member_radius_outliers"] = member_radius_outliers;
+  j["min_fit_points"] = min_fit_points;
+  j["member_floor"] = member_floor;
+  return detail::json_text(j);
 }
 
 Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std::uint32_t> point_voxel,

@@ -10,6 +10,7 @@
 #include <numbers>
 #include <string>
 
+#include "core/json_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
@@ -39,6 +40,18 @@ void VccsParams::validate() const {
   if (!(centre_tolerance >= 0.0) || !std::isfinite(centre_tolerance))
     throw InvalidArgument("segment: centre tolerance must be finite and >= 0, got " +
                           format_number(centre_tolerance, 12));
+}
+
+std::string VccsParams::to_json() const {
+  detail::Json j;
+  j["seed_size"] = seed_size;
+  j["density_divisor"] = density_divisor;
+  j["spatial_weight"] = spatial_weight;
+  j["normal_weight"] = normal_weight;
+  j["reach_factor"] = reach_factor;
+  j["max_iterations"] = max_iterations;
+  j["centre_tolerance"] = centre_tolerance;
+  return detail::json_text(j);
 }
 
 VoxelGraph voxel_graph(const Voxels& voxels, std::span<const std::uint32_t> selected,

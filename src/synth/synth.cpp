@@ -13,6 +13,7 @@
 #include <string>
 #include <utility>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/random_internal.h"
 #include "svkit/error.h"
@@ -295,6 +296,20 @@ void SynthSceneParams::validate() const {
                             std::to_string(count));
 }
 
+std::string SynthSceneParams::to_json() const {
+  detail::Json j;
+  j["seed"] = seed;
+  j["sensor_height"] = sensor_height;
+  j["extent"] = extent;
+  j["clear_radius"] = clear_radius;
+  j["flat"] = flat;
+  j["walls"] = walls;
+  j["boxes"] = boxes;
+  j["poles"] = poles;
+  j["people"] = people;
+  return detail::json_text(j);
+}
+
 namespace {
 
 /// 2D oriented rectangle: footprint of an object on the ground.
@@ -444,6 +459,20 @@ void SynthLidarParams::validate() const {
   if (!(noise_sigma >= 0.0) || !std::isfinite(noise_sigma))
     throw InvalidArgument("noise sigma must be >= 0 m, got " + std::to_string(noise_sigma));
   if (!(dropout >= 0.0 && dropout < 1.0)) throw InvalidArgument("dropout must be in [0, 1), got " + std::to_string(dropout));
+}
+
+std::string SynthLidarParams::to_json() const {
+  detail::Json j;
+  j["seed"] = seed;
+  j["sensor_position"] = detail::json_value(sensor_position);
+  j["elevations_deg"] = elevations_deg;
+  j["azimuth_steps"] = azimuth_steps;
+  j["azimuth_offset_deg"] = azimuth_offset_deg;
+  j["min_range"] = min_range;
+  j["max_range"] = max_range;
+  j["noise_sigma"] = noise_sigma;
+  j["dropout"] = dropout;
+  return detail::json_text(j);
 }
 
 std::vector<std::uint8_t> SynthLidarFrame::obstacle_flags() const {

@@ -24,6 +24,7 @@
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
+#include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/random_internal.h"
 #include "core/text_internal.h"
@@ -840,6 +841,22 @@ void SynthBinParams::validate() const {
     throw InvalidArgument("flying-pixel probability must be in [0, 1], got " + format_number(flying_pixels));
   if (!(pile_density > 0.0 && pile_density <= 10.0))
     throw InvalidArgument("pile density must be in (0, 10], got " + format_number(pile_density));
+}
+
+std::string SynthBinParams::to_json() const {
+  detail::Json j;
+  j["seed"] = seed;
+  j["part"] = std::string(to_string(part));
+  j["parts"] = parts;
+  j["camera_height"] = camera_height;
+  j["image_width"] = image_width;
+  j["image_height"] = image_height;
+  j["fov_deg"] = fov_deg;
+  j["depth_noise"] = depth_noise;
+  j["adhesion"] = adhesion;
+  j["flying_pixels"] = flying_pixels;
+  j["pile_density"] = pile_density;
+  return detail::json_text(j);
 }
 
 BinTemplate synth_bin_template(BinPart part) {
