@@ -580,13 +580,9 @@ void PcapWriterOptions::validate() const {
 }
 
 std::string PcapWriterOptions::to_json() const {
-  detail::Json j;
-  j["format"] = std::string(to_string(format));
-  j["big_endian"] = big_endian;
-  j["nanosecond"] = nanosecond;
-  j["link_type"] = link_type;
-  j["snap_length"] = snap_length;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"format", std::string(to_string(format))}, {"big_endian", big_endian}, {"nanosecond", nanosecond},
+      {"link_type", link_type}, {"snap_length", snap_length}});
 }
 
 namespace {

@@ -281,13 +281,10 @@ void VelodyneFrameParams::validate() const {
 }
 
 std::string VelodyneFrameParams::to_json() const {
-  detail::Json j;
-  j["port"] = port;
-  j["model"] = std::string(to_string(model));
-  j["calibration"] = detail::json_object(calibration.to_json());
-  j["cut_angle_deg"] = cut_angle_deg;
-  j["max_frame_packets"] = max_frame_packets;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"port", port}, {"model", std::string(to_string(model))},
+      {"calibration", detail::json_object(calibration.to_json())}, {"cut_angle_deg", cut_angle_deg},
+      {"max_frame_packets", max_frame_packets}});
 }
 
 namespace {
@@ -654,15 +651,10 @@ void VelodyneCaptureParams::validate() const {
 }
 
 std::string VelodyneCaptureParams::to_json() const {
-  detail::Json j;
-  j["model"] = std::string(to_string(model));
-  j["pcap"] = detail::json_object(pcap.to_json());
-  j["start_time"] = start_time;
-  j["sensor"] = endpoint_json(sensor);
-  j["host"] = endpoint_json(host);
-  j["position_every"] = position_every;
-  j["mode"] = mode;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"model", std::string(to_string(model))}, {"pcap", detail::json_object(pcap.to_json())},
+      {"start_time", start_time}, {"sensor", endpoint_json(sensor)}, {"host", endpoint_json(host)},
+      {"position_every", position_every}, {"mode", mode}});
 }
 
 VelodyneCaptureWriter::VelodyneCaptureWriter(std::ostream& out, const VelodyneCaptureParams& params)

@@ -549,10 +549,8 @@ void VelodyneCalibration::validate() const {
 }
 
 std::string VelodyneCalibration::to_json() const {
-  detail::Json j;
-  j["lasers"] = lasers_json(lasers);
-  j["distance_resolution"] = distance_resolution;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"lasers", lasers_json(lasers)}, {"distance_resolution", distance_resolution}});
 }
 
 std::vector<std::uint16_t> VelodyneCalibration::rings() const {

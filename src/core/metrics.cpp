@@ -134,12 +134,9 @@ void CoverageParams::validate() const {
 }
 
 std::string CoverageParams::to_json() const {
-  detail::Json j;
-  j["threshold"] = threshold;
-  j["band_width"] = band_width;
-  j["max_range"] = max_range;
-  j["sensor"] = detail::json_value(sensor);
-  return detail::json_text(j);
+  return detail::json_text({
+      {"threshold", threshold}, {"band_width", band_width}, {"max_range", max_range},
+      {"sensor", detail::json_value(sensor)}});
 }
 
 MeshCoverage mesh_coverage(std::span<const Eigen::Vector3d> points, std::span<const double> distances,
@@ -197,12 +194,8 @@ void SurfaceSampleParams::validate() const {
 }
 
 std::string SurfaceSampleParams::to_json() const {
-  detail::Json j;
-  j["seed"] = seed;
-  j["samples"] = samples;
-  j["center"] = detail::json_value(center);
-  j["radius"] = radius;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"seed", seed}, {"samples", samples}, {"center", detail::json_value(center)}, {"radius", radius}});
 }
 
 SurfaceSamples sample_mesh_surface(const TriangleMesh& mesh, const SurfaceSampleParams& params) {

@@ -101,12 +101,9 @@ void NormalParams::validate() const {
 }
 
 std::string NormalParams::to_json() const {
-  detail::Json j;
-  j["k"] = k;
-  j["radius"] = radius;
-  j["viewpoint"] = detail::json_value(viewpoint);
-  j["method"] = method == NormalMethod::Jet ? "jet" : "pca";
-  return detail::json_text(j);
+  return detail::json_text({
+      {"k", k}, {"radius", radius}, {"viewpoint", detail::json_value(viewpoint)},
+      {"method", method == NormalMethod::Jet ? "jet" : "pca"}});
 }
 
 std::vector<Eigen::Vector3f> estimate_normals(std::span<const Eigen::Vector3d> points, const NormalParams& params) {

@@ -36,10 +36,8 @@ void StatisticalOutlierParams::validate() const {
 }
 
 std::string StatisticalOutlierParams::to_json() const {
-  detail::Json j;
-  j["k"] = k;
-  j["std_mul"] = std_mul;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"k", k}, {"std_mul", std_mul}});
 }
 
 void RadiusOutlierParams::validate() const {
@@ -50,10 +48,8 @@ void RadiusOutlierParams::validate() const {
 }
 
 std::string RadiusOutlierParams::to_json() const {
-  detail::Json j;
-  j["radius"] = radius;
-  j["min_neighbors"] = min_neighbors;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"radius", radius}, {"min_neighbors", min_neighbors}});
 }
 
 FilterResult remove_statistical_outliers(std::span<const Eigen::Vector3d> points,

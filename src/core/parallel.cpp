@@ -139,10 +139,8 @@ void PipelineParams::validate() const {
 }
 
 std::string PipelineParams::to_json() const {
-  detail::Json j;
-  j["max_in_flight"] = max_in_flight;
-  j["threads"] = threads;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"max_in_flight", max_in_flight}, {"threads", threads}});
 }
 
 #if defined(SVKIT_STD_THREADS)

@@ -94,14 +94,9 @@ void PlaneParams::validate() const {
 }
 
 std::string PlaneParams::to_json() const {
-  detail::Json j;
-  j["distance_threshold"] = distance_threshold;
-  j["max_iterations"] = max_iterations;
-  j["confidence"] = confidence;
-  j["min_inlier_fraction"] = min_inlier_fraction;
-  j["seed"] = seed;
-  j["refine"] = refine;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"distance_threshold", distance_threshold}, {"max_iterations", max_iterations}, {"confidence", confidence},
+      {"min_inlier_fraction", min_inlier_fraction}, {"seed", seed}, {"refine", refine}});
 }
 
 PlaneResult fit_plane_ransac(std::span<const Eigen::Vector3d> points, const PlaneParams& params) {

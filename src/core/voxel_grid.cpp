@@ -207,9 +207,8 @@ void VoxelGridParams::validate() const {
 }
 
 std::string VoxelGridParams::to_json() const {
-  detail::Json j;
-  j["voxel_size"] = voxel_size;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"voxel_size", voxel_size}});
 }
 
 std::int64_t Voxels::find(const Eigen::Vector3i& c) const {

@@ -378,26 +378,13 @@ void RenderParams::validate() const {
 }
 
 std::string RenderParams::to_json() const {
-  detail::Json j;
-  j["width"] = width;
-  j["height"] = height;
-  j["eye"] = detail::json_value(eye);
-  j["target"] = detail::json_value(target);
-  j["up"] = detail::json_value(up);
-  j["fov_deg"] = fov_deg;
-  j["orthographic"] = orthographic;
-  j["ortho_height"] = ortho_height;
-  j["background"] = detail::json_value(background);
-  j["mesh_color"] = detail::json_value(mesh_color);
-  j["ambient"] = ambient;
-  j["light"] = detail::json_value(light);
-  j["wireframe"] = wireframe;
-  j["wire_color"] = detail::json_value(wire_color);
-  j["wire_width_px"] = wire_width_px;
-  j["point_color"] = detail::json_value(point_color);
-  j["point_size_px"] = point_size_px;
-  j["supersample"] = supersample;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"width", width}, {"height", height}, {"eye", detail::json_value(eye)}, {"target", detail::json_value(target)},
+      {"up", detail::json_value(up)}, {"fov_deg", fov_deg}, {"orthographic", orthographic},
+      {"ortho_height", ortho_height}, {"background", detail::json_value(background)},
+      {"mesh_color", detail::json_value(mesh_color)}, {"ambient", ambient}, {"light", detail::json_value(light)},
+      {"wireframe", wireframe}, {"wire_color", detail::json_value(wire_color)}, {"wire_width_px", wire_width_px},
+      {"point_color", detail::json_value(point_color)}, {"point_size_px", point_size_px}, {"supersample", supersample}});
 }
 
 RenderCamera default_camera(const BoundingBox& box, const RenderParams& params) {

@@ -89,33 +89,17 @@ void LidarMeshParams::validate() const {
 }
 
 std::string LidarMeshParams::to_json() const {
-  detail::Json j;
-  j["voxel_size"] = voxel_size;
-  j["normal_k"] = normal_k;
-  j["sensor"] = detail::json_value(sensor);
-  j["min_range"] = min_range;
-  j["seed_size"] = seed_size;
-  j["seed_min_fraction"] = seed_min_fraction;
-  j["seed_min_voxels"] = seed_min_voxels;
-  j["seed_range_window"] = seed_range_window;
-  j["seed_levels"] = seed_levels;
-  j["seed_split_fill"] = seed_split_fill;
-  j["spatial_weight"] = spatial_weight;
-  j["normal_weight"] = normal_weight;
-  j["reach_factor"] = reach_factor;
-  j["k_initial"] = k_initial;
-  j["k_step"] = k_step;
-  j["k_max"] = k_max;
-  j["max_expansions"] = max_expansions;
-  j["reliable_factor"] = reliable_factor;
-  j["max_gap_slope_deg"] = max_gap_slope_deg;
-  j["projection"] = std::string(to_string(projection));
-  j["max_edge"] = max_edge;
-  j["split_nonmanifold_vertices"] = split_nonmanifold_vertices;
-  j["max_normal_deviation_deg"] = max_normal_deviation_deg;
-  j["sharp_threshold"] = sharp_threshold;
-  j["sharp_min_voxels"] = sharp_min_voxels;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"voxel_size", voxel_size}, {"normal_k", normal_k}, {"sensor", detail::json_value(sensor)},
+      {"min_range", min_range}, {"seed_size", seed_size}, {"seed_min_fraction", seed_min_fraction},
+      {"seed_min_voxels", seed_min_voxels}, {"seed_range_window", seed_range_window}, {"seed_levels", seed_levels},
+      {"seed_split_fill", seed_split_fill}, {"spatial_weight", spatial_weight}, {"normal_weight", normal_weight},
+      {"reach_factor", reach_factor}, {"k_initial", k_initial}, {"k_step", k_step}, {"k_max", k_max},
+      {"max_expansions", max_expansions}, {"reliable_factor", reliable_factor},
+      {"max_gap_slope_deg", max_gap_slope_deg}, {"projection", std::string(to_string(projection))},
+      {"max_edge", max_edge}, {"split_nonmanifold_vertices", split_nonmanifold_vertices},
+      {"max_normal_deviation_deg", max_normal_deviation_deg}, {"sharp_threshold", sharp_threshold},
+      {"sharp_min_voxels", sharp_min_voxels}});
 }
 
 SeedParams LidarMeshParams::seed_params() const {

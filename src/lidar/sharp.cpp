@@ -20,10 +20,8 @@ void SharpParams::validate() const {
 }
 
 std::string SharpParams::to_json() const {
-  detail::Json j;
-  j["threshold"] = threshold;
-  j["min_voxels"] = min_voxels;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"threshold", threshold}, {"min_voxels", min_voxels}});
 }
 
 SharpResult detect_sharp(const Supervoxels& sv, std::span<const Eigen::Vector3f> voxel_normals,

@@ -255,15 +255,10 @@ void SeedParams::validate() const {
 }
 
 std::string SeedParams::to_json() const {
-  detail::Json j;
-  j["seed_size"] = seed_size;
-  j["min_fraction"] = min_fraction;
-  j["min_voxels"] = min_voxels;
-  j["range_window"] = range_window;
-  j["seed_levels"] = seed_levels;
-  j["split_fill"] = split_fill;
-  j["sensor"] = detail::json_value(sensor);
-  return detail::json_text(j);
+  return detail::json_text({
+      {"seed_size", seed_size}, {"min_fraction", min_fraction}, {"min_voxels", min_voxels},
+      {"range_window", range_window}, {"seed_levels", seed_levels}, {"split_fill", split_fill},
+      {"sensor", detail::json_value(sensor)}});
 }
 
 SupervoxelSeeds seed_variable_scale(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
@@ -583,15 +578,9 @@ void GrowParams::validate() const {
 }
 
 std::string GrowParams::to_json() const {
-  detail::Json j;
-  j["spatial_weight"] = spatial_weight;
-  j["normal_weight"] = normal_weight;
-  j["reach_factor"] = reach_factor;
-  j["k_initial"] = k_initial;
-  j["k_step"] = k_step;
-  j["k_max"] = k_max;
-  j["max_expansions"] = max_expansions;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"spatial_weight", spatial_weight}, {"normal_weight", normal_weight}, {"reach_factor", reach_factor},
+      {"k_initial", k_initial}, {"k_step", k_step}, {"k_max", k_max}, {"max_expansions", max_expansions}});
 }
 
 Supervoxels grow_supervoxels(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
@@ -959,11 +948,9 @@ void AdjacencyParams::validate() const {
 }
 
 std::string AdjacencyParams::to_json() const {
-  detail::Json j;
-  j["reliable_factor"] = reliable_factor;
-  j["max_gap_slope_deg"] = max_gap_slope_deg;
-  j["max_distance"] = detail::json_extended(max_distance);
-  return detail::json_text(j);
+  return detail::json_text({
+      {"reliable_factor", reliable_factor}, {"max_gap_slope_deg", max_gap_slope_deg},
+      {"max_distance", detail::json_extended(max_distance)}});
 }
 
 SupervoxelAdjacency supervoxel_adjacency(const Voxels& voxels, const Supervoxels& sv, const AdjacencyParams& params) {

@@ -218,13 +218,10 @@ void SurfaceParams::validate() const {
 }
 
 std::string SurfaceParams::to_json() const {
-  detail::Json j;
-  j["projection"] = std::string(to_string(projection));
-  j["max_edge"] = max_edge;
-  j["sensor"] = detail::json_value(sensor);
-  j["split_nonmanifold_vertices"] = split_nonmanifold_vertices;
-  j["max_normal_deviation_deg"] = max_normal_deviation_deg;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"projection", std::string(to_string(projection))}, {"max_edge", max_edge},
+      {"sensor", detail::json_value(sensor)}, {"split_nonmanifold_vertices", split_nonmanifold_vertices},
+      {"max_normal_deviation_deg", max_normal_deviation_deg}});
 }
 
 DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, const SupervoxelAdjacency& adjacency,

@@ -212,9 +212,8 @@ void FpfhParams::validate() const {
 }
 
 std::string FpfhParams::to_json() const {
-  detail::Json j;
-  j["radius"] = radius;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"radius", radius}});
 }
 
 std::vector<Fpfh> fpfh(const NeighborIndex& index, std::span<const Eigen::Vector3f> normals,

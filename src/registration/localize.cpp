@@ -58,12 +58,9 @@ void LocalizeParams::validate() const {
 }
 
 std::string LocalizeParams::to_json() const {
-  detail::Json j;
-  j["registration"] = detail::json_object(registration.to_json());
-  j["viewpoint"] = detail::json_value(viewpoint);
-  j["high_match_mse"] = high_match_mse;
-  j["min_points"] = min_points;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"registration", detail::json_object(registration.to_json())}, {"viewpoint", detail::json_value(viewpoint)},
+      {"high_match_mse", high_match_mse}, {"min_points", min_points}});
 }
 
 LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::int32_t> labels, const PointCloud& part,

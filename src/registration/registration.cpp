@@ -77,18 +77,12 @@ void PrepareParams::validate() const {
 }
 
 std::string PrepareParams::to_json() const {
-  detail::Json j;
-  j["voxel_size"] = voxel_size;
-  j["normal_radius"] = normal_radius;
-  j["normal_k"] = normal_k;
-  j["feature_radius"] = feature_radius;
-  j["keypoint_spacing"] = keypoint_spacing;
-  j["viewpoint"] = detail::json_value(viewpoint);
-  j["outward_normals"] = outward_normals;
-  j["use_input_normals"] = use_input_normals;
-  j["build_feature_index"] = build_feature_index;
-  j["nearest_distance"] = nearest_distance;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"voxel_size", voxel_size}, {"normal_radius", normal_radius}, {"normal_k", normal_k},
+      {"feature_radius", feature_radius}, {"keypoint_spacing", keypoint_spacing},
+      {"viewpoint", detail::json_value(viewpoint)}, {"outward_normals", outward_normals},
+      {"use_input_normals", use_input_normals}, {"build_feature_index", build_feature_index},
+      {"nearest_distance", nearest_distance}});
 }
 
 PreparedCloud prepare_cloud(const PointCloud& cloud, const PrepareParams& params) {
@@ -155,21 +149,14 @@ void RegistrationParams::validate() const {
 }
 
 std::string RegistrationParams::to_json() const {
-  detail::Json j;
-  j["voxel_size"] = voxel_size;
-  j["auto_voxel_points"] = auto_voxel_points;
-  j["normal_radius"] = normal_radius;
-  j["feature_radius"] = feature_radius;
-  j["keypoint_spacing"] = keypoint_spacing;
-  j["max_correspondence_distance"] = max_correspondence_distance;
-  j["icp_voxel_size"] = icp_voxel_size;
-  j["source_viewpoint"] = detail::json_value(source_viewpoint);
-  j["target_viewpoint"] = detail::json_value(target_viewpoint);
-  j["icp_only"] = icp_only;
-  j["initial"] = detail::json_value(initial);
-  j["sac_ia"] = detail::json_object(sac_ia.to_json());
-  j["icp"] = detail::json_object(icp.to_json());
-  return detail::json_text(j);
+  return detail::json_text({
+      {"voxel_size", voxel_size}, {"auto_voxel_points", auto_voxel_points}, {"normal_radius", normal_radius},
+      {"feature_radius", feature_radius}, {"keypoint_spacing", keypoint_spacing},
+      {"max_correspondence_distance", max_correspondence_distance}, {"icp_voxel_size", icp_voxel_size},
+      {"source_viewpoint", detail::json_value(source_viewpoint)},
+      {"target_viewpoint", detail::json_value(target_viewpoint)}, {"icp_only", icp_only},
+      {"initial", detail::json_value(initial)}, {"sac_ia", detail::json_object(sac_ia.to_json())},
+      {"icp", detail::json_object(icp.to_json())}});
 }
 
 namespace {

@@ -264,12 +264,10 @@ void IcpParams::validate() const {
 }
 
 std::string IcpParams::to_json() const {
-  detail::Json j;
-  j["method"] = method == IcpMethod::PointToPoint ? "point" : "plane";
-  j["max_correspondence_distance"] = max_correspondence_distance;
-  j["max_iterations"] = max_iterations;
-  j["relative_tolerance"] = relative_tolerance;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"method", method == IcpMethod::PointToPoint ? "point" : "plane"},
+      {"max_correspondence_distance", max_correspondence_distance}, {"max_iterations", max_iterations},
+      {"relative_tolerance", relative_tolerance}});
 }
 
 namespace {

@@ -82,19 +82,12 @@ void SacIaParams::validate() const {
 }
 
 std::string SacIaParams::to_json() const {
-  detail::Json j;
-  j["seed"] = seed;
-  j["samples"] = samples;
-  j["correspondence_k"] = correspondence_k;
-  j["min_sample_distance"] = min_sample_distance;
-  j["max_correspondence_distance"] = max_correspondence_distance;
-  j["loss"] = loss == RobustLoss::Huber ? "huber" : "truncated";
-  j["max_iterations"] = max_iterations;
-  j["edge_similarity"] = edge_similarity;
-  j["stop_inlier_fraction"] = stop_inlier_fraction;
-  j["max_score_points"] = max_score_points;
-  j["candidates"] = candidates;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"seed", seed}, {"samples", samples}, {"correspondence_k", correspondence_k},
+      {"min_sample_distance", min_sample_distance}, {"max_correspondence_distance", max_correspondence_distance},
+      {"loss", loss == RobustLoss::Huber ? "huber" : "truncated"}, {"max_iterations", max_iterations},
+      {"edge_similarity", edge_similarity}, {"stop_inlier_fraction", stop_inlier_fraction},
+      {"max_score_points", max_score_points}, {"candidates", candidates}});
 }
 
 SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, const SacIaParams& params) {

@@ -37,11 +37,9 @@ void SegmentationScoreParams::validate() const {
 }
 
 std::string SegmentationScoreParams::to_json() const {
-  detail::Json j;
-  j["background_below"] = background_below;
-  j["precision_threshold"] = precision_threshold;
-  j["recall_threshold"] = recall_threshold;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"background_below", background_below}, {"precision_threshold", precision_threshold},
+      {"recall_threshold", recall_threshold}});
 }
 
 SegmentationScore score_segmentation(std::span<const std::int32_t> ground_truth, std::span<const std::int32_t> predicted,

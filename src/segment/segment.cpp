@@ -324,24 +324,13 @@ void SegmentParams::validate() const {
 }
 
 std::string SegmentParams::to_json() const {
-  detail::Json j;
-  j["voxel_size"] = voxel_size;
-  j["seed_size"] = seed_size;
-  j["plane_threshold"] = plane_threshold;
-  j["plane_iterations"] = plane_iterations;
-  j["plane_min_fraction"] = plane_min_fraction;
-  j["plane_seed"] = plane_seed;
-  j["outlier_k"] = outlier_k;
-  j["outlier_std_mul"] = outlier_std_mul;
-  j["normal_k"] = normal_k;
-  j["normal_radius"] = normal_radius;
-  j["viewpoint"] = detail::json_value(viewpoint);
-  j["rejoin"] = rejoin;
-  j["vccs"] = detail::json_object(vccs.to_json());
-  j["mls"] = detail::json_object(mls.to_json());
-  j["merge"] = detail::json_object(merge.to_json());
-  j["bridge"] = detail::json_object(bridge.to_json());
-  return detail::json_text(j);
+  return detail::json_text({
+      {"voxel_size", voxel_size}, {"seed_size", seed_size}, {"plane_threshold", plane_threshold},
+      {"plane_iterations", plane_iterations}, {"plane_min_fraction", plane_min_fraction}, {"plane_seed", plane_seed},
+      {"outlier_k", outlier_k}, {"outlier_std_mul", outlier_std_mul}, {"normal_k", normal_k},
+      {"normal_radius", normal_radius}, {"viewpoint", detail::json_value(viewpoint)}, {"rejoin", rejoin},
+      {"vccs", detail::json_object(vccs.to_json())}, {"mls", detail::json_object(mls.to_json())},
+      {"merge", detail::json_object(merge.to_json())}, {"bridge", detail::json_object(bridge.to_json())}});
 }
 
 SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& params,

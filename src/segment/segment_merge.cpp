@@ -308,12 +308,9 @@ void MergeParams::validate() const {
 }
 
 std::string MergeParams::to_json() const {
-  detail::Json j;
-  j["method"] = std::string(to_string(method));
-  j["threshold"] = threshold;
-  j["concavity_tolerance_deg"] = concavity_tolerance_deg;
-  j["sanity_criterion"] = sanity_criterion;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"method", std::string(to_string(method))}, {"threshold", threshold},
+      {"concavity_tolerance_deg", concavity_tolerance_deg}, {"sanity_criterion", sanity_criterion}});
 }
 
 bool is_convex(const Eigen::Vector3d& xs, const Eigen::Vector3f& ns_f, const Eigen::Vector3d& xt,
@@ -431,22 +428,12 @@ void BridgeParams::validate() const {
 }
 
 std::string BridgeParams::to_json() const {
-  detail::Json j;
-  j["enabled"] = enabled;
-  j["junctions"] = junctions;
-  j["min_nodes"] = min_nodes;
-  j["max_fit_rms"] = max_fit_rms;
-  j["max_union_rms_ratio"] = max_union_rms_ratio;
-  j["min_radial"] = min_radial;
-  j["max_axis_angle_deg"] = max_axis_angle_deg;
-  j["max_junction_angle_deg"] = max_junction_angle_deg;
-  j["max_radius_ratio"] = max_radius_ratio;
-  j["min_radius"] = min_radius;
-  j["max_radius"] = max_radius;
-  j["max_gap"] = max_gap;
-  j["min_occluded"] = min_occluded;
-  j["max_conflict"] = max_conflict;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"enabled", enabled}, {"junctions", junctions}, {"min_nodes", min_nodes}, {"max_fit_rms", max_fit_rms},
+      {"max_union_rms_ratio", max_union_rms_ratio}, {"min_radial", min_radial},
+      {"max_axis_angle_deg", max_axis_angle_deg}, {"max_junction_angle_deg", max_junction_angle_deg},
+      {"max_radius_ratio", max_radius_ratio}, {"min_radius", min_radius}, {"max_radius", max_radius},
+      {"max_gap", max_gap}, {"min_occluded", min_occluded}, {"max_conflict", max_conflict}});
 }
 
 BridgeResult bridge_occlusions(std::span<const Eigen::Vector3d> points, std::span<const std::int32_t> point_instance,

@@ -232,19 +232,12 @@ void MlsParams::validate() const {
 }
 
 std::string MlsParams::to_json() const {
-  detail::Json j;
-  j["enabled"] = enabled;
-  j["radius_factor"] = radius_factor;
-  j["min_neighbors"] = min_neighbors;
-  j["bandwidth_factor"] = bandwidth_factor;
-  j["residual_sigma"] = residual_sigma;
-  j["residual_floor"] = residual_floor;
-  j["robust_iterations"] = robust_iterations;
-  j["member_sigma"] = member_sigma;
-  j["member_radius_outliers"] = member_radius_outliers;
-  j["min_fit_points"] = min_fit_points;
-  j["member_floor"] = member_floor;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"enabled", enabled}, {"radius_factor", radius_factor}, {"min_neighbors", min_neighbors},
+      {"bandwidth_factor", bandwidth_factor}, {"residual_sigma", residual_sigma}, {"residual_floor", residual_floor},
+      {"robust_iterations", robust_iterations}, {"member_sigma", member_sigma},
+      {"member_radius_outliers", member_radius_outliers}, {"min_fit_points", min_fit_points},
+      {"member_floor", member_floor}});
 }
 
 Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std::uint32_t> point_voxel,

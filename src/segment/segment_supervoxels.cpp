@@ -43,15 +43,10 @@ void VccsParams::validate() const {
 }
 
 std::string VccsParams::to_json() const {
-  detail::Json j;
-  j["seed_size"] = seed_size;
-  j["density_divisor"] = density_divisor;
-  j["spatial_weight"] = spatial_weight;
-  j["normal_weight"] = normal_weight;
-  j["reach_factor"] = reach_factor;
-  j["max_iterations"] = max_iterations;
-  j["centre_tolerance"] = centre_tolerance;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"seed_size", seed_size}, {"density_divisor", density_divisor}, {"spatial_weight", spatial_weight},
+      {"normal_weight", normal_weight}, {"reach_factor", reach_factor}, {"max_iterations", max_iterations},
+      {"centre_tolerance", centre_tolerance}});
 }
 
 VoxelGraph voxel_graph(const Voxels& voxels, std::span<const std::uint32_t> selected,

@@ -297,17 +297,9 @@ void SynthSceneParams::validate() const {
 }
 
 std::string SynthSceneParams::to_json() const {
-  detail::Json j;
-  j["seed"] = seed;
-  j["sensor_height"] = sensor_height;
-  j["extent"] = extent;
-  j["clear_radius"] = clear_radius;
-  j["flat"] = flat;
-  j["walls"] = walls;
-  j["boxes"] = boxes;
-  j["poles"] = poles;
-  j["people"] = people;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"seed", seed}, {"sensor_height", sensor_height}, {"extent", extent}, {"clear_radius", clear_radius},
+      {"flat", flat}, {"walls", walls}, {"boxes", boxes}, {"poles", poles}, {"people", people}});
 }
 
 namespace {
@@ -462,17 +454,10 @@ void SynthLidarParams::validate() const {
 }
 
 std::string SynthLidarParams::to_json() const {
-  detail::Json j;
-  j["seed"] = seed;
-  j["sensor_position"] = detail::json_value(sensor_position);
-  j["elevations_deg"] = elevations_deg;
-  j["azimuth_steps"] = azimuth_steps;
-  j["azimuth_offset_deg"] = azimuth_offset_deg;
-  j["min_range"] = min_range;
-  j["max_range"] = max_range;
-  j["noise_sigma"] = noise_sigma;
-  j["dropout"] = dropout;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"seed", seed}, {"sensor_position", detail::json_value(sensor_position)}, {"elevations_deg", elevations_deg},
+      {"azimuth_steps", azimuth_steps}, {"azimuth_offset_deg", azimuth_offset_deg}, {"min_range", min_range},
+      {"max_range", max_range}, {"noise_sigma", noise_sigma}, {"dropout", dropout}});
 }
 
 std::vector<std::uint8_t> SynthLidarFrame::obstacle_flags() const {

@@ -844,19 +844,11 @@ void SynthBinParams::validate() const {
 }
 
 std::string SynthBinParams::to_json() const {
-  detail::Json j;
-  j["seed"] = seed;
-  j["part"] = std::string(to_string(part));
-  j["parts"] = parts;
-  j["camera_height"] = camera_height;
-  j["image_width"] = image_width;
-  j["image_height"] = image_height;
-  j["fov_deg"] = fov_deg;
-  j["depth_noise"] = depth_noise;
-  j["adhesion"] = adhesion;
-  j["flying_pixels"] = flying_pixels;
-  j["pile_density"] = pile_density;
-  return detail::json_text(j);
+  return detail::json_text({
+      {"seed", seed}, {"part", std::string(to_string(part))}, {"parts", parts}, {"camera_height", camera_height},
+      {"image_width", image_width}, {"image_height", image_height}, {"fov_deg", fov_deg},
+      {"depth_noise", depth_noise}, {"adhesion", adhesion}, {"flying_pixels", flying_pixels},
+      {"pile_density", pile_density}});
 }
 
 BinTemplate synth_bin_template(BinPart part) {
