@@ -197,7 +197,7 @@ void run_mesh(const svkit::PointCloud& cloud) {
   const auto t1 = Clock::now();
   const std::size_t n = cloud.size();
   std::printf("mesh: %zu points, %zu voxels, %zu supervoxels, %zu faces, %.0f ms\n", n, r.voxels,
-              r.supervoxels_count, r.faces, r.timing_ms.pipeline);
+              r.supervoxels.size(), r.topology.faces, r.timing_ms.total);
 
   print_header("Exact VmHWM per phase between progress reports (reset at each report):");
   // Group: <= 0.1 voxel grid, <= 0.4 normals, (0.4, 0.8) seeds + growth, 0.8 sharp + adjacency, 1.0 the rest.
@@ -222,7 +222,7 @@ void run_mesh(const svkit::PointCloud& cloud) {
   }
   long all = 0;
   for (const Phase& ph : phases) all = std::max(all, ph.peak_kb);
-  print_row("whole reconstruct_lidar_frame", r.timing_ms.pipeline, all, before, n);
+  print_row("whole reconstruct_lidar_frame", r.timing_ms.total, all, before, n);
 
   const auto& tm = r.timing_ms;
   print_sampled(sampler, t0, t1,

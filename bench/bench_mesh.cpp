@@ -107,8 +107,8 @@ void run_mesh(benchmark::State& state, const svkit::PointCloud& cloud, bool cold
     }
     const svkit::LidarMeshResult r = svkit::reconstruct_lidar_frame(cloud);
     benchmark::DoNotOptimize(r.mesh.faces.data());
-    faces = r.faces;
-    supervoxels = r.supervoxels_count;
+    faces = r.topology.faces;
+    supervoxels = r.supervoxels.size();
     voxels = r.voxels;
     const auto& t = r.timing_ms;
     sum.voxel += t.voxel;
@@ -118,7 +118,7 @@ void run_mesh(benchmark::State& state, const svkit::PointCloud& cloud, bool cold
     sum.adjacency += t.adjacency;
     sum.triangulation += t.triangulation;
     sum.sharp += t.sharp;
-    sum.pipeline += t.pipeline;
+    sum.total += t.total;
     runs += 1;
   }
   state.counters["points"] = static_cast<double>(cloud.size());

@@ -55,13 +55,13 @@ void expect_clean_mesh(const LidarMeshResult& r, const LidarMeshParams& p, const
   EXPECT_EQ(t.degenerate_faces, 0u);
   EXPECT_EQ(t.duplicate_faces, 0u);
   EXPECT_LE(t.edge_length_max, p.max_edge);
-  // The report's figures agree with an independent count.
-  EXPECT_EQ(r.faces, t.faces);
-  EXPECT_EQ(r.edges, t.edges);
-  EXPECT_EQ(r.boundary_edges, t.boundary_edges);
-  EXPECT_EQ(r.nonmanifold_edges, 0u);
-  EXPECT_EQ(r.referenced_vertices, t.referenced_vertices);
-  EXPECT_NEAR(r.max_edge, t.edge_length_max, 1e-9);
+  // The result's topology is that of its mesh (OpenMesh checks mesh_topology
+  // itself: openmesh_crosscheck_test.cpp).
+  EXPECT_EQ(r.topology.vertices, r.mesh.num_vertices());
+  EXPECT_EQ(r.topology.faces, r.mesh.num_faces());
+  EXPECT_EQ(r.topology.edges, t.edges);
+  EXPECT_EQ(r.topology.boundary_edges, t.boundary_edges);
+  EXPECT_EQ(r.topology.referenced_vertices, t.referenced_vertices);
   // Faces face the sensor.
   std::size_t away = 0;
   for (const auto& f : r.mesh.faces) {
@@ -86,7 +86,7 @@ void expect_partition(const LidarMeshResult& r, const PointCloud& cloud) {
       ++count[static_cast<std::size_t>(l)];
   }
   EXPECT_EQ(count, sv.voxel_counts) << "every voxel in exactly one supervoxel";
-  EXPECT_EQ(unassigned, r.unassigned_voxels) << "or reported unassigned";
+  EXPECT_EQ(unassigned, r.supervoxels.unassigned_voxels) << "or reported unassigned";
   ASSERT_EQ(r.point_supervoxel.size(), cloud.size());
   ASSERT_EQ(r.point_sharp.size(), cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
@@ -152,16 +152,16 @@ TEST_F(RealFrames, MeshIsCleanAndCoversTheNearRange) {
     const LidarMeshResult& r = f.result;
     expect_clean_mesh(r, p, f.name);
     expect_partition(r, f.cloud);
-    ASSERT_GT(r.supervoxels_count, 0u);
-    const double isolated = double(r.isolated_supervoxels) / double(r.supervoxels_count);
+    ASSERT_GT(r.supervoxels.size(), 0u);
+    const double isolated = double(r.supervoxels.adjacency.isolated()) / double(r.supervoxels.size());
     const double coverage = near_coverage(f.cloud, r.mesh);
     std::cout << f.name << ": points " << r.points << " voxels " << r.voxels << " supervoxels "
-              << r.supervoxels_count << " isolated " << isolated << " sharp " << r.sharp_supervoxels << " faces "
-              << r.faces << " F/V " << r.faces_per_vertex() << " coverage<12m " << coverage << " pipeline "
-              << r.timing_ms.pipeline << " ms\n";
+              << r.supervoxels.size() << " isolated " << isolated << " sharp " << r.sharp.sharp_count << " faces "
+              << r.topology.faces << " F/V " << r.topology.faces_per_vertex() << " coverage<12m " << coverage << " total "
+              << r.timing_ms.total << " ms\n";
     EXPECT_LE(isolated, kMaxIsolatedShare) << f.name;
     EXPECT_GE(coverage, kMinNearCoverage) << f.name;
-    EXPECT_GT(r.faces_per_vertex(), 0.5) << f.name;
+    EXPECT_GT(r.topology.faces_per_vertex(), 0.5) << f.name;
     EXPECT_GT(r.invalid_points, 0u) << "HDL frames store no-returns at the sensor";
   }
 }
@@ -181,10 +181,10 @@ void expect_same_result(const LidarMeshResult& a, const LidarMeshResult& b, cons
   EXPECT_EQ(a.invalid_points, b.invalid_points);
   EXPECT_EQ(a.voxels, b.voxels);
   EXPECT_EQ(a.seeds, b.seeds);
-  EXPECT_EQ(a.unassigned_voxels, b.unassigned_voxels);
-  EXPECT_EQ(a.edges, b.edges);
-  EXPECT_EQ(a.boundary_edges, b.boundary_edges);
-  EXPECT_EQ(a.max_edge, b.max_edge);
+  EXPECT_EQ(a.supervoxels.unassigned_voxels, b.supervoxels.unassigned_voxels);
+  EXPECT_EQ(a.topology.edges, b.topology.edges);
+  EXPECT_EQ(a.topology.boundary_edges, b.topology.boundary_edges);
+  EXPECT_EQ(a.topology.edge_length_max, b.topology.edge_length_max);
   const test::TempDir dir;
   write_mesh(dir / "a.ply", a.mesh);
   write_mesh(dir / "b.ply", b.mesh);
@@ -269,10 +269,10 @@ void expect_translated(const PointCloud& cloud, const LidarMeshResult& base, con
   std::size_t same = 0;
   for (std::size_t i = 0; i < cloud.size(); ++i) same += r.point_supervoxel[i] == base.point_supervoxel[i];
   EXPECT_GE(double(same) / double(cloud.size()), min_agreement);
-  EXPECT_LE(std::abs(double(r.faces) - double(base.faces)), max_face_change * double(base.faces));
+  EXPECT_LE(std::abs(double(r.topology.faces) - double(base.topology.faces)), max_face_change * double(base.topology.faces));
   // Vertices of supervoxels with the same id sit where they sat, moved by t.
   std::vector<double> shift;
-  for (std::size_t v = 0; v < std::min(r.supervoxels_count, base.supervoxels_count); ++v)
+  for (std::size_t v = 0; v < std::min(r.supervoxels.size(), base.supervoxels.size()); ++v)
     shift.push_back((r.mesh.vertices[v] - t - base.mesh.vertices[v]).norm());
   ASSERT_FALSE(shift.empty());
   std::nth_element(shift.begin(), shift.begin() + static_cast<std::ptrdiff_t>(shift.size() / 2), shift.end());
@@ -302,8 +302,8 @@ TEST_F(RealFrames, RotationAboutTheSensorChangesFiguresOnlyWithinTolerance) {
   const LidarMeshResult r = reconstruct_lidar_frame(moved, p);
   expect_clean_mesh(r, p, "rotated");
   const auto rel = [](double a, double b) { return std::abs(a - b) / std::max(1.0, b); };
-  EXPECT_LT(rel(double(r.supervoxels_count), double(f.result.supervoxels_count)), 0.05);
-  EXPECT_LT(rel(double(r.faces), double(f.result.faces)), 0.10);
+  EXPECT_LT(rel(double(r.supervoxels.size()), double(f.result.supervoxels.size())), 0.05);
+  EXPECT_LT(rel(double(r.topology.faces), double(f.result.topology.faces)), 0.10);
   EXPECT_NEAR(near_coverage(moved, r.mesh, p), near_coverage(f.cloud, f.result.mesh), 0.03);
 }
 
@@ -324,13 +324,13 @@ TEST(LidarMesh, BadInputGivesAnErrorOrAValidMesh) {
     return r;
   };
   PointCloud empty;
-  EXPECT_EQ(check(empty, "empty").faces, 0u);
+  EXPECT_EQ(check(empty, "empty").topology.faces, 0u);
   PointCloud three;
   three.positions = {{3, 0, -1}, {3, 0.1, -1}, {3.1, 0, -1}};
-  EXPECT_EQ(check(three, "three points").faces, 0u);
+  EXPECT_EQ(check(three, "three points").topology.faces, 0u);
   PointCloud line, wall, dup, nan, zeros;
   for (int i = 0; i < 3000; ++i) line.positions.emplace_back(2.0 + 0.01 * i, 1.0 + 0.005 * i, -1.0);
-  EXPECT_EQ(check(line, "collinear").faces, 0u);
+  EXPECT_EQ(check(line, "collinear").topology.faces, 0u);
   // The collinear case of doc/robustness.md's hostile-geometry table: 2,000
   // points on a line at steps that do not round exactly, whose supervoxel
   // centres are collinear only up to rounding; it used to give one sliver.
@@ -339,10 +339,10 @@ TEST(LidarMesh, BadInputGivesAnErrorOrAValidMesh) {
     const double t = 10.0 * i / 1999.0;
     near_line.positions.emplace_back(3.0 + t, 1.0 + 0.5 * t, -1.5);
   }
-  EXPECT_EQ(check(near_line, "collinear up to rounding").faces, 0u);
+  EXPECT_EQ(check(near_line, "collinear up to rounding").topology.faces, 0u);
   for (int i = 0; i < 60; ++i)
     for (int j = 0; j < 40; ++j) wall.positions.emplace_back(3.0 + 0.05 * i, 0.0, -1.0 + 0.05 * j);
-  EXPECT_EQ(check(wall, "coplanar vertical, through the sensor").faces, 0u);
+  EXPECT_EQ(check(wall, "coplanar vertical, through the sensor").topology.faces, 0u);
   for (int i = 0; i < 2000; ++i) dup.positions.emplace_back(5.0, 1.0, -1.5);
   check(dup, "one point repeated");
   for (int i = 0; i < 50; ++i)
@@ -352,7 +352,7 @@ TEST(LidarMesh, BadInputGivesAnErrorOrAValidMesh) {
       if ((i + j) % 11 == 0) nan.positions.emplace_back(1.0, std::numeric_limits<double>::infinity(), 0.0);
     }
   const LidarMeshResult rn = check(nan, "NaN and Inf mixed in");
-  EXPECT_GT(rn.faces, 0u);
+  EXPECT_GT(rn.topology.faces, 0u);
   EXPECT_GT(rn.invalid_points, 0u);
   for (std::size_t i = 0; i < nan.size(); ++i)
     if (!nan.positions[i].allFinite()) {
@@ -404,7 +404,7 @@ TEST(LidarMeshSynthetic, FlatGroundIsOneConnectedMeshWithoutSharpSupervoxels) {
   const SynthLidarFrame f = synth_lidar_frame(sp);
   const LidarMeshResult r = reconstruct_lidar_frame(f.cloud);
   expect_clean_mesh(r, {}, "flat");
-  EXPECT_EQ(r.sharp_supervoxels, 0u);
+  EXPECT_EQ(r.sharp.sharp_count, 0u);
   // Where the scan lines are well within max_edge of each other the ground is
   // one piece: the faces within 8 m of the sensor are in the largest
   // component (a face or two at the fringe may hang on by a vertex only).

@@ -35,7 +35,7 @@ TEST(MeshCli, OneFrameWritesMeshReportAndSupervoxels) {
                           "unassigned_voxels", "vertices", "edges", "faces", "boundary_edges", "nonmanifold_edges",
                           "max_edge", "timing_ms", "coverage"})
     EXPECT_TRUE(rep.contains(key)) << key;
-  for (const char* key : {"voxel", "normals", "seeds", "clustering", "adjacency", "triangulation", "sharp", "pipeline"})
+  for (const char* key : {"voxel", "normals", "seeds", "clustering", "adjacency", "triangulation", "sharp", "total"})
     EXPECT_TRUE(rep["timing_ms"].contains(key)) << key;
   ASSERT_FALSE(rep["coverage"]["bands"].empty());
   EXPECT_DOUBLE_EQ(rep["coverage"]["bands"][0]["range_min"].get<double>(), 0.0);
@@ -115,7 +115,7 @@ TEST(MeshCli, SeveralFramesGoToAFolderWithOneReportObjectEach) {
   }
   for (const auto& f : rep["frames"]) {
     EXPECT_GT(f["faces"].get<int>(), 0);
-    EXPECT_TRUE(f["timing_ms"].contains("pipeline"));
+    EXPECT_TRUE(f["timing_ms"].contains("total"));
   }
   // A folder as input: the same frames.
   fs::create_directories(dir / "in");

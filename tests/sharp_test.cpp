@@ -107,7 +107,7 @@ TEST(SharpSynthetic, FlatGroundHasNoSharpSupervoxel) {
     lp.seed = seed;
     const SynthLidarFrame f = synth_lidar_frame(sp, lp);
     const LidarMeshResult r = reconstruct_lidar_frame(f.cloud);
-    EXPECT_EQ(r.sharp_supervoxels, 0u) << "seed " << seed;
+    EXPECT_EQ(r.sharp.sharp_count, 0u) << "seed " << seed;
   }
 }
 
@@ -123,7 +123,7 @@ TEST(SharpSynthetic, ObstaclesGiveSharpSupervoxels) {
     lp.seed = seed;
     const SynthLidarFrame f = synth_lidar_frame(sp, lp);
     const LidarMeshResult r = reconstruct_lidar_frame(f.cloud);
-    EXPECT_GT(r.sharp_supervoxels, 0u);
+    EXPECT_GT(r.sharp.sharp_count, 0u);
     const std::vector<std::uint8_t> truth = f.obstacle_flags();
     const BinaryScores b = binary_scores(r.point_sharp, truth);
     total.true_positives += b.true_positives;

@@ -94,20 +94,23 @@ Json frame_report(const LidarMeshResult& r, const MeshCoverage* coverage, const 
   j["invalid_points"] = r.invalid_points;
   j["voxels"] = r.voxels;
   j["seeds"] = r.seeds;
-  j["supervoxels"] = r.supervoxels_count;
-  j["sharp_supervoxels"] = r.sharp_supervoxels;
-  j["isolated_supervoxels"] = r.isolated_supervoxels;
-  j["isolated_share"] = r.supervoxels_count ? double(r.isolated_supervoxels) / double(r.supervoxels_count) : 0.0;
-  j["unassigned_voxels"] = r.unassigned_voxels;
-  j["vertices"] = r.vertices;
-  j["referenced_vertices"] = r.referenced_vertices;
-  j["edges"] = r.edges;
-  j["faces"] = r.faces;
-  j["boundary_edges"] = r.boundary_edges;
-  j["nonmanifold_edges"] = r.nonmanifold_edges;
+  const Supervoxels& sv = r.supervoxels;
+  const std::size_t isolated = sv.adjacency.isolated();
+  j["supervoxels"] = sv.size();
+  j["sharp_supervoxels"] = r.sharp.sharp_count;
+  j["isolated_supervoxels"] = isolated;
+  j["isolated_share"] = sv.size() ? double(isolated) / double(sv.size()) : 0.0;
+  j["unassigned_voxels"] = sv.unassigned_voxels;
+  const MeshTopology& topo = r.topology;
+  j["vertices"] = topo.vertices;
+  j["referenced_vertices"] = topo.referenced_vertices;
+  j["edges"] = topo.edges;
+  j["faces"] = topo.faces;
+  j["boundary_edges"] = topo.boundary_edges;
+  j["nonmanifold_edges"] = topo.nonmanifold_edges;
   j["split_nonmanifold_vertices"] = r.triangulation.nonmanifold_vertices;
-  j["max_edge"] = r.max_edge;
-  j["faces_per_vertex"] = r.faces_per_vertex();
+  j["max_edge"] = topo.edge_length_max;
+  j["faces_per_vertex"] = topo.faces_per_vertex();
   j["expansions"] = r.supervoxels.expansions;
   j["adjacency"] = Json{{"touching_pairs", r.supervoxels.adjacency.touching_pairs},
                         {"reliable_pairs", r.supervoxels.adjacency.reliable_pairs}};
@@ -137,7 +140,7 @@ Json frame_report(const LidarMeshResult& r, const MeshCoverage* coverage, const 
                         {"adjacency", tm.adjacency},
                         {"triangulation", tm.triangulation},
                         {"sharp", tm.sharp},
-                        {"pipeline", tm.pipeline}};
+                        {"total", tm.total}};
   return j;
 }
 

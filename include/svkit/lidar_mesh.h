@@ -26,6 +26,7 @@
 #include "svkit/sharp.h"
 #include "svkit/supervoxels.h"
 #include "svkit/surface.h"
+#include "svkit/topology.h"
 
 namespace svkit {
 
@@ -78,10 +79,11 @@ struct LidarMeshParams {
   [[nodiscard]] SharpParams sharp_params() const;
 };
 
-/// Wall-clock time of each stage [ms]. `pipeline` is the whole call, from the
-/// loaded cloud to the built mesh (no file reading or writing).
+/// Wall-clock time of each stage [ms]. `total` is the whole call, from the
+/// loaded cloud to the built mesh (no file reading or writing), as in
+/// SegmentTiming.
 struct LidarMeshTiming {
-  double voxel = 0, normals = 0, seeds = 0, clustering = 0, adjacency = 0, triangulation = 0, sharp = 0, pipeline = 0;
+  double voxel = 0, normals = 0, seeds = 0, clustering = 0, adjacency = 0, triangulation = 0, sharp = 0, total = 0;
 };
 
 struct LidarMeshResult {
@@ -98,25 +100,16 @@ struct LidarMeshResult {
   std::vector<std::int32_t> point_supervoxel;
   std::vector<std::uint8_t> point_sharp;  ///< per point: 1 when its supervoxel is sharp
 
-  // Report figures.
-  std::size_t points = 0;              ///< points of the cloud used (finite, beyond min_range)
-  std::size_t invalid_points = 0;      ///< non-finite points and no-returns within min_range (skipped)
+  /// Of `mesh` (mesh_topology): vertices (all supervoxels + split copies),
+  /// referenced vertices, edges, faces, boundary and non-manifold edges
+  /// (always 0), edge lengths (0 without faces). The supervoxel counts are
+  /// in `supervoxels` (size(), unassigned_voxels, adjacency.isolated()) and
+  /// `sharp` (sharp_count).
+  MeshTopology topology;
+  std::size_t points = 0;          ///< points of the cloud used (finite, beyond min_range)
+  std::size_t invalid_points = 0;  ///< non-finite points and no-returns within min_range (skipped)
   std::size_t voxels = 0;
   std::size_t seeds = 0;
-  std::size_t supervoxels_count = 0;
-  std::size_t sharp_supervoxels = 0;
-  std::size_t isolated_supervoxels = 0;  ///< supervoxels without an accepted neighbour
-  std::size_t unassigned_voxels = 0;
-  std::size_t vertices = 0;            ///< mesh vertices (all supervoxels + split copies)
-  std::size_t referenced_vertices = 0; ///< mesh vertices used by a face
-  std::size_t edges = 0;               ///< undirected mesh edges
-  std::size_t faces = 0;
-  std::size_t boundary_edges = 0;      ///< edges with one face
-  std::size_t nonmanifold_edges = 0;   ///< edges with more than two faces (always 0)
-  double max_edge = 0.0;               ///< longest mesh edge [m] (0 without faces)
-  [[nodiscard]] double faces_per_vertex() const {
-    return referenced_vertices ? double(faces) / double(referenced_vertices) : 0.0;
-  }
   LidarMeshTiming timing_ms;
 };
 

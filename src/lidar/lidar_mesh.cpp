@@ -241,23 +241,6 @@ void label_points(const PointCloud& cloud, const UsablePoints& usable, const Vox
   }
 }
 
-// The report's counts, from the stages' results and mesh_topology.
-void count_figures(LidarMeshResult& out) {
-  const Supervoxels& sv = out.supervoxels;
-  out.supervoxels_count = sv.size();
-  out.sharp_supervoxels = out.sharp.sharp_count;
-  out.isolated_supervoxels = sv.adjacency.isolated();
-  out.unassigned_voxels = sv.unassigned_voxels;
-  const MeshTopology t = mesh_topology(out.mesh);
-  out.vertices = t.vertices;
-  out.faces = t.faces;
-  out.edges = t.edges;
-  out.boundary_edges = t.boundary_edges;
-  out.nonmanifold_edges = t.nonmanifold_edges;
-  out.referenced_vertices = t.referenced_vertices;
-  out.max_edge = t.edge_length_max;
-}
-
 }  // namespace
 
 LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMeshParams& params,
@@ -324,8 +307,8 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
 
   out.mesh = supervoxel_mesh(sv, out.triangulation, out.sharp);
   label_points(cloud, usable, voxels, out);
-  count_figures(out);
-  tm.pipeline = ms_between(t0, Clock::now());
+  out.topology = mesh_topology(out.mesh);
+  tm.total = ms_between(t0, Clock::now());
   report(1.0);
   return out;
 }
