@@ -29,6 +29,7 @@ using namespace svkit;
 
 struct Row {
   const char* name;
+  SegmentMethod method;
   bool mls;
   MergeMethod merge;
   bool rejoin;
@@ -40,6 +41,7 @@ SegmentParams row_params(const Row& row, double voxel, double seed) {
   SegmentParams p;
   p.voxel_size = voxel;
   p.seed_size = seed;
+  p.method = row.method;
   p.mls.enabled = row.mls;
   p.merge.method = row.merge;
   p.rejoin = row.rejoin;
@@ -61,14 +63,14 @@ int main(int argc, char** argv) {
   const int first = argc > 2 ? std::atoi(argv[1]) : 1;
   const int last = argc > 2 ? std::atoi(argv[2]) : 6;
   const Row rows[] = {
-      {"Euclidean clustering", true, MergeMethod::Euclidean, true, true},
-      {"VCCS-style + LCCP", false, MergeMethod::Lccp, true, true},
-      {"VCCS-style + fused merging", false, MergeMethod::Fused, true, true},
-      {"MLS over-segmentation + LCCP", true, MergeMethod::Lccp, true, true},
-      {"full method, S2's dropping (--no-rejoin --no-bridge)", true, MergeMethod::Fused, false, false},
-      {"full method without the bridge (--no-bridge)", true, MergeMethod::Fused, true, false},
-      {"full method, straight bridge only (--no-junction)", true, MergeMethod::Fused, true, true, false},
-      {"full method (defaults)", true, MergeMethod::Fused, true, true},
+      {"Euclidean clustering", SegmentMethod::Euclidean, true, MergeMethod::Fused, true, true},
+      {"VCCS-style + LCCP", SegmentMethod::Supervoxels, false, MergeMethod::Lccp, true, true},
+      {"VCCS-style + fused merging", SegmentMethod::Supervoxels, false, MergeMethod::Fused, true, true},
+      {"MLS over-segmentation + LCCP", SegmentMethod::Supervoxels, true, MergeMethod::Lccp, true, true},
+      {"full method, S2's dropping (--no-rejoin --no-bridge)", SegmentMethod::Supervoxels, true, MergeMethod::Fused, false, false},
+      {"full method without the bridge (--no-bridge)", SegmentMethod::Supervoxels, true, MergeMethod::Fused, true, false},
+      {"full method, straight bridge only (--no-junction)", SegmentMethod::Supervoxels, true, MergeMethod::Fused, true, true, false},
+      {"full method (defaults)", SegmentMethod::Supervoxels, true, MergeMethod::Fused, true, true},
   };
   std::vector<SynthBinScene> piles;
   std::vector<std::string> names;
@@ -99,7 +101,7 @@ int main(int argc, char** argv) {
       rrp += static_cast<std::size_t>(std::lround(s.recognition_rate_with_recall * n));
       segs += s.pred_segments;
       kept += r.kept_fraction();
-      if (row.mls && row.merge == MergeMethod::Fused && row.rejoin) per_pile[i].push_back(score_text(s));
+      if (row.method == SegmentMethod::Supervoxels && row.mls && row.merge == MergeMethod::Fused && row.rejoin) per_pile[i].push_back(score_text(s));
     }
     const auto np = static_cast<double>(piles.size());
     std::printf("| %s | %.3f (%.3f) | %.3f (%.2f) | %.3f (%zu/%zu) | %.0f | %.3f |\n", row.name, psum / np, pmin,

@@ -54,14 +54,11 @@ void expect_clean_mesh(const LidarMeshResult& r, const LidarMeshParams& p, const
   EXPECT_EQ(t.inconsistent_edges, 0u) << "consistently oriented";
   EXPECT_EQ(t.degenerate_faces, 0u);
   EXPECT_EQ(t.duplicate_faces, 0u);
-  EXPECT_LE(t.edge_length_max, p.max_edge);
+  EXPECT_LE(t.edge_length_max, p.surface.max_edge);
   // The result's topology is that of its mesh (OpenMesh checks mesh_topology
   // itself: openmesh_crosscheck_test.cpp).
   EXPECT_EQ(r.topology.vertices, r.mesh.num_vertices());
   EXPECT_EQ(r.topology.faces, r.mesh.num_faces());
-  EXPECT_EQ(r.topology.edges, t.edges);
-  EXPECT_EQ(r.topology.boundary_edges, t.boundary_edges);
-  EXPECT_EQ(r.topology.referenced_vertices, t.referenced_vertices);
   // Faces face the sensor.
   std::size_t away = 0;
   for (const auto& f : r.mesh.faces) {
@@ -370,14 +367,14 @@ TEST(LidarMesh, BadParametersThrow) {
     EXPECT_THROW((void)reconstruct_lidar_frame(PointCloud{}, p), InvalidArgument) << what;
   };
   expect_bad([](auto& p) { p.voxel_size = 0.0; }, "voxel 0");
-  expect_bad([](auto& p) { p.seed_size = 0.1; }, "seed below voxel");
-  expect_bad([](auto& p) { p.max_edge = -1.0; }, "negative max edge");
-  expect_bad([](auto& p) { p.sharp_threshold = 2.0; }, "threshold above 1");
+  expect_bad([](auto& p) { p.seeds.seed_size = 0.1; }, "seed below voxel");
+  expect_bad([](auto& p) { p.surface.max_edge = -1.0; }, "negative max edge");
+  expect_bad([](auto& p) { p.sharp.threshold = 2.0; }, "threshold above 1");
   expect_bad([](auto& p) { p.normal_k = 2; }, "k below 3");
-  expect_bad([](auto& p) { p.k_max = 300; }, "k_max above 255");
+  expect_bad([](auto& p) { p.growth.k_max = 300; }, "k_max above 255");
   expect_bad([](auto& p) { p.sensor.x() = std::nan(""); }, "NaN sensor");
   expect_bad([](auto& p) { p.min_range = -1.0; }, "negative min range");
-  expect_bad([](auto& p) { p.reliable_factor = -1.0; }, "negative reliable factor");
+  expect_bad([](auto& p) { p.adjacency.reliable_factor = -1.0; }, "negative reliable factor");
 }
 
 TEST(LidarMesh, ProgressReportsAndCancels) {

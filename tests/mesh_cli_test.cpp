@@ -106,7 +106,7 @@ TEST(MeshCli, SeveralFramesGoToAFolderWithOneReportObjectEach) {
   EXPECT_TRUE(fs::exists(dir / "labels" / "251371071.txt"));
   const nlohmann::json rep = nlohmann::json::parse(test::read_file(dir / "r.json"));
   ASSERT_EQ(rep["frames"].size(), 2u);
-  EXPECT_EQ(rep["params"]["projection"], "xy");
+  EXPECT_EQ(rep["params"]["surface"]["projection"], "xy");
   // Every LidarMeshParams field (the sensor only when --sensor gives it).
   const nlohmann::json fields = nlohmann::json::parse(LidarMeshParams{}.to_json());
   for (const auto& [key, value] : fields.items()) {

@@ -754,8 +754,7 @@ TEST(ParamsJson, Lidar) {
   expect_json_fields<SeedParams>(
       {SVKIT_FIELD(seed_size, p.seed_size *= 2), SVKIT_FIELD(min_fraction, p.min_fraction *= 2),
        SVKIT_FIELD(min_voxels, ++p.min_voxels), SVKIT_FIELD(range_window, ++p.range_window),
-       SVKIT_FIELD(seed_levels, ++p.seed_levels), SVKIT_FIELD(split_fill, p.split_fill *= 2),
-       SVKIT_FIELD(sensor, p.sensor.x() = 1)});
+       SVKIT_FIELD(seed_levels, ++p.seed_levels), SVKIT_FIELD(split_fill, p.split_fill *= 2)});
   expect_json_fields<GrowParams>(
       {SVKIT_FIELD(spatial_weight, p.spatial_weight *= 2), SVKIT_FIELD(normal_weight, p.normal_weight *= 2),
        SVKIT_FIELD(reach_factor, p.reach_factor *= 2), SVKIT_FIELD(k_initial, ++p.k_initial),
@@ -765,30 +764,20 @@ TEST(ParamsJson, Lidar) {
                                        SVKIT_FIELD(max_distance, p.max_distance = 3)});
   expect_json_fields<SurfaceParams>(
       {SVKIT_FIELD(projection, p.projection = Projection::Xy), SVKIT_FIELD(max_edge, p.max_edge *= 2),
-       SVKIT_FIELD(sensor, p.sensor.x() = 1),
        SVKIT_FIELD(split_nonmanifold_vertices, p.split_nonmanifold_vertices = !p.split_nonmanifold_vertices),
        SVKIT_FIELD(max_normal_deviation_deg, p.max_normal_deviation_deg = 10)});
   expect_json_fields<SharpParams>({SVKIT_FIELD(threshold, p.threshold = 0.5), SVKIT_FIELD(min_voxels, ++p.min_voxels)});
   expect_json_fields<LidarMeshParams>(
-      {SVKIT_FIELD(voxel_size, p.voxel_size *= 2), SVKIT_FIELD(normal_k, ++p.normal_k),
-       SVKIT_FIELD(sensor, p.sensor.x() = 1), SVKIT_FIELD(min_range, p.min_range *= 2),
-       SVKIT_FIELD(seed_size, p.seed_size *= 2), SVKIT_FIELD(seed_min_fraction, p.seed_min_fraction *= 2),
-       SVKIT_FIELD(seed_min_voxels, ++p.seed_min_voxels), SVKIT_FIELD(seed_range_window, ++p.seed_range_window),
-       SVKIT_FIELD(seed_levels, ++p.seed_levels), SVKIT_FIELD(seed_split_fill, p.seed_split_fill *= 2),
-       SVKIT_FIELD(spatial_weight, p.spatial_weight *= 2), SVKIT_FIELD(normal_weight, p.normal_weight *= 2),
-       SVKIT_FIELD(reach_factor, p.reach_factor *= 2), SVKIT_FIELD(k_initial, ++p.k_initial),
-       SVKIT_FIELD(k_step, ++p.k_step), SVKIT_FIELD(k_max, ++p.k_max),
-       SVKIT_FIELD(max_expansions, ++p.max_expansions), SVKIT_FIELD(reliable_factor, p.reliable_factor *= 2),
-       SVKIT_FIELD(max_gap_slope_deg, p.max_gap_slope_deg = 45), SVKIT_FIELD(projection, p.projection = Projection::Xy),
-       SVKIT_FIELD(max_edge, p.max_edge *= 2),
-       SVKIT_FIELD(split_nonmanifold_vertices, p.split_nonmanifold_vertices = !p.split_nonmanifold_vertices),
-       SVKIT_FIELD(max_normal_deviation_deg, p.max_normal_deviation_deg = 10),
-       SVKIT_FIELD(sharp_threshold, p.sharp_threshold = 0.5), SVKIT_FIELD(sharp_min_voxels, ++p.sharp_min_voxels)});
+      {SVKIT_FIELD(sensor, p.sensor.x() = 1), SVKIT_FIELD(min_range, p.min_range *= 2),
+       SVKIT_FIELD(voxel_size, p.voxel_size *= 2), SVKIT_FIELD(normal_k, ++p.normal_k),
+       SVKIT_FIELD(seeds, p.seeds.seed_size *= 2), SVKIT_FIELD(growth, ++p.growth.k_max),
+       SVKIT_FIELD(adjacency, p.adjacency.reliable_factor *= 2), SVKIT_FIELD(surface, p.surface.max_edge *= 2),
+       SVKIT_FIELD(sharp, p.sharp.threshold = 0.5)});
 }
 
 TEST(ParamsJson, Segment) {
   expect_json_fields<VccsParams>(
-      {SVKIT_FIELD(seed_size, p.seed_size *= 2), SVKIT_FIELD(density_divisor, p.density_divisor *= 2),
+      {SVKIT_FIELD(density_divisor, p.density_divisor *= 2),
        SVKIT_FIELD(spatial_weight, p.spatial_weight *= 2), SVKIT_FIELD(normal_weight, p.normal_weight *= 2),
        SVKIT_FIELD(reach_factor, p.reach_factor *= 2), SVKIT_FIELD(max_iterations, ++p.max_iterations),
        SVKIT_FIELD(centre_tolerance, p.centre_tolerance *= 2)});
@@ -813,14 +802,15 @@ TEST(ParamsJson, Segment) {
        SVKIT_FIELD(max_radius, p.max_radius *= 2), SVKIT_FIELD(max_gap, p.max_gap *= 2),
        SVKIT_FIELD(min_occluded, p.min_occluded /= 2), SVKIT_FIELD(max_conflict, p.max_conflict *= 2)});
   expect_json_fields<SegmentParams>(
-      {SVKIT_FIELD(voxel_size, p.voxel_size += 1), SVKIT_FIELD(seed_size, p.seed_size += 1),
+      {SVKIT_FIELD(method, p.method = SegmentMethod::Euclidean), SVKIT_FIELD(voxel_size, p.voxel_size += 1),
+       SVKIT_FIELD(seed_size, p.seed_size += 1),
        SVKIT_FIELD(plane_threshold, p.plane_threshold *= 2), SVKIT_FIELD(plane_iterations, ++p.plane_iterations),
        SVKIT_FIELD(plane_min_fraction, p.plane_min_fraction *= 2), SVKIT_FIELD(plane_seed, ++p.plane_seed),
        SVKIT_FIELD(outlier_k, ++p.outlier_k), SVKIT_FIELD(outlier_std_mul, p.outlier_std_mul *= 2),
        SVKIT_FIELD(normal_k, ++p.normal_k), SVKIT_FIELD(normal_radius, p.normal_radius *= 2),
        SVKIT_FIELD(viewpoint, p.viewpoint.x() = 1), SVKIT_FIELD(rejoin, p.rejoin = !p.rejoin),
        SVKIT_FIELD(vccs, p.vccs.max_iterations += 1), SVKIT_FIELD(mls, p.mls.enabled = !p.mls.enabled),
-       SVKIT_FIELD(merge, p.merge.method = MergeMethod::Euclidean), SVKIT_FIELD(bridge, p.bridge.max_gap *= 2)});
+       SVKIT_FIELD(merge, p.merge.method = MergeMethod::Lccp), SVKIT_FIELD(bridge, p.bridge.max_gap *= 2)});
   expect_json_fields<SegmentationScoreParams>({SVKIT_FIELD(background_below, ++p.background_below),
                                                SVKIT_FIELD(precision_threshold, p.precision_threshold = 0.5),
                                                SVKIT_FIELD(recall_threshold, p.recall_threshold = 0.25)});

@@ -62,7 +62,7 @@ TEST(RegisterCli, LidarPairMatchesTheGroundTruth) {
   // data/README.md: the ground truth maps points of 251371071 into the frame of 251370668.
   const Eigen::Matrix4d truth = read_pose_file(test::data_path("lidar/T_251370668_from_251371071.txt"));
   const PoseDifference d = pose_difference(est, truth);
-  EXPECT_LT(d.translation, 0.05);   // issue: 5 cm
+  EXPECT_LT(d.translation, 0.05);   // target: 5 cm
   EXPECT_LT(d.rotation_deg, 0.5);   // ... and 0.5 degrees
 }
 
@@ -129,7 +129,7 @@ TEST(RegisterCli, BadInputAndUnits) {
   EXPECT_LT(d.translation, 1e-8);
 }
 
-TEST(LocalizeCli, WritesTheIssuesJson) {
+TEST(LocalizeCli, WritesPosesAsJson) {
   // Scene: the chef moved by a known pose (label 1), a 3-point segment (2),
   // background (0); label file in file order; template: chef.pcd.
   const test::TempDir dir;

@@ -24,7 +24,7 @@
 namespace svkit {
 namespace {
 
-constexpr double kSizeShare = 0.01;  // issue: within 1 % of the object's size
+constexpr double kSizeShare = 0.01;  // target: within 1 % of the object's size
 constexpr double kMaxDeg = 2.0;      // ... and 2 degrees
 constexpr int kTrials = 20;          // modest: each trial is one full registration
 

@@ -55,7 +55,7 @@ Scored segment_scene(const std::string& scene, const std::string& extra, const t
 
 class SegmentMosd : public ::testing::TestWithParam<const char*> {};
 
-TEST_P(SegmentMosd, MeetsTheIssueAccuracy) {
+TEST_P(SegmentMosd, MeetsTheAccuracyTargets) {
   const test::TempDir dir;
   const Scored s = segment_scene(GetParam(), "", dir);
   EXPECT_GE(s.score.mean_precision, kMinPrecision);

@@ -9,6 +9,8 @@
 #include <map>
 #include <numbers>
 #include <set>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -299,7 +301,11 @@ TEST(Segment, BadParametersThrow) {
   bad([](SegmentParams& p) { p.bridge.max_axis_angle_deg = std::nan(""); });
   bad([](SegmentParams& p) { p.bridge.max_junction_angle_deg = 91.0; });
   EXPECT_THROW((void)parse_merge_method("watershed"), InvalidArgument);
+  EXPECT_THROW((void)parse_merge_method("euclidean"), InvalidArgument) << "a SegmentMethod, not a merging";
   EXPECT_EQ(parse_merge_method(to_string(MergeMethod::Lccp)), MergeMethod::Lccp);
+  EXPECT_EQ(parse_segment_method(to_string(SegmentMethod::Euclidean)), SegmentMethod::Euclidean);
+  EXPECT_THROW((void)parse_segment_method("fused"), InvalidArgument);
+  bad([](SegmentParams& p) { p.method = static_cast<SegmentMethod>(7); });
 }
 
 Scene pile_scene() {
@@ -313,9 +319,13 @@ Scene pile_scene() {
 
 TEST(Segment, SameLabelsForAnyThreadCount) {
   const Scene s = pile_scene();
-  for (const MergeMethod m : {MergeMethod::Fused, MergeMethod::Lccp, MergeMethod::Euclidean}) {
+  const std::pair<SegmentMethod, MergeMethod> methods[] = {{SegmentMethod::Supervoxels, MergeMethod::Fused},
+                                                            {SegmentMethod::Supervoxels, MergeMethod::Lccp},
+                                                            {SegmentMethod::Euclidean, MergeMethod::Fused}};
+  for (const auto& [method, merge] : methods) {
     SegmentParams p = scene_params();
-    p.merge.method = m;
+    p.method = method;
+    p.merge.method = merge;
     SegmentResult one, many;
     {
       const ThreadLimit t(1);
@@ -325,7 +335,7 @@ TEST(Segment, SameLabelsForAnyThreadCount) {
       const ThreadLimit t(4);
       many = segment_instances(s.cloud, p);
     }
-    EXPECT_EQ(one.labels, many.labels) << to_string(m);
+    EXPECT_EQ(one.labels, many.labels) << to_string(method) << " " << to_string(merge);
     EXPECT_EQ(one.kept_points, many.kept_points);
   }
 }
@@ -376,11 +386,14 @@ TEST(Segment, StagesPartitionAndConnectivity) {
       const auto back = g.of(j);
       EXPECT_TRUE(std::binary_search(back.begin(), back.end(), static_cast<std::uint32_t>(i)));
     }
-  VccsParams vp;
-  vp.seed_size = p.seed_size;
-  const auto seeds = seed_vccs(g, vp);
+  const VccsParams vp;
+  const double seed = p.seed_size;
+  const auto seeds = seed_vccs(g, seed, vp);
   ASSERT_GT(seeds.size(), 10u);
-  const VccsSupervoxels sv = grow_vccs(g, seeds, vp);
+  EXPECT_THROW((void)seed_vccs(g, 0.0, vp), InvalidArgument);
+  EXPECT_THROW((void)seed_vccs(g, 0.5 * g.voxel_size, vp), InvalidArgument) << "seed below the voxel";
+  EXPECT_THROW((void)grow_vccs(g, seeds, std::nan(""), vp), InvalidArgument);
+  const VccsSupervoxels sv = grow_vccs(g, seeds, seed, vp);
   ASSERT_EQ(sv.size(), seeds.size());
   // Every node in at most one supervoxel; counts add up; every supervoxel is
   // connected in the voxel graph and within reach of its centre.
@@ -393,7 +406,7 @@ TEST(Segment, StagesPartitionAndConnectivity) {
     }
     const auto l = static_cast<std::size_t>(sv.node_labels[i]);
     ++count[l];
-    EXPECT_LE((g.centroids[i] - sv.centres[l]).norm(), 2.0 * vp.reach_factor * vp.seed_size);
+    EXPECT_LE((g.centroids[i] - sv.centres[l]).norm(), 2.0 * vp.reach_factor * seed);
   }
   EXPECT_EQ(unassigned, sv.unassigned);
   EXPECT_EQ(count, sv.node_counts);
@@ -425,7 +438,7 @@ TEST(Segment, StagesPartitionAndConnectivity) {
       EXPECT_TRUE(std::binary_search(back.begin(), back.end(), static_cast<std::uint32_t>(a)));
     }
   // Refinement keeps a subset of the supervoxel points; patches and merge.
-  const Patches patches = refine_mls(s.cloud.positions, vox.point_to_voxel, g, sv, Eigen::Vector3d::Zero(), vp);
+  const Patches patches = refine_mls(s.cloud.positions, vox.point_to_voxel, g, sv, Eigen::Vector3d::Zero(), seed);
   EXPECT_EQ(patches.input_points, s.cloud.size() - [&] {
     std::size_t out = 0;
     for (std::size_t i = 0; i < s.cloud.size(); ++i) {
@@ -437,7 +450,7 @@ TEST(Segment, StagesPartitionAndConnectivity) {
   EXPECT_GT(patches.kept_fraction(), 0.8);
   EXPECT_LE(patches.kept_points, patches.input_points);
   for (std::size_t s2 = 0; s2 < patches.size(); ++s2) EXPECT_NEAR(patches.normals[s2].norm(), 1.0f, 1e-5f);
-  const MergeResult m = merge_patches(patches, vp.seed_size);
+  const MergeResult m = merge_patches(patches, seed);
   // Each instance is a connected set of patches in the patch adjacency.
   for (std::size_t inst = 0; inst < m.instances; ++inst) {
     std::vector<std::uint32_t> members;
@@ -471,9 +484,7 @@ Patches refine_as_one_supervoxel(const PointCloud& c, const Eigen::Vector3f& nor
   sv.normals = {normal};
   sv.node_counts = {static_cast<std::uint32_t>(g.size())};
   sv.adjacency.offsets = {0, 0};
-  VccsParams vp;
-  vp.seed_size = 0.04;
-  return refine_mls(c.positions, vox.point_to_voxel, g, sv, Eigen::Vector3d::Zero(), vp, mp);
+  return refine_mls(c.positions, vox.point_to_voxel, g, sv, Eigen::Vector3d::Zero(), 0.04, mp);
 }
 
 TEST(Segment, RefinementDropsPointsOffThePatchSurface) {
@@ -736,7 +747,7 @@ TEST(Segment, JunctionKeepsPerpendicularPiecesApartWhenTheTableIsSeenBetween) {
 // piles (0.990) and on each pile of seeds 1-2. (Per pile, elbow seed 5 has
 // precision 0.888: one of its 9 parts is 28 points scattered over 20 x 40 mm,
 // no two within 6 mm, which no stage keeps; see doc/segment.md.)
-TEST(Segment, SyntheticPilesMeetTheIssueAccuracyWithRecall) {
+TEST(Segment, SyntheticPilesMeetTheAccuracyTargetsWithRecall) {
   constexpr double kMinPrecision = 0.98;
   constexpr double kMinRecognition = 0.95;
   SegmentParams p;

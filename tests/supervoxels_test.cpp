@@ -58,16 +58,16 @@ struct Built {
 };
 
 Built build(const std::vector<Eigen::Vector3d>& pts, const SeedParams& sp = {}, const GrowParams& gp = {},
-            const AdjacencyParams& ap = {}) {
+            const AdjacencyParams& ap = {}, const Eigen::Vector3d& sensor = Eigen::Vector3d::Zero()) {
   Built b;
   b.voxels = voxel_grid(pts, VoxelGridParams{0.2});
   const NeighborIndex index(b.voxels.centroids);
   NormalParams np;
   np.k = 16;
-  np.viewpoint = sp.sensor;
+  np.viewpoint = sensor;
   b.normals = estimate_normals(index, np);
   b.lists = neighbor_lists(index, static_cast<std::size_t>(gp.k_max));
-  b.seeds = seed_variable_scale(b.voxels, b.normals, sp);
+  b.seeds = seed_variable_scale(b.voxels, b.normals, sensor, sp);
   b.sv = grow_supervoxels(b.voxels, b.normals, b.lists, b.seeds, gp);
   b.sv.adjacency = supervoxel_adjacency(b.voxels, b.sv, ap);
   return b;
@@ -258,9 +258,7 @@ TEST(Supervoxels, LargeOffsetChangesNothing) {
   const Eigen::Vector3d t(1.0e6, -2.0e6, 300.0);
   std::vector<Eigen::Vector3d> moved;
   for (const auto& p : pts) moved.push_back(p + t);
-  SeedParams sp_far;
-  sp_far.sensor = t;
-  const Built a = build(pts), b = build(moved, sp_far);
+  const Built a = build(pts), b = build(moved, {}, {}, {}, t);
   ASSERT_EQ(a.sv.size(), b.sv.size());
   EXPECT_EQ(a.sv.voxel_labels, b.sv.voxel_labels);
   EXPECT_EQ(a.sv.adjacency.neighbors, b.sv.adjacency.neighbors);
@@ -289,9 +287,6 @@ TEST(Supervoxels, BadParametersThrow) {
   sp = {};
   sp.min_fraction = 1.5;
   EXPECT_THROW(sp.validate(), InvalidArgument);
-  sp = {};
-  sp.sensor = Eigen::Vector3d(std::nan(""), 0, 0);
-  EXPECT_THROW(sp.validate(), InvalidArgument);
   GrowParams gp;
   gp.k_max = 2;
   gp.k_initial = 4;
@@ -312,12 +307,15 @@ TEST(Supervoxels, BadParametersThrow) {
   const std::vector<Eigen::Vector3f> normals(voxels.size(), Eigen::Vector3f::UnitZ());
   SeedParams tiny;
   tiny.seed_size = 0.1;
-  EXPECT_THROW((void)seed_variable_scale(voxels, normals, tiny), InvalidArgument);
-  const SupervoxelSeeds seeds = seed_variable_scale(voxels, normals);
+  const Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  EXPECT_THROW((void)seed_variable_scale(voxels, normals, origin, tiny), InvalidArgument);
+  EXPECT_THROW((void)seed_variable_scale(voxels, normals, Eigen::Vector3d(std::nan(""), 0, 0)), InvalidArgument)
+      << "NaN sensor";
+  const SupervoxelSeeds seeds = seed_variable_scale(voxels, normals, origin);
   const NeighborLists short_lists = neighbor_lists(NeighborIndex(voxels.centroids), 4);
   EXPECT_THROW((void)grow_supervoxels(voxels, normals, short_lists, seeds), InvalidArgument);
   const std::vector<Eigen::Vector3f> wrong(3, Eigen::Vector3f::UnitZ());
-  EXPECT_THROW((void)seed_variable_scale(voxels, wrong), InvalidArgument);
+  EXPECT_THROW((void)seed_variable_scale(voxels, wrong, origin), InvalidArgument);
 }
 
 TEST(Supervoxels, CancelledByProgress) {
@@ -325,7 +323,7 @@ TEST(Supervoxels, CancelledByProgress) {
   const Voxels voxels = voxel_grid(pts, VoxelGridParams{0.2});
   const std::vector<Eigen::Vector3f> normals(voxels.size(), Eigen::Vector3f::UnitZ());
   const NeighborLists lists = neighbor_lists(NeighborIndex(voxels.centroids), 16);
-  const SupervoxelSeeds seeds = seed_variable_scale(voxels, normals);
+  const SupervoxelSeeds seeds = seed_variable_scale(voxels, normals, Eigen::Vector3d::Zero());
   EXPECT_THROW((void)grow_supervoxels(voxels, normals, lists, seeds, {}, [](double) { return false; }), Cancelled);
 }
 

@@ -17,6 +17,7 @@ namespace svkit {
 namespace {
 
 using Tri = std::array<std::uint32_t, 3>;
+const Eigen::Vector3d kOrigin = Eigen::Vector3d::Zero();  // the sensor
 
 // Every pair closer than `r` is adjacent (touching).
 SupervoxelAdjacency all_within(std::span<const Eigen::Vector3d> c, double r) {
@@ -84,7 +85,7 @@ TEST(Surface, GridsAreCleanOrientedSheets) {
     const auto& c = proj == Projection::Xy ? g : w;
     SurfaceParams p;
     p.projection = proj;
-    const DualTriangulation t = triangulate_dual(c, all_within(c, 0.75), p);
+    const DualTriangulation t = triangulate_dual(c, all_within(c, 0.75), kOrigin, p);
     const MeshTopology topo = mesh_topology(as_mesh(c, t));
     EXPECT_TRUE(topo.is_clean_manifold()) << to_string(proj);
     EXPECT_EQ(topo.connected_components, 1u) << to_string(proj);
@@ -97,7 +98,7 @@ TEST(Surface, GridsAreCleanOrientedSheets) {
   // in elevation than neighbours in azimuth), so the spherical Delaunay
   // triangulation has edges that skip a row; they are not adjacent pairs and
   // are rejected. What is kept is still clean and faces the sensor.
-  const DualTriangulation sg = triangulate_dual(g, all_within(g, 0.75));
+  const DualTriangulation sg = triangulate_dual(g, all_within(g, 0.75), kOrigin);
   EXPECT_GT(sg.rejected_not_adjacent, 0u);
   EXPECT_TRUE(mesh_topology(as_mesh(g, sg)).is_clean_manifold());
   expect_faces_face_sensor(g, sg, Eigen::Vector3d::Zero());
@@ -117,7 +118,7 @@ TEST(Surface, OnlyAdjacentPairsAndShortEdges) {
       }
     cut.offsets[a + 1] = static_cast<std::uint32_t>(cut.neighbors.size());
   }
-  const DualTriangulation t = triangulate_dual(c, cut);
+  const DualTriangulation t = triangulate_dual(c, cut, kOrigin);
   EXPECT_GT(t.rejected_not_adjacent, 0u);
   for (const Tri& f : t.faces)
     for (int e = 0; e < 3; ++e) {
@@ -127,7 +128,7 @@ TEST(Surface, OnlyAdjacentPairsAndShortEdges) {
     }
   SurfaceParams shortp;
   shortp.max_edge = 0.6;  // diagonals (0.71 m) are too long
-  const DualTriangulation s = triangulate_dual(c, adj, shortp);
+  const DualTriangulation s = triangulate_dual(c, adj, kOrigin, shortp);
   EXPECT_GT(s.rejected_long_edge, 0u);
   for (const Tri& f : s.faces)
     for (int e = 0; e < 3; ++e) EXPECT_LE((c[source(c, s, f[e])] - c[source(c, s, f[(e + 1) % 3])]).norm(), 0.6);
@@ -148,7 +149,7 @@ TEST(Surface, SphericalDomainHasNoSeamAndMeshesWalls) {
   for (int i = 0; i < 8; ++i)
     for (int j = 0; j < 6; ++j) c.emplace_back(10.0, -2.0 + 0.5 * i + 0.02 * j, -1.0 + 0.5 * j);
   const SupervoxelAdjacency adj = all_within(c, 0.8);
-  const DualTriangulation sph = triangulate_dual(c, adj);
+  const DualTriangulation sph = triangulate_dual(c, adj, kOrigin);
   std::size_t seam = 0, wall = 0;
   for (const Tri& f : sph.faces) {
     bool w = true, behind = true;
@@ -165,7 +166,7 @@ TEST(Surface, SphericalDomainHasNoSeamAndMeshesWalls) {
   expect_faces_face_sensor(c, sph, Eigen::Vector3d::Zero());
   SurfaceParams xy;
   xy.projection = Projection::Xy;
-  const DualTriangulation flat = triangulate_dual(c, adj, xy);
+  const DualTriangulation flat = triangulate_dual(c, adj, kOrigin, xy);
   for (const Tri& f : flat.faces) EXPECT_FALSE(f[0] >= wall_begin && f[1] >= wall_begin && f[2] >= wall_begin);
 }
 
@@ -184,7 +185,7 @@ TEST(Surface, BowTieVerticesAreSplit) {
     }
     adj.offsets.push_back(static_cast<std::uint32_t>(adj.neighbors.size()));
   }
-  const DualTriangulation t = triangulate_dual(c, adj);
+  const DualTriangulation t = triangulate_dual(c, adj, kOrigin);
   ASSERT_EQ(t.faces.size(), 2u);
   EXPECT_EQ(t.nonmanifold_vertices, 1u);
   ASSERT_EQ(t.split_sources.size(), 1u);
@@ -194,7 +195,7 @@ TEST(Surface, BowTieVerticesAreSplit) {
   EXPECT_TRUE(topo.is_clean_manifold());
   SurfaceParams keep;
   keep.split_nonmanifold_vertices = false;
-  const DualTriangulation k = triangulate_dual(c, adj, keep);
+  const DualTriangulation k = triangulate_dual(c, adj, kOrigin, keep);
   EXPECT_EQ(k.nonmanifold_vertices, 1u);
   EXPECT_TRUE(k.split_sources.empty());
   EXPECT_EQ(mesh_topology(as_mesh(c, k)).nonmanifold_vertices, 1u);
@@ -206,7 +207,7 @@ TEST(Surface, DuplicatesDegenerateAndTinyInputs) {
   c.push_back(c[3] * 2.0);                // the same direction from the sensor, farther
   c.push_back(Eigen::Vector3d::Zero());   // at the sensor
   const SupervoxelAdjacency adj = all_within(c, 0.75);
-  const DualTriangulation t = triangulate_dual(c, adj);
+  const DualTriangulation t = triangulate_dual(c, adj, kOrigin);
   EXPECT_EQ(t.merged_centres, 2u);
   EXPECT_EQ(t.centres_at_sensor, 1u);
   for (const Tri& f : t.faces)
@@ -222,17 +223,17 @@ TEST(Surface, DuplicatesDegenerateAndTinyInputs) {
   for (const Projection proj : {Projection::Spherical, Projection::Xy}) {
     SurfaceParams p;
     p.projection = proj;
-    EXPECT_TRUE(triangulate_dual(line, all_within(line, 1.0), p).faces.empty());
+    EXPECT_TRUE(triangulate_dual(line, all_within(line, 1.0), kOrigin, p).faces.empty());
     if (proj == Projection::Xy) {
-      EXPECT_TRUE(triangulate_dual(vertical, all_within(vertical, 1.0), p).faces.empty());
+      EXPECT_TRUE(triangulate_dual(vertical, all_within(vertical, 1.0), kOrigin, p).faces.empty());
     }
   }
   SurfaceParams sph;
-  EXPECT_TRUE(triangulate_dual(vertical, all_within(vertical, 1.0), sph).faces.empty())
+  EXPECT_TRUE(triangulate_dual(vertical, all_within(vertical, 1.0), kOrigin, sph).faces.empty())
       << "a plane through the sensor is one great circle";
-  EXPECT_TRUE(triangulate_dual({}, SupervoxelAdjacency{}).faces.empty());
+  EXPECT_TRUE(triangulate_dual({}, SupervoxelAdjacency{}, kOrigin).faces.empty());
   const std::vector<Eigen::Vector3d> two = {{1, 0, 0}, {0, 1, 0}};
-  EXPECT_TRUE(triangulate_dual(two, all_within(two, 5.0)).faces.empty());
+  EXPECT_TRUE(triangulate_dual(two, all_within(two, 5.0), kOrigin).faces.empty());
 }
 
 TEST(Surface, LargeOffsetGivesTheSameFaces) {
@@ -244,9 +245,7 @@ TEST(Surface, LargeOffsetGivesTheSameFaces) {
   for (const Projection proj : {Projection::Spherical, Projection::Xy}) {
     SurfaceParams p;
     p.projection = proj;
-    SurfaceParams q = p;
-    q.sensor = t;
-    EXPECT_EQ(triangulate_dual(c, adj, p).faces, triangulate_dual(far, adj, q).faces) << to_string(proj);
+    EXPECT_EQ(triangulate_dual(c, adj, kOrigin, p).faces, triangulate_dual(far, adj, t, p).faces) << to_string(proj);
   }
 }
 
@@ -268,9 +267,9 @@ TEST(Surface, CornerCuttingFacesAreDropped) {
   const SupervoxelAdjacency adj = all_within(c, 0.8);
   SurfaceParams p;
   p.max_normal_deviation_deg = 180.0;
-  const DualTriangulation all = triangulate_dual(c, adj, p, n);
+  const DualTriangulation all = triangulate_dual(c, adj, kOrigin, p, n);
   p.max_normal_deviation_deg = 60.0;
-  const DualTriangulation kept = triangulate_dual(c, adj, p, n);
+  const DualTriangulation kept = triangulate_dual(c, adj, kOrigin, p, n);
   EXPECT_GT(kept.rejected_normal, 0u);
   EXPECT_EQ(kept.faces.size() + kept.rejected_normal, all.faces.size());
   for (const Tri& f : kept.faces) {
@@ -289,12 +288,14 @@ TEST(Surface, BadInputThrows) {
   EXPECT_THROW((void)parse_projection("cylindrical"), InvalidArgument);
   EXPECT_EQ(parse_projection("xy"), Projection::Xy);
   const auto c = ground(3, 3, 0.5);
-  EXPECT_THROW((void)triangulate_dual(c, SupervoxelAdjacency{}), InvalidArgument) << "adjacency of another size";
+  EXPECT_THROW((void)triangulate_dual(c, SupervoxelAdjacency{}, kOrigin), InvalidArgument) << "adjacency of another size";
   auto bad = c;
   bad[4].x() = std::nan("");
-  EXPECT_THROW((void)triangulate_dual(bad, all_within(c, 1.0)), InvalidArgument);
+  EXPECT_THROW((void)triangulate_dual(bad, all_within(c, 1.0), kOrigin), InvalidArgument);
+  EXPECT_THROW((void)triangulate_dual(c, all_within(c, 1.0), Eigen::Vector3d(0, std::nan(""), 0)), InvalidArgument)
+      << "NaN sensor";
   const std::vector<Eigen::Vector3f> few(2, Eigen::Vector3f::UnitZ());
-  EXPECT_THROW((void)triangulate_dual(c, all_within(c, 1.0), {}, few), InvalidArgument);
+  EXPECT_THROW((void)triangulate_dual(c, all_within(c, 1.0), kOrigin, {}, few), InvalidArgument);
 }
 
 }  // namespace

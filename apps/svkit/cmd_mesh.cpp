@@ -144,13 +144,10 @@ Json frame_report(const LidarMeshResult& r, const MeshCoverage* coverage, const 
   return j;
 }
 
-// Every LidarMeshParams field, plus "voxel" and "seed" (the names this block
-// used for voxel_size and seed_size). `p.sensor` is reported only when
-// --sensor gave it (each frame reports the one it used).
+// Every LidarMeshParams field. `p.sensor` is reported only when --sensor
+// gave it (each frame reports the one it used).
 Json params_report(const LidarMeshParams& p, bool sensor_given) {
   Json j = Json::parse(p.to_json());
-  j["voxel"] = p.voxel_size;
-  j["seed"] = p.seed_size;
   if (!sensor_given) j.erase("sensor");
   return j;
 }
@@ -525,7 +522,7 @@ std::vector<FrameJob> frame_jobs(const MeshOptions& o, bool& batch) {
 
 void run_mesh(MeshOptions& o) {
   if (!o.sensor.text.empty()) o.params.sensor = parse_vector3(o.sensor.text, "--sensor");
-  o.params.projection = parse_projection(o.projection);
+  o.params.surface.projection = parse_projection(o.projection);
   o.params.validate();
   const ThreadLimit threads(o.common.threads);
   const ReadOptions ropt = read_options(o.common);
@@ -591,9 +588,9 @@ void add_mesh_command(CLI::App& app) {
   cmd->add_option("INPUT", o->inputs, "Point cloud file(s), folder(s) of them, or one .pcap/.pcapng capture")->required();
   cmd->add_option("-o,--output", o->output, "Mesh file (one input) or folder (several, or a capture)")->required();
   cmd->add_option("--voxel", o->params.voxel_size, "Voxel edge [m], > 0")->capture_default_str();
-  cmd->add_option("--seed", o->params.seed_size, "Seed cube edge [m], >= voxel")->capture_default_str();
-  cmd->add_option("--max-edge", o->params.max_edge, "Longest mesh edge [m], > 0")->capture_default_str();
-  cmd->add_option("--sharp-threshold", o->params.sharp_threshold,
+  cmd->add_option("--seed", o->params.seeds.seed_size, "Seed cube edge [m], >= voxel")->capture_default_str();
+  cmd->add_option("--max-edge", o->params.surface.max_edge, "Longest mesh edge [m], > 0")->capture_default_str();
+  cmd->add_option("--sharp-threshold", o->params.sharp.threshold,
                   "Sharp when |sum of member normals| < T x members, in [0, 1]")
       ->capture_default_str();
   add_viewpoint_option(*cmd, o->sensor, "--sensor", "Sensor position X,Y,Z [m] (normals and faces face it)");
@@ -602,7 +599,7 @@ void add_mesh_command(CLI::App& app) {
                   "plane, S1)")
       ->capture_default_str();
   cmd->add_option("--normal-k", o->params.normal_k, "Voxel centres per normal, >= 3")->capture_default_str();
-  cmd->add_option("--reliable-factor", o->params.reliable_factor,
+  cmd->add_option("--reliable-factor", o->params.adjacency.reliable_factor,
                   "Discontinuous neighbours within this x mean width, >= 0")
       ->capture_default_str();
   cmd->add_option("--min-range", o->params.min_range, "Points closer to the sensor are no-returns [m], >= 0")

@@ -61,7 +61,7 @@ Rgb instance_colour(std::int32_t label) {
 }
 
 // Every SegmentParams field as given (vccs, mls, merge and bridge as objects:
-// --merge is merge.method, --no-bridge bridge.enabled), plus the voxel and seed
+// --merge is merge.method, or method "euclidean"; --no-bridge bridge.enabled), plus the voxel and seed
 // sizes used and whether they were derived from the data, --refine, and
 // top-level copies of the nested fields a reader compares first.
 Json params_report(const SegmentOptions& o, const SegmentResult& r) {
@@ -87,7 +87,12 @@ void run_segment(SegmentOptions& o) {
     o.params.mls.enabled = false;
   else
     throw InvalidArgument("segment: --refine must be mls or none, got " + o.refine);
-  o.params.merge.method = parse_merge_method(o.merge);
+  // --merge names the merging of the supervoxel method, or the Euclidean
+  // baseline, which has no supervoxels to merge.
+  if (o.merge == "euclidean")
+    o.params.method = SegmentMethod::Euclidean;
+  else
+    o.params.merge.method = parse_merge_method(o.merge);
   o.params.rejoin = !o.no_rejoin;
   o.params.bridge.enabled = !o.no_bridge;
   o.params.bridge.junctions = !o.no_junction;

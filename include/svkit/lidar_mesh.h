@@ -30,53 +30,31 @@
 
 namespace svkit {
 
-/// All parameters, each with its unit, default and range. Lengths are in the
-/// cloud's units (metres for LiDAR); the defaults are S1's for an HDL-32E.
+/// All parameters: the quantities every stage shares (the sensor, the voxel
+/// grid) once, then each stage's own params. Lengths are in the cloud's units
+/// (metres for LiDAR); the defaults are S1's for an HDL-32E.
 struct LidarMeshParams {
-  // Step 1: space dividing.
-  double voxel_size = 0.2;  ///< voxel edge [m], > 0 (S1: 0.2)
-  int normal_k = 16;        ///< voxel centres in a normal's PCA neighbourhood, the voxel included [count], >= 3
-  Eigen::Vector3d sensor = Eigen::Vector3d::Zero();  ///< sensor position [m]; normals and faces face it
+  /// Sensor position [m]: ranges are measured from it, normals and faces
+  /// face it, the spherical domain is centred on it.
+  Eigen::Vector3d sensor = Eigen::Vector3d::Zero();
   /// Points closer than this to the sensor are no-returns and skipped [m],
   /// >= 0 (HDL-32E frames store a missing return as 0,0,0, the sensor itself).
   double min_range = 0.1;
-  // Step 2: seeding.
-  double seed_size = 1.0;         ///< seed cube edge [m], >= voxel_size (S1: 1.0)
-  double seed_min_fraction = 0.3; ///< cube seeds with >= this x the median count of cubes at its range, [0, 1]
-  int seed_min_voxels = 2;        ///< cubes with fewer voxels never seed [count], >= 1
-  int seed_range_window = 64;     ///< cubes whose median count is the reference at a range [count], >= 1
-  int seed_levels = 1;            ///< dense cubes are halved up to this many times (octree) [count], [0, 8]
-  double seed_split_fill = 0.3;   ///< halve when two octants hold this x (octant / voxel)^2 voxels, >= 0
-  // Step 3: clustering.
-  double spatial_weight = 1.0;  ///< mu of S1 Eq. 2, >= 0
-  double normal_weight = 1.0;   ///< theta of S1 Eq. 2, >= 0 (mu + theta > 0)
-  double reach_factor = 1.0;    ///< voxels join within reach_factor x seed_size of a centre [ratio], > 0
-  int k_initial = 4;            ///< K of the first expansion [count], >= 1
-  int k_step = 4;               ///< K grows by this per expansion [count], >= 0
-  int k_max = 16;               ///< largest K [count], in [k_initial, 255]
-  int max_expansions = 64;      ///< cap on expansions [count], >= 1
-  // Step 4: adjacency.
-  double reliable_factor = 4.0;     ///< reliable distance = this x the pair's mean width (S1: 2), >= 0
-  double max_gap_slope_deg = 90.0;  ///< discontinuous pairs: max angle of the gap to both tangent planes [deg], [0, 90]
-  // Step 5: dual Delaunay mesh.
-  Projection projection = Projection::Spherical;  ///< triangulation domain
-  double max_edge = 2.0;                          ///< longest mesh edge [m], > 0 (S1: 2 x seed size)
-  bool split_nonmanifold_vertices = true;         ///< split bow-tie vertices into one copy per fan
-  double max_normal_deviation_deg = 68.0;         ///< drop faces deviating more from a corner's normal [deg], [0, 180]
-  // Step 6: sharp supervoxels.
-  double sharp_threshold = 0.99; ///< sharp when |sum of normals| < this x members, [0, 1]
-  int sharp_min_voxels = 4;      ///< smaller supervoxels are not judged [count], >= 1
+  // Step 1: space dividing.
+  double voxel_size = 0.2;  ///< voxel edge [m], > 0 (S1: 0.2)
+  int normal_k = 16;        ///< voxel centres in a normal's PCA neighbourhood, the voxel included [count], [3, 256]
+  SeedParams seeds;            ///< step 2; seeds.seed_size >= voxel_size
+  GrowParams growth;           ///< step 3; growth.k_max <= 255
+  /// Step 4; discontinuous pairs are searched up to the smaller of
+  /// adjacency.max_distance and surface.max_edge.
+  AdjacencyParams adjacency;
+  SurfaceParams surface;       ///< step 5
+  SharpParams sharp;           ///< step 6
 
   void validate() const;  ///< throws svkit::InvalidArgument naming the field
   /// Every field as a JSON object (field name -> value; nested params as
   /// objects, enums by name, vectors as arrays), as the reports print it.
   [[nodiscard]] std::string to_json() const;
-
-  [[nodiscard]] SeedParams seed_params() const;
-  [[nodiscard]] GrowParams grow_params() const;
-  [[nodiscard]] AdjacencyParams adjacency_params() const;
-  [[nodiscard]] SurfaceParams surface_params() const;
-  [[nodiscard]] SharpParams sharp_params() const;
 };
 
 /// Wall-clock time of each stage [ms]. `total` is the whole call, from the

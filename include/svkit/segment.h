@@ -70,8 +70,10 @@ struct VoxelGraph {
 // --------------------------------------------------------------------------
 // Over-segmentation (S2 Eq. 4-9).
 
+/// The seed size R_seed [input units] is no field here: it is a scale the
+/// whole pipeline shares (seeding, growth, refinement, merging, bridging), so
+/// each stage takes it as an argument, > 0 and >= the graph's voxel size.
 struct VccsParams {
-  double seed_size = 0.03;      ///< R_seed [input units], > 0 and >= the voxel size
   /// A seed candidate (the node nearest the centre of its R_seed cell) is kept
   /// when more than min_n = pi R_search^2 / (density_divisor R_voxel^2) nodes
   /// lie within R_search = R_seed / 2 (S2 Eq. 4-6: divisor 20). > 0
@@ -90,8 +92,10 @@ struct VccsParams {
   [[nodiscard]] std::string to_json() const;
 };
 
-/// Seeds (S2 Eq. 4-6): graph nodes, ascending R_seed cell order.
-[[nodiscard]] std::vector<std::uint32_t> seed_vccs(const VoxelGraph& graph, const VccsParams& params = {});
+/// Seeds (S2 Eq. 4-6): graph nodes, ascending R_seed cell order, cells of
+/// edge `seed_size` aligned with the graph's origin.
+[[nodiscard]] std::vector<std::uint32_t> seed_vccs(const VoxelGraph& graph, double seed_size,
+                                                   const VccsParams& params = {});
 
 /// Supervoxel adjacency (CSR, ascending, symmetric): s and t are adjacent when
 /// a node of s is a 26-neighbour of a node of t.
@@ -124,7 +128,7 @@ struct VccsSupervoxels {
 /// the centres are stable or max_iterations. Supervoxels that end empty are
 /// dropped; ids follow the seed order. O(iterations x V x 26).
 [[nodiscard]] VccsSupervoxels grow_vccs(const VoxelGraph& graph, std::span<const std::uint32_t> seeds,
-                                        const VccsParams& params = {});
+                                        double seed_size, const VccsParams& params = {});
 
 // --------------------------------------------------------------------------
 // Refinement (S2 Eq. 10-12).
@@ -192,7 +196,8 @@ struct Patches {
 /// supervoxel's PCA frame, weights exp(-d^2 / h^2) by the distance d to the
 /// centroid (S2 Eq. 10-12), refitted robustly; points off the surface are
 /// dropped, the kept ones projected onto it for the centroid, and the normal
-/// taken at the centroid. `points` are the cloud's positions, `point_voxel`
+/// taken at the centroid (bandwidth and seed-scale thresholds relative to
+/// `seed_size`, the R_seed of the supervoxels). `points` are the cloud's positions, `point_voxel`
 /// their grid voxel (Voxels::point_to_voxel). With params.enabled false the
 /// patches are the supervoxels as they are (centroid = mean point, normal =
 /// the supervoxel's normal). `viewpoint` orients the normals; a patch whose
@@ -200,17 +205,16 @@ struct Patches {
 /// 1e-9 |viewpoint - mean|) takes the side of the supervoxel's normal.
 [[nodiscard]] Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std::uint32_t> point_voxel,
                                  const VoxelGraph& graph, const VccsSupervoxels& supervoxels,
-                                 const Eigen::Vector3d& viewpoint, const VccsParams& vccs, const MlsParams& params = {});
+                                 const Eigen::Vector3d& viewpoint, double seed_size, const MlsParams& params = {});
 
 // --------------------------------------------------------------------------
 // Merging (S2 Eq. 13-20) and the baselines.
 
 enum class MergeMethod : std::uint8_t {
-  Fused,      ///< S2: delta = (1 - lambda) delta_G + lambda delta_D < threshold, convex pairs halved
-  Lccp,       ///< LCCP: merge convex-connected patches (convexity + sanity criterion)
-  Euclidean,  ///< connected components of the plane-free voxels (no supervoxels; the pipeline handles it)
+  Fused,  ///< S2: delta = (1 - lambda) delta_G + lambda delta_D < threshold, convex pairs halved
+  Lccp,   ///< LCCP: merge convex-connected patches (convexity + sanity criterion)
 };
-[[nodiscard]] std::string_view to_string(MergeMethod method);        ///< "fused", "lccp", "euclidean"
+[[nodiscard]] std::string_view to_string(MergeMethod method);        ///< "fused", "lccp"
 [[nodiscard]] MergeMethod parse_merge_method(std::string_view name);  ///< throws InvalidArgument
 
 struct MergeParams {
@@ -243,7 +247,7 @@ struct MergeResult {
 /// Merges adjacent patches into instances, each a connected set of patches.
 /// delta_D is measured in units of R_seed (`seed_size`), so the threshold does
 /// not depend on the input's units. Instance ids follow the lowest patch id.
-/// MergeMethod::Euclidean is an InvalidArgument here. O(P log P).
+/// O(P log P).
 [[nodiscard]] MergeResult merge_patches(const Patches& patches, double seed_size, const MergeParams& params = {});
 
 // --------------------------------------------------------------------------
@@ -324,7 +328,16 @@ struct BridgeResult {
 // --------------------------------------------------------------------------
 // The pipeline.
 
+/// What segment_instances clusters into instances.
+enum class SegmentMethod : std::uint8_t {
+  Supervoxels,  ///< S2: supervoxels, refinement, merging (SegmentParams::merge), rejoin, bridge
+  Euclidean,    ///< baseline: connected components of the plane-free voxels (26-adjacency)
+};
+[[nodiscard]] std::string_view to_string(SegmentMethod method);          ///< "supervoxels", "euclidean"
+[[nodiscard]] SegmentMethod parse_segment_method(std::string_view name);  ///< throws InvalidArgument
+
 struct SegmentParams {
+  SegmentMethod method = SegmentMethod::Supervoxels;
   /// R_voxel [input units], >= 0; 0 = 5 x the median point spacing.
   double voxel_size = 0.0;
   /// R_seed [input units], >= 0; 0 = 4 x the voxel size. Must be >= the voxel size.
@@ -350,7 +363,8 @@ struct SegmentParams {
   /// 26-neighbours all belong to that instance (and there is one). false:
   /// dropped points stay background, as in S2. (doc/segment.md: measured.)
   bool rejoin = true;
-  VccsParams vccs;                    ///< seed_size is overwritten by seed_size above
+  // The stages of SegmentMethod::Supervoxels (Euclidean uses none of them).
+  VccsParams vccs;
   MlsParams mls;
   MergeParams merge;
   /// After the rejoin, instances that are pieces of one occluded cylinder are

@@ -43,7 +43,6 @@ struct SeedParams {
   /// density [ratio], >= 0. The octants then seed with the minimum count
   /// scaled by their area (1/4 per level).
   double split_fill = 0.3;
-  Eigen::Vector3d sensor = Eigen::Vector3d::Zero();  ///< sensor position [m]
   void validate() const;      ///< throws svkit::InvalidArgument
   /// Every field as a JSON object (field name -> value; nested params as
   /// objects, enums by name, vectors as arrays), as the reports print it.
@@ -62,9 +61,10 @@ struct SupervoxelSeeds {
 
 /// Seeds at the cubes of `seed_size` (aligned with the voxel grid's origin, so
 /// a translation of the input moves them along). `normals` has one unit normal
-/// per voxel. O(V log V).
+/// per voxel; `sensor` [m] is the point the ranges are measured from.
+/// O(V log V).
 [[nodiscard]] SupervoxelSeeds seed_variable_scale(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
-                                                  const SeedParams& params = {});
+                                                  const Eigen::Vector3d& sensor, const SeedParams& params = {});
 
 // --------------------------------------------------------------------------
 // Step 3: growth with incremental K.
@@ -158,9 +158,9 @@ struct AdjacencyParams {
   /// in front of a wall) apart while ring gaps on a surface are bridged.
   double max_gap_slope_deg = 90.0;
   /// Discontinuous pairs farther apart than this are never adjacent [m], > 0
-  /// (infinity: no limit). The pipeline sets it to the mesh's max_edge: a
-  /// longer pair could never become a mesh edge, and the bound keeps the
-  /// search local.
+  /// (infinity: no limit). reconstruct_lidar_frame uses the smaller of this
+  /// and the mesh's max_edge: a longer pair could never become a mesh edge,
+  /// and the bound keeps the search local.
   double max_distance = std::numeric_limits<double>::infinity();
   void validate() const;  ///< throws svkit::InvalidArgument
   /// Every field as a JSON object (field name -> value; nested params as

@@ -52,7 +52,6 @@ enum class Projection {
 struct SurfaceParams {
   Projection projection = Projection::Spherical;
   double max_edge = 2.0;  ///< longest edge kept [m], > 0 (S1: 2 x seed size)
-  Eigen::Vector3d sensor = Eigen::Vector3d::Zero();  ///< sensor position [m]; faces face it
   bool split_nonmanifold_vertices = true;  ///< split bow-tie vertices (else: leave them)
   /// With normals given: a face is dropped when its normal deviates more than
   /// this from the normal of any of its corners [degrees], in [0, 180]; 180
@@ -85,10 +84,11 @@ struct DualTriangulation {
 /// edges are in `adjacency` (same indexing) and no longer than max_edge.
 /// O(S log S). Deterministic: the triangulation does not depend on the insertion
 /// order (symbolic perturbation), and the faces come in a canonical order.
+/// `sensor` [m] is the centre of the spherical domain, and faces face it.
 /// `normals` (one unit normal per centre, or empty) feed the corner-normal
 /// test of max_normal_deviation_deg.
 [[nodiscard]] DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres,
-                                                 const SupervoxelAdjacency& adjacency,
+                                                 const SupervoxelAdjacency& adjacency, const Eigen::Vector3d& sensor,
                                                  const SurfaceParams& params = {},
                                                  std::span<const Eigen::Vector3f> normals = {});
 

@@ -3,7 +3,7 @@
 /// Synthetic piles of stacked workpieces (tee pipes, elbows) on a table, seen
 /// from above by a structured-light depth camera, with exact ground truth:
 /// per-point instance labels, per-part poses, visible fractions and the part
-/// template. The segmentation (S2) and localisation issues score against it.
+/// template. The segmentation (S2) and localisation benchmarks score against it.
 ///
 /// Conventions
 /// - Millimetres, right-handed. The table is the plane z = 0, +z up; the

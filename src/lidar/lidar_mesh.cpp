@@ -68,87 +68,32 @@ void voxel_normal(std::size_t i, std::span<const Eigen::Vector3d> pts, std::span
 
 void LidarMeshParams::validate() const {
   const auto fail = [](const std::string& m) { throw InvalidArgument(m); };
+  if (!sensor.allFinite()) fail("sensor position must be finite");
+  if (!(min_range >= 0.0) || !std::isfinite(min_range)) fail("min range must be finite and >= 0, got " +
+      detail::format_number(min_range, 10));
   if (!(voxel_size > 0.0) || !std::isfinite(voxel_size)) fail("voxel size must be finite and > 0, got " +
       detail::format_number(voxel_size, 10));
   if (normal_k < 3) fail("normal_k must be >= 3, got " + std::to_string(normal_k));
   if (normal_k > 256) fail("normal_k must be <= 256, got " + std::to_string(normal_k));
-  if (!sensor.allFinite()) fail("sensor position must be finite");
-  if (!(min_range >= 0.0) || !std::isfinite(min_range)) fail("min range must be finite and >= 0, got " +
-      detail::format_number(min_range, 10));
-  if (!(seed_size >= voxel_size) || !std::isfinite(seed_size))
-    fail("seed size must be finite and >= the voxel size " + detail::format_number(voxel_size, 10) + ", got " +
-        detail::format_number(seed_size, 10));
-  seed_params().validate();
-  grow_params().validate();
-  if (!(max_edge > 0.0) || !std::isfinite(max_edge)) fail("max edge must be finite and > 0, got " +
-      detail::format_number(max_edge, 10));
-  if (k_max > 255) fail("k_max must be <= 255, got " + std::to_string(k_max));
-  adjacency_params().validate();
-  surface_params().validate();
-  sharp_params().validate();
+  seeds.validate();
+  if (!(seeds.seed_size >= voxel_size))
+    fail("seed size must be >= the voxel size " + detail::format_number(voxel_size, 10) + ", got " +
+        detail::format_number(seeds.seed_size, 10));
+  growth.validate();
+  if (growth.k_max > 255) fail("k_max must be <= 255, got " + std::to_string(growth.k_max));
+  adjacency.validate();
+  surface.validate();
+  sharp.validate();
 }
 
 std::string LidarMeshParams::to_json() const {
-  return detail::json_text({
-      {"voxel_size", voxel_size}, {"normal_k", normal_k}, {"sensor", detail::json_value(sensor)},
-      {"min_range", min_range}, {"seed_size", seed_size}, {"seed_min_fraction", seed_min_fraction},
-      {"seed_min_voxels", seed_min_voxels}, {"seed_range_window", seed_range_window}, {"seed_levels", seed_levels},
-      {"seed_split_fill", seed_split_fill}, {"spatial_weight", spatial_weight}, {"normal_weight", normal_weight},
-      {"reach_factor", reach_factor}, {"k_initial", k_initial}, {"k_step", k_step}, {"k_max", k_max},
-      {"max_expansions", max_expansions}, {"reliable_factor", reliable_factor},
-      {"max_gap_slope_deg", max_gap_slope_deg}, {"projection", std::string(to_string(projection))},
-      {"max_edge", max_edge}, {"split_nonmanifold_vertices", split_nonmanifold_vertices},
-      {"max_normal_deviation_deg", max_normal_deviation_deg}, {"sharp_threshold", sharp_threshold},
-      {"sharp_min_voxels", sharp_min_voxels}});
-}
-
-SeedParams LidarMeshParams::seed_params() const {
-  SeedParams p;
-  p.seed_size = seed_size;
-  p.min_fraction = seed_min_fraction;
-  p.min_voxels = seed_min_voxels;
-  p.range_window = seed_range_window;
-  p.seed_levels = seed_levels;
-  p.split_fill = seed_split_fill;
-  p.sensor = sensor;
-  return p;
-}
-
-GrowParams LidarMeshParams::grow_params() const {
-  GrowParams p;
-  p.spatial_weight = spatial_weight;
-  p.normal_weight = normal_weight;
-  p.reach_factor = reach_factor;
-  p.k_initial = k_initial;
-  p.k_step = k_step;
-  p.k_max = k_max;
-  p.max_expansions = max_expansions;
-  return p;
-}
-
-AdjacencyParams LidarMeshParams::adjacency_params() const {
-  AdjacencyParams p;
-  p.reliable_factor = reliable_factor;
-  p.max_gap_slope_deg = max_gap_slope_deg;
-  p.max_distance = max_edge;
-  return p;
-}
-
-SurfaceParams LidarMeshParams::surface_params() const {
-  SurfaceParams p;
-  p.projection = projection;
-  p.max_edge = max_edge;
-  p.sensor = sensor;
-  p.split_nonmanifold_vertices = split_nonmanifold_vertices;
-  p.max_normal_deviation_deg = max_normal_deviation_deg;
-  return p;
-}
-
-SharpParams LidarMeshParams::sharp_params() const {
-  SharpParams p;
-  p.threshold = sharp_threshold;
-  p.min_voxels = sharp_min_voxels;
-  return p;
+  return detail::json_text({{"sensor", detail::json_value(sensor)}, {"min_range", min_range},
+                            {"voxel_size", voxel_size}, {"normal_k", normal_k},
+                            {"seeds", detail::json_object(seeds.to_json())},
+                            {"growth", detail::json_object(growth.to_json())},
+                            {"adjacency", detail::json_object(adjacency.to_json())},
+                            {"surface", detail::json_object(surface.to_json())},
+                            {"sharp", detail::json_object(sharp.to_json())}});
 }
 
 namespace {
@@ -189,7 +134,7 @@ UsablePoints usable_points(const PointCloud& cloud, const LidarMeshParams& param
 // both its PCA normal (computed as soon as the row is filled, while it is in
 // the cache) and the growth's incremental K.
 NeighborLists voxel_neighbours(const Voxels& voxels, const LidarMeshParams& params, VoxelNormals& vn) {
-  const std::size_t list_k = std::max<std::size_t>(static_cast<std::size_t>(params.k_max),
+  const std::size_t list_k = std::max<std::size_t>(static_cast<std::size_t>(params.growth.k_max),
                                                    static_cast<std::size_t>(params.normal_k - 1));
   vn.normals.resize(voxels.size());  // every slot written below
   vn.planar.assign(voxels.size(), 0);
@@ -275,7 +220,7 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   report(0.4);
 
   // Step 2: seeds.
-  const SupervoxelSeeds seeds = seed_variable_scale(voxels, normals, params.seed_params());
+  const SupervoxelSeeds seeds = seed_variable_scale(voxels, normals, params.sensor, params.seeds);
   Clock::time_point t3 = Clock::now();
   tm.seeds = ms_between(t2, t3);
   out.seeds = seeds.size();
@@ -284,24 +229,26 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   const ProgressCallback grow_progress = progress ? ProgressCallback([&](double f) { return progress(0.45 +
       0.3 * f); })
                                                   : ProgressCallback();
-  out.supervoxels = grow_supervoxels(voxels, normals, lists, seeds, params.grow_params(), grow_progress);
+  out.supervoxels = grow_supervoxels(voxels, normals, lists, seeds, params.growth, grow_progress);
   Supervoxels& sv = out.supervoxels;
   Clock::time_point t4 = Clock::now();
   tm.clustering = ms_between(t3, t4);
 
   // Step 4: adjacency.
-  sv.adjacency = supervoxel_adjacency(voxels, sv, params.adjacency_params());
+  AdjacencyParams adjacency = params.adjacency;
+  adjacency.max_distance = std::min(adjacency.max_distance, params.surface.max_edge);
+  sv.adjacency = supervoxel_adjacency(voxels, sv, adjacency);
   Clock::time_point t5 = Clock::now();
   tm.adjacency = ms_between(t4, t5);
   report(0.8);
 
   // Step 5: dual Delaunay mesh.
-  out.triangulation = triangulate_dual(sv.centres, sv.adjacency, params.surface_params(), sv.normals);
+  out.triangulation = triangulate_dual(sv.centres, sv.adjacency, params.sensor, params.surface, sv.normals);
   Clock::time_point t6 = Clock::now();
   tm.triangulation = ms_between(t5, t6);
 
   // Step 6: sharp supervoxels.
-  out.sharp = detect_sharp(sv, normals, params.sharp_params(), vn.planar);
+  out.sharp = detect_sharp(sv, normals, params.sharp, vn.planar);
   Clock::time_point t7 = Clock::now();
   tm.sharp = ms_between(t6, t7);
 

@@ -251,19 +251,18 @@ void SeedParams::validate() const {
   require(seed_levels >= 0 && seed_levels <= 8, "seed levels must be in [0, 8], got " + std::to_string(seed_levels));
   require(split_fill >= 0.0 && std::isfinite(split_fill), "seed split fill must be finite and >= 0, got " +
       detail::format_number(split_fill, 10));
-  require(sensor.allFinite(), "sensor position must be finite");
 }
 
 std::string SeedParams::to_json() const {
   return detail::json_text({
       {"seed_size", seed_size}, {"min_fraction", min_fraction}, {"min_voxels", min_voxels},
-      {"range_window", range_window}, {"seed_levels", seed_levels}, {"split_fill", split_fill},
-      {"sensor", detail::json_value(sensor)}});
+      {"range_window", range_window}, {"seed_levels", seed_levels}, {"split_fill", split_fill}});
 }
 
 SupervoxelSeeds seed_variable_scale(const Voxels& voxels, std::span<const Eigen::Vector3f> normals,
-                                    const SeedParams& params) {
+                                    const Eigen::Vector3d& sensor, const SeedParams& params) {
   params.validate();
+  require(sensor.allFinite(), "sensor position must be finite");
   check_normals(voxels, normals, "seed_variable_scale");
   if (voxels.size() > 0 && params.seed_size < voxels.voxel_size)
     throw InvalidArgument("seed size " + detail::format_number(params.seed_size, 10) +
@@ -276,7 +275,7 @@ SupervoxelSeeds seed_variable_scale(const Voxels& voxels, std::span<const Eigen:
 
   const double S = params.seed_size;
   const CubeOrder order = cube_order(voxels, S);
-  const std::vector<Cube> cubes = group_cubes(voxels, order, params.sensor);
+  const std::vector<Cube> cubes = group_cubes(voxels, order, sensor);
   out.cubes = cubes.size();
   const std::vector<double> reference = reference_counts(cubes, params.range_window);
 

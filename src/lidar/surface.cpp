@@ -209,7 +209,6 @@ std::string_view to_string(Projection projection) {
 void SurfaceParams::validate() const {
   if (!(max_edge > 0.0) || !std::isfinite(max_edge))
     throw InvalidArgument("max edge must be finite and > 0, got " + detail::format_number(max_edge, 10));
-  if (!sensor.allFinite()) throw InvalidArgument("sensor position must be finite");
   if (!(max_normal_deviation_deg >= 0.0 && max_normal_deviation_deg <= 180.0))
     throw InvalidArgument("max normal deviation must be in [0, 180] degrees, got " +
         detail::format_number(max_normal_deviation_deg, 10));
@@ -220,13 +219,15 @@ void SurfaceParams::validate() const {
 std::string SurfaceParams::to_json() const {
   return detail::json_text({
       {"projection", std::string(to_string(projection))}, {"max_edge", max_edge},
-      {"sensor", detail::json_value(sensor)}, {"split_nonmanifold_vertices", split_nonmanifold_vertices},
+      {"split_nonmanifold_vertices", split_nonmanifold_vertices},
       {"max_normal_deviation_deg", max_normal_deviation_deg}});
 }
 
 DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, const SupervoxelAdjacency& adjacency,
-                                   const SurfaceParams& params, std::span<const Eigen::Vector3f> normals) {
+                                   const Eigen::Vector3d& sensor, const SurfaceParams& params,
+                                   std::span<const Eigen::Vector3f> normals) {
   params.validate();
+  if (!sensor.allFinite()) throw InvalidArgument("triangulate_dual: sensor position must be finite");
   const std::size_t n = centres.size();
   if (n > 0 && adjacency.offsets.size() != n + 1)
     throw InvalidArgument("triangulate_dual: adjacency for " +
@@ -244,7 +245,7 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
   for (std::size_t i = 0; i < n; ++i) {
     if (!centres[i].allFinite()) throw InvalidArgument("triangulate_dual: centre " + std::to_string(i) +
         " is not finite");
-    rel[i] = centres[i] - params.sensor;
+    rel[i] = centres[i] - sensor;
   }
   if (n < 3) return out;
 

@@ -9,6 +9,7 @@
 
 #include "core/json_internal.h"
 #include "core/text_internal.h"
+#include "segment/segment_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 #include "svkit/normals.h"
@@ -238,17 +239,15 @@ void bridge_pieces(const Recentred& frame, const Voxels& voxels, const VoxelGrap
 // stages in `out`.
 std::vector<std::int32_t> patch_instances(const Recentred& frame, const Voxels& voxels, const VoxelGraph& graph,
                                           double seed, const SegmentParams& params, SegmentResult& out) {
-  VccsParams vccs = params.vccs;
-  vccs.seed_size = seed;
   auto t = Clock::now();
-  const std::vector<std::uint32_t> seeds = seed_vccs(graph, vccs);
-  const VccsSupervoxels sv = grow_vccs(graph, seeds, vccs);
+  const std::vector<std::uint32_t> seeds = seed_vccs(graph, seed, params.vccs);
+  const VccsSupervoxels sv = grow_vccs(graph, seeds, seed, params.vccs);
   out.seeds = seeds.size();
   out.supervoxels = sv.size();
   out.timing_ms.supervoxels = ms_since(t);
 
   t = Clock::now();
-  const Patches patches = refine_mls(frame.points, voxels.point_to_voxel, graph, sv, frame.viewpoint, vccs, params.mls);
+  const Patches patches = refine_mls(frame.points, voxels.point_to_voxel, graph, sv, frame.viewpoint, seed, params.mls);
   out.supervoxel_points = patches.input_points;
   out.kept_points = patches.kept_points;
   out.timing_ms.refine = ms_since(t);
@@ -288,6 +287,16 @@ void renumber_labels(const std::vector<std::int32_t>& point_instance, SegmentRes
 
 }  // namespace
 
+std::string_view to_string(SegmentMethod method) {
+  return method == SegmentMethod::Euclidean ? "euclidean" : "supervoxels";
+}
+
+SegmentMethod parse_segment_method(std::string_view name) {
+  if (name == "supervoxels") return SegmentMethod::Supervoxels;
+  if (name == "euclidean") return SegmentMethod::Euclidean;
+  throw InvalidArgument("segment: unknown method '" + std::string(name) + "' (supervoxels or euclidean)");
+}
+
 void SegmentParams::validate() const {
   if (!(voxel_size >= 0.0) || !std::isfinite(voxel_size))
     throw InvalidArgument("segment: voxel size must be finite and >= 0 (0 = from the point spacing), got " +
@@ -315,9 +324,9 @@ void SegmentParams::validate() const {
     throw InvalidArgument("segment: normal radius must be finite and > 0 [x voxel size], got " +
                           format_number(normal_radius, 12));
   if (!viewpoint.allFinite()) throw InvalidArgument("segment: the viewpoint is not finite");
-  VccsParams v = vccs;
-  v.seed_size = 1.0;  // checked against the voxel size at run time
-  v.validate();
+  if (method != SegmentMethod::Supervoxels && method != SegmentMethod::Euclidean)
+    throw InvalidArgument("segment: unknown method " + std::to_string(static_cast<int>(method)));
+  vccs.validate();
   mls.validate();
   merge.validate();
   bridge.validate();
@@ -325,7 +334,7 @@ void SegmentParams::validate() const {
 
 std::string SegmentParams::to_json() const {
   return detail::json_text({
-      {"voxel_size", voxel_size}, {"seed_size", seed_size}, {"plane_threshold", plane_threshold},
+      {"method", std::string(to_string(method))}, {"voxel_size", voxel_size}, {"seed_size", seed_size}, {"plane_threshold", plane_threshold},
       {"plane_iterations", plane_iterations}, {"plane_min_fraction", plane_min_fraction}, {"plane_seed", plane_seed},
       {"outlier_k", outlier_k}, {"outlier_std_mul", outlier_std_mul}, {"normal_k", normal_k},
       {"normal_radius", normal_radius}, {"viewpoint", detail::json_value(viewpoint)}, {"rejoin", rejoin},
@@ -383,7 +392,7 @@ SegmentResult segment_instances(const PointCloud& cloud, const SegmentParams& pa
   report(0.4);
 
   std::vector<std::int32_t> point_instance;  // instance per point before renumbering, -1 = none
-  if (params.merge.method == MergeMethod::Euclidean) {
+  if (params.method == SegmentMethod::Euclidean) {
     t = Clock::now();
     point_instance = component_instances(graph, voxels, out);
     out.timing_ms.merge = ms_since(t);

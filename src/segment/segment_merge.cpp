@@ -18,6 +18,7 @@
 
 #include "core/json_internal.h"
 #include "core/text_internal.h"
+#include "segment/segment_internal.h"
 #include "core/union_find.h"
 #include "svkit/error.h"
 #include "svkit/segment.h"
@@ -285,7 +286,6 @@ std::string_view to_string(MergeMethod method) {
   switch (method) {
     case MergeMethod::Fused: return "fused";
     case MergeMethod::Lccp: return "lccp";
-    case MergeMethod::Euclidean: return "euclidean";
   }
   return "?";
 }
@@ -293,12 +293,11 @@ std::string_view to_string(MergeMethod method) {
 MergeMethod parse_merge_method(std::string_view name) {
   if (name == "fused") return MergeMethod::Fused;
   if (name == "lccp") return MergeMethod::Lccp;
-  if (name == "euclidean") return MergeMethod::Euclidean;
-  throw InvalidArgument("segment: unknown merge method '" + std::string(name) + "' (fused, lccp or euclidean)");
+  throw InvalidArgument("segment: unknown merge method '" + std::string(name) + "' (fused or lccp)");
 }
 
 void MergeParams::validate() const {
-  if (method != MergeMethod::Fused && method != MergeMethod::Lccp && method != MergeMethod::Euclidean)
+  if (method != MergeMethod::Fused && method != MergeMethod::Lccp)
     throw InvalidArgument("segment: unknown merge method " + std::to_string(static_cast<int>(method)));
   if (!(threshold > 0.0) || !std::isfinite(threshold))
     throw InvalidArgument("segment: merge threshold must be finite and > 0, got " + format_number(threshold, 12));
@@ -336,10 +335,7 @@ bool is_convex(const Eigen::Vector3d& xs, const Eigen::Vector3f& ns_f, const Eig
 
 MergeResult merge_patches(const Patches& patches, double seed_size, const MergeParams& params) {
   params.validate();
-  if (params.method == MergeMethod::Euclidean)
-    throw InvalidArgument("segment: Euclidean clustering works on voxels, not patches (segment_instances runs it)");
-  if (!(seed_size > 0.0) || !std::isfinite(seed_size))
-    throw InvalidArgument("segment: seed size must be finite and > 0, got " + format_number(seed_size, 12));
+  detail::check_seed_size(seed_size);
   const std::size_t k = patches.size();
   if (patches.adjacency.offsets.size() != k + 1 && !(k == 0 && patches.adjacency.offsets.empty()))
     throw InvalidArgument("segment: patch adjacency does not match the patches");
@@ -446,8 +442,7 @@ BridgeResult bridge_occlusions(std::span<const Eigen::Vector3d> points, std::spa
                           std::to_string(points.size()) + " points");
   if (node_instance.size() != graph.size())
     throw InvalidArgument("segment: the node instances do not match the voxel graph");
-  if (!(seed_size > 0.0) || !std::isfinite(seed_size))
-    throw InvalidArgument("segment: seed size must be finite and > 0, got " + format_number(seed_size, 12));
+  detail::check_seed_size(seed_size);
   BridgeResult out;
   out.instance_map.resize(instances);
   std::iota(out.instance_map.begin(), out.instance_map.end(), 0);

@@ -17,6 +17,7 @@
 #include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
+#include "segment/segment_internal.h"
 #include "svkit/error.h"
 #include "svkit/segment.h"
 
@@ -242,9 +243,9 @@ std::string MlsParams::to_json() const {
 
 Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std::uint32_t> point_voxel,
                    const VoxelGraph& graph, const VccsSupervoxels& sv, const Eigen::Vector3d& viewpoint,
-                   const VccsParams& vccs, const MlsParams& params) {
+                   double seed_size, const MlsParams& params) {
   params.validate();
-  vccs.validate();
+  detail::check_seed_size(seed_size);
   if (point_voxel.size() != points.size())
     throw InvalidArgument("segment: " + std::to_string(point_voxel.size()) + " voxel indices for " +
                           std::to_string(points.size()) + " points");
@@ -296,7 +297,7 @@ Patches refine_mls(std::span<const Eigen::Vector3d> points, std::span<const std:
       }
       pts.resize(e - b);
       for (std::size_t j = b; j < e; ++j) pts[j - b] = points[members[j]];
-      const PatchFit fit = fit_patch(pts, keep, near, viewpoint, sv.normals[s].cast<double>(), graph.voxel_size, vccs.seed_size, params);
+      const PatchFit fit = fit_patch(pts, keep, near, viewpoint, sv.normals[s].cast<double>(), graph.voxel_size, seed_size, params);
       out.centroids[s] = fit.centroid;
       out.normals[s] = fit.normal.cast<float>();
       out.points[s] = fit.kept;

@@ -12,6 +12,7 @@
 
 #include "core/json_internal.h"
 #include "core/text_internal.h"
+#include "segment/segment_internal.h"
 #include "svkit/error.h"
 #include "svkit/neighbors.h"
 #include "svkit/segment.h"
@@ -24,8 +25,6 @@ using detail::format_number;
 }  // namespace
 
 void VccsParams::validate() const {
-  if (!(seed_size > 0.0) || !std::isfinite(seed_size))
-    throw InvalidArgument("segment: seed size must be finite and > 0, got " + format_number(seed_size, 12));
   if (!(density_divisor > 0.0) || !std::isfinite(density_divisor))
     throw InvalidArgument("segment: seed density divisor must be finite and > 0, got " +
                           format_number(density_divisor, 12));
@@ -44,7 +43,7 @@ void VccsParams::validate() const {
 
 std::string VccsParams::to_json() const {
   return detail::json_text({
-      {"seed_size", seed_size}, {"density_divisor", density_divisor}, {"spatial_weight", spatial_weight},
+      {"density_divisor", density_divisor}, {"spatial_weight", spatial_weight},
       {"normal_weight", normal_weight}, {"reach_factor", reach_factor}, {"max_iterations", max_iterations},
       {"centre_tolerance", centre_tolerance}});
 }
@@ -95,10 +94,11 @@ VoxelGraph voxel_graph(const Voxels& voxels, std::span<const std::uint32_t> sele
   return g;
 }
 
-std::vector<std::uint32_t> seed_vccs(const VoxelGraph& graph, const VccsParams& params) {
+std::vector<std::uint32_t> seed_vccs(const VoxelGraph& graph, double seed_size, const VccsParams& params) {
   params.validate();
-  if (params.seed_size < graph.voxel_size)
-    throw InvalidArgument("segment: seed size " + format_number(params.seed_size, 12) + " is below the voxel size " +
+  detail::check_seed_size(seed_size);
+  if (seed_size < graph.voxel_size)
+    throw InvalidArgument("segment: seed size " + format_number(seed_size, 12) + " is below the voxel size " +
                           format_number(graph.voxel_size, 12));
   const std::size_t n = graph.size();
   if (n == 0) return {};
@@ -109,7 +109,7 @@ std::vector<std::uint32_t> seed_vccs(const VoxelGraph& graph, const VccsParams& 
     double d2;
     std::uint32_t node;
   };
-  const double rs = params.seed_size;
+  const double rs = seed_size;
   std::vector<Cand> cands(n);
   Eigen::Vector3i cmin = Eigen::Vector3i::Constant(std::numeric_limits<int>::max());
   std::vector<Eigen::Vector3i> cells(n);
@@ -151,8 +151,10 @@ std::vector<std::uint32_t> seed_vccs(const VoxelGraph& graph, const VccsParams& 
   return seeds;
 }
 
-VccsSupervoxels grow_vccs(const VoxelGraph& graph, std::span<const std::uint32_t> seeds, const VccsParams& params) {
+VccsSupervoxels grow_vccs(const VoxelGraph& graph, std::span<const std::uint32_t> seeds, double seed_size,
+                          const VccsParams& params) {
   params.validate();
+  detail::check_seed_size(seed_size);
   const std::size_t n = graph.size();
   for (const std::uint32_t s : seeds)
     if (s >= n) throw InvalidArgument("segment: seed node " + std::to_string(s) + " out of range");
@@ -167,7 +169,7 @@ VccsSupervoxels grow_vccs(const VoxelGraph& graph, std::span<const std::uint32_t
     centres[s] = graph.centroids[seed_nodes[s]];
     cnormals[s] = graph.normals[seed_nodes[s]].cast<double>();
   }
-  const double rs = params.seed_size;
+  const double rs = seed_size;
   const double reach_sq = params.reach_factor * params.reach_factor * rs * rs;
   const double ws = params.spatial_weight / (3.0 * rs * rs);
   const double wn = params.normal_weight;
