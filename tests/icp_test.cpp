@@ -4,6 +4,7 @@
 // clouds, far from the origin and at 1e-3 scale, thread-count independence,
 // too few points and bad parameters; NearestWithin against the kd-tree.
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -115,11 +116,10 @@ void icp_from_offset(IcpMethod method, double scale, const Eigen::Vector3d& offs
   const std::vector<Eigen::Vector3d> moved = transform_points(c.points, m);
   IcpParams p;
   p.method = method;
-  p.max_correspondence_distance = 0.3 * size;
   p.max_iterations = 100;
   const IcpResult r = icp(moved, target, method == IcpMethod::PointToPlane ? std::span<const Eigen::Vector3f>(c.normals)
                                                                             : std::span<const Eigen::Vector3f>(),
-                          Eigen::Matrix4d::Identity(), p);
+                          Eigen::Matrix4d::Identity(), 0.3 * size, p);
   expect_rigid(r.pose);
   // r.pose maps moved -> original: the inverse of m.
   const PoseDifference d = pose_difference(r.pose * m, Eigen::Matrix4d::Identity());
@@ -144,7 +144,7 @@ TEST(Icp, KilometreScale) { icp_from_offset(IcpMethod::PointToPoint, 1e3, {0, 0,
 TEST(Icp, IdenticalCloudsGiveTheIdentity) {
   const Chef c = chef();
   const NeighborIndex target(c.points);
-  const IcpResult r = icp(c.points, target, c.normals, Eigen::Matrix4d::Identity(), IcpParams{});
+  const IcpResult r = icp(c.points, target, c.normals, Eigen::Matrix4d::Identity(), 0.01);
   EXPECT_TRUE(r.converged);
   EXPECT_LT((r.pose - Eigen::Matrix4d::Identity()).norm(), 1e-12);
   EXPECT_EQ(r.fitness_mse, 0.0);
@@ -155,13 +155,11 @@ TEST(Icp, SameResultForAnyThreadCount) {
   const Chef c = chef();
   const NeighborIndex target(c.points);
   const auto moved = transform_points(c.points, motion(5.0, {1, 0, 0}, {0.01, 0, 0}));
-  IcpParams p;
-  p.max_correspondence_distance = 0.05;
-  const IcpResult a = icp(moved, target, c.normals, Eigen::Matrix4d::Identity(), p);
+  const IcpResult a = icp(moved, target, c.normals, Eigen::Matrix4d::Identity(), 0.05);
   IcpResult b;
   {
     const ThreadLimit one(1);
-    b = icp(moved, target, c.normals, Eigen::Matrix4d::Identity(), p);
+    b = icp(moved, target, c.normals, Eigen::Matrix4d::Identity(), 0.05);
   }
   EXPECT_EQ(a.pose, b.pose);
   EXPECT_EQ(a.iterations, b.iterations);
@@ -172,12 +170,12 @@ TEST(Icp, TooFewPointsIsDataNotACrash) {
   const Chef c = chef();
   const NeighborIndex target(c.points);
   const std::vector<Eigen::Vector3d> two = {c.points[0], c.points[1]};
-  const IcpResult r = icp(two, target, c.normals, Eigen::Matrix4d::Identity(), IcpParams{});
+  const IcpResult r = icp(two, target, c.normals, Eigen::Matrix4d::Identity(), 0.01);
   EXPECT_FALSE(r.converged);
   EXPECT_NE(r.message.find("at least 3"), std::string::npos) << r.message;
   // No pair within the distance: reported, pose left at the initial one.
   const auto far = transform_points(c.points, motion(0.0, {1, 0, 0}, {10, 0, 0}));
-  const IcpResult f = icp(far, target, c.normals, Eigen::Matrix4d::Identity(), IcpParams{});
+  const IcpResult f = icp(far, target, c.normals, Eigen::Matrix4d::Identity(), 0.01);
   EXPECT_FALSE(f.converged);
   EXPECT_NE(f.message.find("pairs"), std::string::npos) << f.message;
   EXPECT_EQ(f.pose, Eigen::Matrix4d::Identity());
@@ -186,20 +184,20 @@ TEST(Icp, TooFewPointsIsDataNotACrash) {
 TEST(Icp, BadParametersThrow) {
   const Chef c = chef();
   const NeighborIndex target(c.points);
+  const Eigen::Matrix4d id = Eigen::Matrix4d::Identity();
+  EXPECT_THROW((void)icp(c.points, target, c.normals, id, 0.0), InvalidArgument);
+  EXPECT_THROW((void)icp(c.points, target, c.normals, id, std::numeric_limits<double>::infinity()), InvalidArgument);
   IcpParams p;
-  p.max_correspondence_distance = 0.0;
-  EXPECT_THROW((void)icp(c.points, target, c.normals, Eigen::Matrix4d::Identity(), p), InvalidArgument);
-  p = IcpParams{};
   p.max_iterations = 0;
-  EXPECT_THROW((void)icp(c.points, target, c.normals, Eigen::Matrix4d::Identity(), p), InvalidArgument);
+  EXPECT_THROW((void)icp(c.points, target, c.normals, id, 0.01, p), InvalidArgument);
   p = IcpParams{};
   p.relative_tolerance = 1.0;
-  EXPECT_THROW((void)icp(c.points, target, c.normals, Eigen::Matrix4d::Identity(), p), InvalidArgument);
+  EXPECT_THROW((void)icp(c.points, target, c.normals, id, 0.01, p), InvalidArgument);
   const std::vector<Eigen::Vector3f> few(2, Eigen::Vector3f::UnitZ());
-  EXPECT_THROW((void)icp(c.points, target, few, Eigen::Matrix4d::Identity(), IcpParams{}), InvalidArgument);
+  EXPECT_THROW((void)icp(c.points, target, few, id, 0.01), InvalidArgument);
   Eigen::Matrix4d nan = Eigen::Matrix4d::Identity();
   nan(0, 3) = std::nan("");
-  EXPECT_THROW((void)icp(c.points, target, c.normals, nan, IcpParams{}), InvalidArgument);
+  EXPECT_THROW((void)icp(c.points, target, c.normals, nan, 0.01), InvalidArgument);
 }
 
 // NearestWithin against the kd-tree: the same nearest point (index and
@@ -243,16 +241,14 @@ void nearest_within_matches_the_kd_tree(const Eigen::Vector3d& offset) {
   EXPECT_FALSE(grid.nearest(Eigen::Vector3d(std::nan(""), 0, 0), j, dj));
   // ICP on the grid and on the kd-tree: the same pose up to rounding.
   const auto moved = transform_points(c.points, motion(3.0, {0, 1, 1}, {0.004, 0, 0}));
-  IcpParams p;
-  p.max_correspondence_distance = dist;
-  const IcpResult a = icp(moved, tree, c.normals, Eigen::Matrix4d::Identity(), p);
-  const IcpResult b = icp(moved, grid, c.normals, Eigen::Matrix4d::Identity(), p);
+  const IcpResult a = icp(moved, tree, c.normals, Eigen::Matrix4d::Identity(), dist);
+  const IcpResult b = icp(moved, grid, c.normals, Eigen::Matrix4d::Identity(), dist);
   const PoseDifference d = pose_difference(a.pose, b.pose);
   EXPECT_LT(d.rotation_deg, 1e-6);
   EXPECT_LT(d.translation, 1e-6);
   EXPECT_EQ(a.inliers, b.inliers);
-  p.max_correspondence_distance = 2.0 * dist;  // more than the grid covers
-  EXPECT_THROW((void)icp(moved, grid, c.normals, Eigen::Matrix4d::Identity(), p), InvalidArgument);
+  // More than the grid covers.
+  EXPECT_THROW((void)icp(moved, grid, c.normals, Eigen::Matrix4d::Identity(), 2.0 * dist), InvalidArgument);
 }
 TEST(NearestWithin, MatchesTheKdTree) { nearest_within_matches_the_kd_tree({0, 0, 0}); }
 TEST(NearestWithin, MatchesTheKdTreeFarFromTheOrigin) { nearest_within_matches_the_kd_tree({4.5e5, 5.4e6, 120.0}); }

@@ -830,13 +830,11 @@ TEST(ParamsJson, Registration) {
       {SVKIT_FIELD(seed, ++p.seed), SVKIT_FIELD(samples, ++p.samples),
        SVKIT_FIELD(correspondence_k, ++p.correspondence_k),
        SVKIT_FIELD(min_sample_distance, p.min_sample_distance += 1),
-       SVKIT_FIELD(max_correspondence_distance, p.max_correspondence_distance *= 2),
        SVKIT_FIELD(loss, p.loss = RobustLoss::Huber), SVKIT_FIELD(max_iterations, ++p.max_iterations),
        SVKIT_FIELD(edge_similarity, p.edge_similarity /= 2),
        SVKIT_FIELD(stop_inlier_fraction, p.stop_inlier_fraction /= 2),
        SVKIT_FIELD(max_score_points, ++p.max_score_points), SVKIT_FIELD(candidates, ++p.candidates)});
   expect_json_fields<IcpParams>({SVKIT_FIELD(method, p.method = IcpMethod::PointToPoint),
-                                 SVKIT_FIELD(max_correspondence_distance, p.max_correspondence_distance *= 2),
                                  SVKIT_FIELD(max_iterations, ++p.max_iterations),
                                  SVKIT_FIELD(relative_tolerance, p.relative_tolerance *= 2)});
   expect_json_fields<RegistrationParams>(

@@ -90,7 +90,7 @@ TEST(RegisterCli, ChefFoundInTheClutteredScene) {
   for (const auto& [key, value] : fields.items())
     EXPECT_TRUE(rep["params"].contains(key)) << key;
   EXPECT_EQ(rep["params"]["normal_radius"], 0.01);
-  EXPECT_EQ(rep["params"]["icp"]["max_correspondence_distance"], 0.0125);
+  EXPECT_EQ(rep["params"]["max_correspondence_distance"], 0.0125);
   EXPECT_EQ(rep["params"]["sac_ia"]["seed"], 1);
   expect_rigid(read_pose_file(dir / "T.txt"));
 }

@@ -99,8 +99,6 @@ Json params_report(const RegisterOptions& o, const RegistrationResult& r) {
   used.keypoint_spacing = r.keypoint_spacing;
   used.max_correspondence_distance = r.max_correspondence_distance;
   used.icp_voxel_size = r.icp_voxel_size;
-  used.sac_ia.max_correspondence_distance = r.max_correspondence_distance;
-  used.icp.max_correspondence_distance = r.max_correspondence_distance;
   Json j = Json::parse(used.to_json());
   j["voxel"] = r.voxel_size;
   j["icp_voxel"] = r.icp_voxel_size;

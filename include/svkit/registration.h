@@ -158,8 +158,9 @@ struct SacIaParams {
   std::uint64_t seed = 1;
   int samples = 3;                    ///< correspondences per hypothesis, >= 3
   int correspondence_k = 5;           ///< random choice among the k most similar target features, >= 1
-  double min_sample_distance = 0.0;   ///< min distance between the sample's source points [units], >= 0
-  double max_correspondence_distance = 0.01;  ///< inlier distance and robust-loss threshold [units], > 0
+  /// Min distance between the sample's source points [units], >= 0; 0 = none
+  /// (register_clouds and localize_instances use the feature radius for 0).
+  double min_sample_distance = 0.0;
   /// Truncated by default: with partial overlap (a model against one view)
   /// the Huber tail of the unseen points can outweigh the seen ones.
   RobustLoss loss = RobustLoss::Truncated;
@@ -172,7 +173,7 @@ struct SacIaParams {
   double stop_inlier_fraction = 0.95;
   std::size_t max_score_points = 400;  ///< source points scored (evenly strided), >= 3
   /// Distinct best hypotheses returned (poses closer than 10 degrees and 2 x
-  /// max_correspondence_distance count as one), for the pipelines to refine
+  /// the correspondence distance count as one), for the pipelines to refine
   /// each and keep the best (near-symmetric parts: tubes), >= 1.
   int candidates = 4;
   void validate() const;               ///< throws svkit::InvalidArgument
@@ -196,12 +197,15 @@ struct SacIaResult {
 };
 
 /// Coarse alignment of `source` into `target` (target.feature_index built).
+/// `max_correspondence_distance` [units], > 0, is the inlier distance and
+/// the robust loss's threshold.
 /// With candidates > 1 the pruning bound is the worst of the kept
 /// candidates (so they are all scored completely).
 /// Correspondences: each source keypoint with a valid descriptor and its
 /// correspondence_k nearest target descriptors. O(K log K_t + I s log N_t)
 /// for I hypotheses scored on s points; parallel and deterministic.
-[[nodiscard]] SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, const SacIaParams& params);
+[[nodiscard]] SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target,
+                                 double max_correspondence_distance, const SacIaParams& params = {});
 
 // ---------------------------------------------------------------------------
 // ICP
@@ -210,7 +214,6 @@ enum class IcpMethod { PointToPoint, PointToPlane };
 
 struct IcpParams {
   IcpMethod method = IcpMethod::PointToPlane;  ///< point-to-plane needs target normals
-  double max_correspondence_distance = 0.01;   ///< pairs farther apart are ignored [units], > 0
   int max_iterations = 50;                     ///< >= 1
   /// Converged when the fitness MSE changes by less than this share between
   /// two iterations, or the increment moves no point of the source's extent
@@ -233,19 +236,21 @@ struct IcpResult {
   std::string message;        ///< why not converged (too few pairs, ...)
 };
 
-/// ICP of `source` onto the points of `target` from `initial`. Target
-/// normals (one per target point) are needed for point-to-plane (empty:
-/// point-to-point is used). O(iterations x N log M), parallel, deterministic.
+/// ICP of `source` onto the points of `target` from `initial`; pairs
+/// farther apart than `max_correspondence_distance` [units], > 0, are
+/// ignored. Target normals (one per target point) are needed for
+/// point-to-plane (empty: point-to-point is used). O(iterations x N log M),
+/// parallel, deterministic.
 [[nodiscard]] IcpResult icp(std::span<const Eigen::Vector3d> source, const NeighborIndex& target,
                             std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial,
-                            const IcpParams& params = {});
+                            double max_correspondence_distance, const IcpParams& params = {});
 /// The same with the pairs from a NearestWithin grid over the target points
-/// (its max_distance >= params.max_correspondence_distance, else
-/// InvalidArgument); the same result up to rounding, several times faster
-/// on downsampled clouds.
+/// (its max_distance >= max_correspondence_distance, else InvalidArgument);
+/// the same result up to rounding, several times faster on downsampled
+/// clouds.
 [[nodiscard]] IcpResult icp(std::span<const Eigen::Vector3d> source, const NearestWithin& target,
                             std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial,
-                            const IcpParams& params = {});
+                            double max_correspondence_distance, const IcpParams& params = {});
 
 /// fitness_mse, inliers and inlier_fraction of `source` moved by `pose`
 /// against `target`, with the given correspondence distance.
@@ -278,11 +283,10 @@ struct RegistrationParams {
   Eigen::Vector3d target_viewpoint = Eigen::Vector3d::Zero();  ///< computed target normals face it
   bool icp_only = false;          ///< skip FPFH and SAC-IA: ICP from `initial`
   Eigen::Matrix4d initial = Eigen::Matrix4d::Identity();
-  /// SAC-IA settings; its max_correspondence_distance and
-  /// min_sample_distance are set by the pipeline (from the fields above;
-  /// min_sample_distance = feature radius).
+  /// SAC-IA and ICP take max_correspondence_distance above (as resolved);
+  /// sac_ia.min_sample_distance 0 means the feature radius.
   SacIaParams sac_ia;
-  IcpParams icp;                  ///< its max_correspondence_distance is set by the pipeline
+  IcpParams icp;
   void validate() const;          ///< throws svkit::InvalidArgument
   /// Every field as a JSON object (field name -> value; nested params as
   /// objects, enums by name, vectors as arrays), as the reports print it.
@@ -314,10 +318,11 @@ struct RegistrationResult {
 /// the source keypoints), the best by (inliers, fitness), then the full ICP
 /// from it. Used by register_clouds and localize_instances. `target` is the
 /// NearestWithin grid over the ICP target points (max_distance >=
-/// params.max_correspondence_distance).
+/// max_correspondence_distance).
 [[nodiscard]] IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::Vector3d> icp_source,
                                           const NearestWithin& target, std::span<const Eigen::Vector3f> target_normals,
-                                          const SacIaResult& coarse, const IcpParams& params);
+                                          const SacIaResult& coarse, double max_correspondence_distance,
+                                          const IcpParams& params = {});
 
 /// Registers `source` into `target`'s frame. `progress` gets the fraction
 /// done after the preparation, SAC-IA and ICP; returning false cancels

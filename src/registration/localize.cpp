@@ -112,10 +112,7 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
   tp.build_feature_index = true;
   tp.nearest_distance = corr;
   SacIaParams sp = rp.sac_ia;
-  sp.max_correspondence_distance = corr;
   if (sp.min_sample_distance == 0.0) sp.min_sample_distance = feature_radius;
-  IcpParams ip = rp.icp;
-  ip.max_correspondence_distance = corr;
 
   res.instances.resize(segments.size());
   std::vector<const std::vector<std::uint32_t>*> members;
@@ -183,11 +180,11 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
       } else {
         const PointCloud& seg = segs[s];
         const PreparedCloud& src = sources[s];
-        const SacIaResult coarse = sac_ia(src, tmpl, sp);
+        const SacIaResult coarse = sac_ia(src, tmpl, corr, sp);
         if (!coarse.success) {
           out.message = "segment " + std::to_string(out.label) + ": " + coarse.message;
         } else {
-          const IcpResult fine = refine_candidates(src, src.points, tmpl.nearest, tmpl.normals, coarse, ip);
+          const IcpResult fine = refine_candidates(src, src.points, tmpl.nearest, tmpl.normals, coarse, corr, rp.icp);
           const Fitness f = evaluate_fitness(seg.positions, full_template, fine.pose, corr);
           out.success = fine.inliers >= 3;
           out.pose = rigid_inverse(fine.pose);

@@ -140,12 +140,8 @@ void RegistrationParams::validate() const {
   if (!source_viewpoint.allFinite() || !target_viewpoint.allFinite())
     throw InvalidArgument("registration: a viewpoint is not finite");
   if (!initial.allFinite()) throw InvalidArgument("registration: the initial pose is not finite");
-  SacIaParams s = sac_ia;
-  s.max_correspondence_distance = 1.0;  // set by the pipeline
-  s.validate();
-  IcpParams i = icp;
-  i.max_correspondence_distance = 1.0;
-  i.validate();
+  sac_ia.validate();
+  icp.validate();
 }
 
 std::string RegistrationParams::to_json() const {
@@ -217,10 +213,12 @@ std::string size_mismatch_warning(std::span<const Eigen::Vector3d> a, std::span<
 
 IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::Vector3d> icp_source,
                             const NearestWithin& target, std::span<const Eigen::Vector3f> target_normals,
-                            const SacIaResult& coarse, const IcpParams& params) {
+                            const SacIaResult& coarse, double max_correspondence_distance,
+                            const IcpParams& params) {
+  const double dist = max_correspondence_distance;
   std::vector<Eigen::Matrix4d> starts = coarse.candidates;
   if (starts.empty()) starts.push_back(coarse.pose);
-  if (starts.size() == 1) return icp(icp_source, target, target_normals, starts[0], params);
+  if (starts.size() == 1) return icp(icp_source, target, target_normals, starts[0], dist, params);
   std::vector<Eigen::Vector3d> keys;
   keys.reserve(source.keypoints.size());
   for (const auto k : source.keypoints) keys.push_back(source.points[k]);
@@ -230,7 +228,7 @@ IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::
   std::size_t best = 0;
   IcpResult best_fit;
   for (std::size_t c = 0; c < starts.size(); ++c) {
-    IcpResult r = icp(keys, target, target_normals, starts[c], screen);
+    IcpResult r = icp(keys, target, target_normals, starts[c], dist, screen);
     if (c == 0 || r.inliers > best_fit.inliers ||
         (r.inliers == best_fit.inliers && r.fitness_mse < best_fit.fitness_mse)) {
       best = c;
@@ -238,7 +236,7 @@ IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::
     }
   }
   (void)best;
-  return icp(icp_source, target, target_normals, best_fit.pose, params);
+  return icp(icp_source, target, target_normals, best_fit.pose, dist, params);
 }
 
 RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target, const RegistrationParams& params,
@@ -295,9 +293,8 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
   if (need_features) {
     t0 = Clock::now();
     SacIaParams sp = params.sac_ia;
-    sp.max_correspondence_distance = res.max_correspondence_distance;
     if (sp.min_sample_distance == 0.0) sp.min_sample_distance = res.feature_radius;
-    res.coarse = sac_ia(src, tgt, sp);
+    res.coarse = sac_ia(src, tgt, res.max_correspondence_distance, sp);
     res.timing_ms.sac_ia = ms_since(t0);
     if (!res.coarse.success) {
       res.message = res.coarse.message;
@@ -343,10 +340,9 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
     }
     icp_normals = own_normals;
   }
-  IcpParams ip = params.icp;
-  ip.max_correspondence_distance = res.max_correspondence_distance;
-  res.fine = need_features ? refine_candidates(src, icp_src, *icp_grid, icp_normals, res.coarse, ip)
-                           : icp(icp_src, *icp_tgt, icp_normals, initial, ip);
+  const double dist = res.max_correspondence_distance;
+  res.fine = need_features ? refine_candidates(src, icp_src, *icp_grid, icp_normals, res.coarse, dist, params.icp)
+                           : icp(icp_src, *icp_tgt, icp_normals, initial, dist, params.icp);
   res.timing_ms.icp = ms_since(t0);
   res.pose = res.fine.pose;
   res.fitness_mse = res.fine.fitness_mse;

@@ -255,9 +255,6 @@ bool NearestWithin::nearest(const Eigen::Vector3d& q, std::uint32_t& index, doub
 void IcpParams::validate() const {
   if (method != IcpMethod::PointToPoint && method != IcpMethod::PointToPlane)
     throw InvalidArgument("icp: unknown method " + std::to_string(static_cast<int>(method)));
-  if (!(max_correspondence_distance > 0.0) || !std::isfinite(max_correspondence_distance))
-    throw InvalidArgument("icp: max_correspondence_distance must be finite and > 0, got " +
-                          format_number(max_correspondence_distance));
   if (max_iterations < 1) throw InvalidArgument("icp: max_iterations must be >= 1, got " + std::to_string(max_iterations));
   if (!(relative_tolerance > 0.0 && relative_tolerance < 1.0))
     throw InvalidArgument("icp: relative_tolerance must be in (0, 1), got " + format_number(relative_tolerance));
@@ -266,7 +263,7 @@ void IcpParams::validate() const {
 std::string IcpParams::to_json() const {
   return detail::json_text({
       {"method", method == IcpMethod::PointToPoint ? "point" : "plane"},
-      {"max_correspondence_distance", max_correspondence_distance}, {"max_iterations", max_iterations},
+      {"max_iterations", max_iterations},
       {"relative_tolerance", relative_tolerance}});
 }
 
@@ -335,8 +332,11 @@ Fitness fitness_of(std::span<const Eigen::Vector3d> source, const Target& target
 template <class Target>
 IcpResult icp_with(std::span<const Eigen::Vector3d> source, const Target& target,
                    std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial,
-                   const IcpParams& params) {
+                   double max_correspondence_distance, const IcpParams& params) {
   params.validate();
+  if (!(max_correspondence_distance > 0.0) || !std::isfinite(max_correspondence_distance))
+    throw InvalidArgument("icp: max_correspondence_distance must be finite and > 0, got " +
+                          format_number(max_correspondence_distance));
   if (!initial.allFinite()) throw InvalidArgument("icp: the initial pose is not finite");
   if (!target_normals.empty() && target_normals.size() != target.size())
     throw InvalidArgument("icp: " + std::to_string(target_normals.size()) + " target normals for " +
@@ -352,7 +352,7 @@ IcpResult icp_with(std::span<const Eigen::Vector3d> source, const Target& target
   }
   const auto tpts = target.points();
   const double extent = std::max(diagonal(source), std::numeric_limits<double>::min());
-  const double max_d2 = params.max_correspondence_distance * params.max_correspondence_distance;
+  const double max_d2 = max_correspondence_distance * max_correspondence_distance;
   std::vector<std::int64_t> match;
   std::vector<double> d2;
   std::vector<Eigen::Vector3d> moved, pp, qq;
@@ -372,7 +372,7 @@ IcpResult icp_with(std::span<const Eigen::Vector3d> source, const Target& target
       }
     if (pp.size() < min_pairs) {
       res.message = "icp: " + std::to_string(pp.size()) + " pairs within the correspondence distance " +
-                    format_number(params.max_correspondence_distance) + " (too few; is the initial pose close enough?)";
+                    format_number(max_correspondence_distance) + " (too few; is the initial pose close enough?)";
       break;
     }
     const double mse = sum / static_cast<double>(pp.size());
@@ -430,7 +430,7 @@ IcpResult icp_with(std::span<const Eigen::Vector3d> source, const Target& target
   }
   if (!res.converged && res.message.empty())
     res.message = "icp: not converged in " + std::to_string(params.max_iterations) + " iterations";
-  const Fitness f = fitness_of(source, target, res.pose, params.max_correspondence_distance);
+  const Fitness f = fitness_of(source, target, res.pose, max_correspondence_distance);
   res.fitness_mse = f.fitness_mse;
   res.inlier_rmse = std::sqrt(f.fitness_mse);
   res.inliers = f.inliers;
@@ -454,17 +454,18 @@ Fitness evaluate_fitness(std::span<const Eigen::Vector3d> source, const NearestW
 }
 
 IcpResult icp(std::span<const Eigen::Vector3d> source, const NeighborIndex& target,
-              std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial, const IcpParams& params) {
-  return icp_with(source, target, target_normals, initial, params);
+              std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial,
+              double max_correspondence_distance, const IcpParams& params) {
+  return icp_with(source, target, target_normals, initial, max_correspondence_distance, params);
 }
 
 IcpResult icp(std::span<const Eigen::Vector3d> source, const NearestWithin& target,
-              std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial, const IcpParams& params) {
-  params.validate();
-  if (params.max_correspondence_distance > target.max_distance())
+              std::span<const Eigen::Vector3f> target_normals, const Eigen::Matrix4d& initial,
+              double max_correspondence_distance, const IcpParams& params) {
+  if (max_correspondence_distance > target.max_distance())
     throw InvalidArgument("icp: the grid covers " + format_number(target.max_distance()) + ", less than the correspondence distance " +
-                          format_number(params.max_correspondence_distance));
-  return icp_with(source, target, target_normals, initial, params);
+                          format_number(max_correspondence_distance));
+  return icp_with(source, target, target_normals, initial, max_correspondence_distance, params);
 }
 
 }  // namespace svkit

@@ -65,9 +65,6 @@ void SacIaParams::validate() const {
     throw InvalidArgument("sac_ia: correspondence_k must be >= 1, got " + std::to_string(correspondence_k));
   if (!(min_sample_distance >= 0.0) || !std::isfinite(min_sample_distance))
     throw InvalidArgument("sac_ia: min_sample_distance must be finite and >= 0, got " + format_number(min_sample_distance));
-  if (!(max_correspondence_distance > 0.0) || !std::isfinite(max_correspondence_distance))
-    throw InvalidArgument("sac_ia: max_correspondence_distance must be finite and > 0, got " +
-                          format_number(max_correspondence_distance));
   if (loss != RobustLoss::Huber && loss != RobustLoss::Truncated)
     throw InvalidArgument("sac_ia: unknown loss " + std::to_string(static_cast<int>(loss)));
   if (max_iterations < 1)
@@ -84,14 +81,18 @@ void SacIaParams::validate() const {
 std::string SacIaParams::to_json() const {
   return detail::json_text({
       {"seed", seed}, {"samples", samples}, {"correspondence_k", correspondence_k},
-      {"min_sample_distance", min_sample_distance}, {"max_correspondence_distance", max_correspondence_distance},
+      {"min_sample_distance", min_sample_distance},
       {"loss", loss == RobustLoss::Huber ? "huber" : "truncated"}, {"max_iterations", max_iterations},
       {"edge_similarity", edge_similarity}, {"stop_inlier_fraction", stop_inlier_fraction},
       {"max_score_points", max_score_points}, {"candidates", candidates}});
 }
 
-SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, const SacIaParams& params) {
+SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, double max_correspondence_distance,
+                   const SacIaParams& params) {
   params.validate();
+  if (!(max_correspondence_distance > 0.0) || !std::isfinite(max_correspondence_distance))
+    throw InvalidArgument("sac_ia: max_correspondence_distance must be finite and > 0, got " +
+                          format_number(max_correspondence_distance));
   if (source.features.size() != source.keypoints.size())
     throw InvalidArgument("sac_ia: " + std::to_string(source.features.size()) + " source descriptors for " +
                           std::to_string(source.keypoints.size()) + " keypoints");
@@ -133,7 +134,7 @@ SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, con
 
   const auto& sp = source.points;
   const auto tp = target.index.points();
-  const double thr = params.max_correspondence_distance;
+  const double thr = max_correspondence_distance;
   const double thr2 = thr * thr;
   const double min_d2 = params.min_sample_distance * params.min_sample_distance;
   const double sim = params.edge_similarity;
@@ -150,7 +151,7 @@ SacIaResult sac_ia(const PreparedCloud& source, const PreparedCloud& target, con
   const auto better = [](const Hypothesis& a, const Hypothesis& b) {
     return a.error_sum < b.error_sum || (a.error_sum == b.error_sum && a.draw_index < b.draw_index);
   };
-  const double same_t = 2.0 * params.max_correspondence_distance;
+  const double same_t = 2.0 * max_correspondence_distance;
   const auto offer = [&](const Hypothesis& h) {
     for (std::size_t i = 0; i < top.size(); ++i) {
       const PoseDifference d = pose_difference(top[i].pose, h.pose);
