@@ -72,13 +72,7 @@ inline void check_round_trip(const std::string& target, const PointCloud& cloud)
       const std::string bytes = out.str();
       same(detail::read_pcd(detail::MappedFile("round_trip.pcd", bytes), nullptr), "PCD");
     }
-    detail::PlyWriteData d;
-    d.positions = cloud.positions;
-    d.normals = cloud.normals;
-    d.intensity = cloud.intensity;
-    d.ring = cloud.ring;
-    d.colors = cloud.colors;
-    d.labels = cloud.labels;
+    const detail::PlyWriteData d = detail::ply_write_data(cloud);
     for (const bool ascii : {false, true}) {
       std::ostringstream out;
       detail::write_ply(out, d, ascii);

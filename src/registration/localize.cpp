@@ -22,6 +22,7 @@
 #include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
+#include "registration/registration_internal.h"
 #include "svkit/error.h"
 #include "svkit/registration.h"
 #include "svkit/voxel_grid.h"
@@ -97,22 +98,20 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
 
   // The template, once.
   auto t0 = Clock::now();
-  const double voxel = rp.voxel_size > 0.0 ? rp.voxel_size : auto_voxel_size(part.positions, rp.auto_voxel_points);
+  const detail::RegistrationSizes sizes = detail::resolve_sizes(
+      rp, rp.voxel_size > 0.0 ? rp.voxel_size : auto_voxel_size(part.positions, rp.auto_voxel_points));
+  const double voxel = sizes.voxel;
   res.voxel_size = voxel;
-  const double normal_radius = rp.normal_radius > 0.0 ? rp.normal_radius : 3.0 * voxel;
-  const double feature_radius = rp.feature_radius > 0.0 ? rp.feature_radius : 6.0 * voxel;
-  const double spacing = rp.keypoint_spacing > 0.0 ? rp.keypoint_spacing : 2.0 * voxel;
-  const double corr = rp.max_correspondence_distance > 0.0 ? rp.max_correspondence_distance : 2.0 * voxel;
+  const double corr = sizes.max_correspondence_distance;
   PrepareParams tp;
   tp.voxel_size = voxel;
-  tp.normal_radius = normal_radius;
-  tp.feature_radius = feature_radius;
+  tp.normal_radius = sizes.normal_radius;
+  tp.feature_radius = sizes.feature_radius;
   tp.keypoint_spacing = 0.0;
   tp.outward_normals = true;  // used only when the template has no normals
   tp.build_feature_index = true;
   tp.nearest_distance = corr;
-  SacIaParams sp = rp.sac_ia;
-  if (sp.min_sample_distance == 0.0) sp.min_sample_distance = feature_radius;
+  const SacIaParams sp = detail::resolved_sac_ia(rp, sizes);
 
   res.instances.resize(segments.size());
   std::vector<const std::vector<std::uint32_t>*> members;
@@ -127,7 +126,7 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
   //    parallel loop (a segment's preparation does not need the template;
   //    job 0, the template, is the largest and itself parallel).
   PrepareParams sp_prep = tp;
-  sp_prep.keypoint_spacing = spacing;
+  sp_prep.keypoint_spacing = sizes.keypoint_spacing;
   sp_prep.outward_normals = false;
   sp_prep.viewpoint = params.viewpoint;
   sp_prep.build_feature_index = false;

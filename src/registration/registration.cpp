@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -14,6 +15,7 @@
 #include "core/json_internal.h"
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
+#include "registration/registration_internal.h"
 #include "svkit/error.h"
 #include "svkit/metrics.h"
 #include "svkit/normals.h"
@@ -239,6 +241,106 @@ IcpResult refine_candidates(const PreparedCloud& source, std::span<const Eigen::
   return icp(icp_source, target, target_normals, best_fit.pose, dist, params);
 }
 
+namespace detail {
+
+RegistrationSizes resolve_sizes(const RegistrationParams& params, double voxel) {
+  const auto or_default = [](double v, double dflt) { return v > 0.0 ? v : dflt; };
+  RegistrationSizes s;
+  s.voxel = voxel;
+  s.normal_radius = or_default(params.normal_radius, 3.0 * voxel);
+  s.feature_radius = or_default(params.feature_radius, 6.0 * voxel);
+  s.keypoint_spacing = or_default(params.keypoint_spacing, 2.0 * voxel);
+  s.max_correspondence_distance = or_default(params.max_correspondence_distance, 2.0 * voxel);
+  s.icp_voxel_size = or_default(params.icp_voxel_size, voxel);
+  return s;
+}
+
+SacIaParams resolved_sac_ia(const RegistrationParams& params, const RegistrationSizes& sizes) {
+  SacIaParams sp = params.sac_ia;
+  if (sp.min_sample_distance == 0.0) sp.min_sample_distance = sizes.feature_radius;
+  return sp;
+}
+
+}  // namespace detail
+
+namespace {
+
+// Source and target voxelised, with normals, keypoints and FPFH; the target
+// with its feature index and the nearest-point grid at the correspondence
+// distance.
+struct PreparedPair {
+  PreparedCloud source, target;
+};
+
+PreparedPair prepare_pair(const PointCloud& source, const PointCloud& target, const RegistrationParams& params,
+                          const detail::RegistrationSizes& sizes, const PrepareParams& pp) {
+  PreparedPair out;
+  out.source = prepare_cloud(source, pp);
+  PrepareParams tp = pp;
+  tp.keypoint_spacing = 0.0;  // every target point is a candidate
+  tp.viewpoint = params.target_viewpoint;
+  tp.build_feature_index = true;
+  tp.nearest_distance = sizes.max_correspondence_distance;
+  out.target = prepare_cloud(target, tp);
+  return out;
+}
+
+// The clouds ICP runs on: the prepared ones when the ICP voxel is the
+// feature voxel, else both clouds downsampled at the ICP voxel (target
+// normals from the file or estimated). `grid` is set when SAC-IA ran (its
+// candidates are refined on the grid), `tree` otherwise.
+struct IcpClouds {
+  std::vector<Eigen::Vector3d> source;
+  const NeighborIndex* tree = nullptr;
+  const NearestWithin* grid = nullptr;
+  std::span<const Eigen::Vector3f> normals;
+  // Storage when the prepared clouds are not reused.
+  NeighborIndex own_tree;
+  NearestWithin own_grid;
+  std::vector<Eigen::Vector3f> own_normals;
+};
+
+void icp_clouds(const PointCloud& source, const PointCloud& target, const PreparedPair* prepared,
+                const RegistrationParams& params, const detail::RegistrationSizes& sizes, int normal_k,
+                IcpClouds& out) {
+  if (prepared && sizes.icp_voxel_size == sizes.voxel) {
+    out.source = prepared->source.points;
+    out.grid = &prepared->target.nearest;
+    out.normals = prepared->target.normals;
+    return;
+  }
+  const double v = sizes.icp_voxel_size;
+  out.source = downsample(source, voxel_grid(source.positions, VoxelGridParams{v})).positions;
+  PointCloud t = downsample(target, voxel_grid(target.positions, VoxelGridParams{v}));
+  out.own_tree = NeighborIndex(t.positions);
+  if (t.has_normals()) {
+    out.own_normals = std::move(t.normals);
+  } else {
+    NormalParams np;
+    np.k = normal_k;
+    np.radius = 3.0 * v;
+    np.viewpoint = params.target_viewpoint;
+    out.own_normals = estimate_normals(out.own_tree, np);
+  }
+  out.tree = &out.own_tree;
+  if (prepared) {
+    out.own_grid = NearestWithin(t.positions, sizes.max_correspondence_distance);
+    out.grid = &out.own_grid;
+  }
+  out.normals = out.own_normals;
+}
+
+void record_sizes(const detail::RegistrationSizes& s, RegistrationResult& res) {
+  res.voxel_size = s.voxel;
+  res.normal_radius = s.normal_radius;
+  res.feature_radius = s.feature_radius;
+  res.keypoint_spacing = s.keypoint_spacing;
+  res.max_correspondence_distance = s.max_correspondence_distance;
+  res.icp_voxel_size = s.icp_voxel_size;
+}
+
+}  // namespace
+
 RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target, const RegistrationParams& params,
                                    const ProgressCallback& progress) {
   params.validate();
@@ -254,95 +356,50 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
   }
   if (auto w = size_mismatch_warning(source.positions, target.positions, 100.0, "source", "target"); !w.empty())
     res.warnings.push_back(std::move(w));
+  const detail::RegistrationSizes sizes = detail::resolve_sizes(
+      params, params.voxel_size > 0.0 ? params.voxel_size : auto_voxel_size(source.positions, params.auto_voxel_points));
+  record_sizes(sizes, res);
 
-  const double voxel = params.voxel_size > 0.0 ? params.voxel_size : auto_voxel_size(source.positions, params.auto_voxel_points);
-  res.voxel_size = voxel;
-  res.normal_radius = params.normal_radius > 0.0 ? params.normal_radius : 3.0 * voxel;
-  res.feature_radius = params.feature_radius > 0.0 ? params.feature_radius : 6.0 * voxel;
-  res.keypoint_spacing = params.keypoint_spacing > 0.0 ? params.keypoint_spacing : 2.0 * voxel;
-  res.max_correspondence_distance =
-      params.max_correspondence_distance > 0.0 ? params.max_correspondence_distance : 2.0 * voxel;
-  res.icp_voxel_size = params.icp_voxel_size > 0.0 ? params.icp_voxel_size : voxel;
-
+  // 1. Features (skipped for ICP alone).
   auto t0 = Clock::now();
   PrepareParams pp;
-  pp.voxel_size = voxel;
-  pp.normal_radius = res.normal_radius;
-  pp.feature_radius = res.feature_radius;
-  pp.keypoint_spacing = res.keypoint_spacing;
+  pp.voxel_size = sizes.voxel;
+  pp.normal_radius = sizes.normal_radius;
+  pp.feature_radius = sizes.feature_radius;
+  pp.keypoint_spacing = sizes.keypoint_spacing;
   pp.viewpoint = params.source_viewpoint;
-  const bool need_features = !params.icp_only;
-  PreparedCloud src, tgt;
-  if (need_features) {
-    src = prepare_cloud(source, pp);
-    PrepareParams tp = pp;
-    tp.keypoint_spacing = 0.0;  // every target point is a candidate
-    tp.viewpoint = params.target_viewpoint;
-    tp.build_feature_index = true;
-    tp.nearest_distance = res.max_correspondence_distance;
-    tgt = prepare_cloud(target, tp);
-    res.source_points = src.points.size();
-    res.target_points = tgt.points.size();
-    res.source_keypoints = src.keypoints.size();
-    res.target_keypoints = tgt.keypoints.size();
+  std::optional<PreparedPair> prepared;
+  if (!params.icp_only) {
+    prepared = prepare_pair(source, target, params, sizes, pp);
+    res.source_points = prepared->source.points.size();
+    res.target_points = prepared->target.points.size();
+    res.source_keypoints = prepared->source.keypoints.size();
+    res.target_keypoints = prepared->target.keypoints.size();
   }
   res.timing_ms.prepare = ms_since(t0);
   report(0.3);
 
-  Eigen::Matrix4d initial = params.initial;
-  if (need_features) {
+  // 2. Coarse pose candidates.
+  if (prepared) {
     t0 = Clock::now();
-    SacIaParams sp = params.sac_ia;
-    if (sp.min_sample_distance == 0.0) sp.min_sample_distance = res.feature_radius;
-    res.coarse = sac_ia(src, tgt, res.max_correspondence_distance, sp);
+    res.coarse = sac_ia(prepared->source, prepared->target, sizes.max_correspondence_distance,
+                        detail::resolved_sac_ia(params, sizes));
     res.timing_ms.sac_ia = ms_since(t0);
     if (!res.coarse.success) {
       res.message = res.coarse.message;
       res.timing_ms.total = ms_since(start);
       return res;
     }
-    initial = res.coarse.pose;
     report(0.7);
   }
 
-  // ICP clouds: the prepared ones when the voxel sizes agree.
+  // 3. ICP: from the best candidate, or from params.initial.
   t0 = Clock::now();
-  std::vector<Eigen::Vector3d> icp_src;
-  const NeighborIndex* icp_tgt = nullptr;
-  const NearestWithin* icp_grid = nullptr;
-  std::span<const Eigen::Vector3f> icp_normals;
-  NeighborIndex own_index;
-  NearestWithin own_grid;
-  std::vector<Eigen::Vector3f> own_normals;
-  const bool reuse = need_features && res.icp_voxel_size == voxel;
-  if (reuse) {
-    icp_src = src.points;
-    icp_grid = &tgt.nearest;
-    icp_normals = tgt.normals;
-  } else {
-    const double v = res.icp_voxel_size;
-    icp_src = downsample(source, voxel_grid(source.positions, VoxelGridParams{v})).positions;
-    PointCloud t = downsample(target, voxel_grid(target.positions, VoxelGridParams{v}));
-    own_index = NeighborIndex(t.positions);
-    if (t.has_normals()) {
-      own_normals = std::move(t.normals);
-    } else {
-      NormalParams np;
-      np.k = pp.normal_k;
-      np.radius = 3.0 * v;
-      np.viewpoint = params.target_viewpoint;
-      own_normals = estimate_normals(own_index, np);
-    }
-    icp_tgt = &own_index;
-    if (need_features) {
-      own_grid = NearestWithin(t.positions, res.max_correspondence_distance);
-      icp_grid = &own_grid;
-    }
-    icp_normals = own_normals;
-  }
-  const double dist = res.max_correspondence_distance;
-  res.fine = need_features ? refine_candidates(src, icp_src, *icp_grid, icp_normals, res.coarse, dist, params.icp)
-                           : icp(icp_src, *icp_tgt, icp_normals, initial, dist, params.icp);
+  IcpClouds ic;
+  icp_clouds(source, target, prepared ? &*prepared : nullptr, params, sizes, pp.normal_k, ic);
+  const double dist = sizes.max_correspondence_distance;
+  res.fine = prepared ? refine_candidates(prepared->source, ic.source, *ic.grid, ic.normals, res.coarse, dist, params.icp)
+                      : icp(ic.source, *ic.tree, ic.normals, params.initial, dist, params.icp);
   res.timing_ms.icp = ms_since(t0);
   res.pose = res.fine.pose;
   res.fitness_mse = res.fine.fitness_mse;
