@@ -550,6 +550,28 @@ TEST(CliExitCodes, FailedRunLeavesTheExistingOutputIntact) {
   EXPECT_EQ(files_in(tmp.path()), files_before);
 }
 
+// The outputs of a run are committed together: a report that cannot be
+// written costs the run its cloud too, and the old cloud stays.
+TEST(CliExitCodes, AFailingReportLeavesNoFilteredCloud) {
+  TempDir tmp;
+  svkit::test::expect_failed_run_changes_nothing(
+      tmp.path(),
+      "filter -q " + q(data_path("registration/bun0.pcd")) + " -o " + q(tmp / "out.pcd") + " --voxel 0.01 --report " +
+          q(tmp / "nodir" / "r.json"),
+      2, {tmp / "out.pcd"});
+}
+
+TEST(CliExitCodes, OutputsNamingOneFileOrAFolderWriteNothing) {
+  TempDir tmp;
+  const std::string in = q(data_path("registration/bun0.pcd"));
+  const auto r = svkit::test::expect_failed_run_changes_nothing(
+      tmp.path(), "filter -q " + in + " -o " + q(tmp / "x.pcd") + " --voxel 0.01 --report " + q(tmp / "x.pcd"), 1);
+  EXPECT_NE(r.err.find("two outputs"), std::string::npos) << r.err;
+  fs::create_directories(tmp / "folder.pcd");
+  const auto f = svkit::test::expect_failed_run_changes_nothing(tmp.path(), "convert -q " + in + " " + q(tmp / "folder.pcd"), 2);
+  EXPECT_NE(f.err.find("is a folder"), std::string::npos) << f.err;
+}
+
 TEST(CliExitCodes, OutputReplacedOnlyOnSuccess) {
   TempDir tmp;
   const fs::path out = tmp / "out.pcd";

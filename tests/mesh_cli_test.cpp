@@ -162,8 +162,8 @@ TEST(MeshCli, SensorDefaultsToTheSensorOriginTheFileRecords) {
 }
 
 // A bad input in a batch fails the run (first failure in input order, exit
-// 2) but does not cost the other inputs their meshes, before or after it.
-TEST(MeshCli, ABadFileInABatchDoesNotStopTheOthers) {
+// 2), and the run writes nothing: no mesh of the good inputs, no folder.
+TEST(MeshCli, ABadFileInABatchFailsTheRunAndWritesNothing) {
   const test::TempDir dir;
   fs::create_directories(dir / "in");
   fs::copy_file(kFrameA, dir / "in" / "a.pcd");
@@ -171,13 +171,26 @@ TEST(MeshCli, ABadFileInABatchDoesNotStopTheOthers) {
   fs::copy_file(kFrameB, dir / "in" / "c.pcd");
   for (const char* threads : {"1", "2"}) {
     const fs::path out = dir / (std::string("out") + threads);
-    const auto r = run_svkit("mesh " + q(dir / "in") + " -o " + q(out) + " --quiet --threads " + threads);
-    EXPECT_EQ(r.exit_code, 2) << r.err;
+    const auto r = test::expect_failed_run_changes_nothing(
+        dir.path(), "mesh " + q(dir / "in") + " -o " + q(out) + " --quiet --threads " + threads, 2);
     EXPECT_NE(r.err.find("b.pcd"), std::string::npos) << r.err;
-    EXPECT_TRUE(fs::exists(out / "a.ply")) << threads;
-    EXPECT_FALSE(fs::exists(out / "b.ply")) << threads;
-    EXPECT_TRUE(fs::exists(out / "c.ply")) << threads;
   }
+}
+
+// The mesh, the supervoxel file and the report are committed together: a
+// report that cannot be written leaves the old mesh and supervoxel file,
+// and a batch leaves no folder.
+TEST(MeshCli, AFailingReportLeavesNoMeshAndNoSupervoxels) {
+  const test::TempDir dir;
+  const std::string bad_report = " --report " + q(dir / "nodir" / "r.json");
+  test::expect_failed_run_changes_nothing(dir.path(),
+                                          "mesh -q " + q(kFrameA) + " -o " + q(dir / "m.ply") + " --supervoxels " +
+                                              q(dir / "sv.txt") + bad_report,
+                                          2, {dir / "m.ply", dir / "sv.txt"});
+  test::expect_failed_run_changes_nothing(dir.path(),
+                                          "mesh -q " + q(kFrameA) + " " + q(kFrameB) + " -o " + q(dir / "out" / "m") +
+                                              " --supervoxels " + q(dir / "sv") + bad_report,
+                                          2);
 }
 
 TEST(MeshCli, ErrorsMapToExitCodes) {

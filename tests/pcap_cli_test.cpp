@@ -156,6 +156,17 @@ TEST_F(PcapCli, ConvertWritesOneFilePerFrameNamedByIndex) {
   EXPECT_TRUE(fs::exists(out / "every" / "000002.pcd"));
 }
 
+// The frame files and the report are committed together: a report that
+// cannot be written leaves no frame file and no folder.
+TEST_F(PcapCli, AFailingReportLeavesNoFrameFiles) {
+  const test::TempDir out;
+  const std::string bad_report = " --cut-angle 270 --report " + q(out / "nodir" / "r.json");
+  test::expect_failed_run_changes_nothing(out.path(), "convert -q " + q(capture()) + " -o " + q(out / "frames") + bad_report, 2);
+  fs::create_directories(out / "meshes");
+  std::ofstream(out / "meshes" / "000000.ply") << "old\n";
+  test::expect_failed_run_changes_nothing(out.path(), "mesh -q " + q(capture()) + " -o " + q(out / "meshes") + bad_report, 2);
+}
+
 TEST_F(PcapCli, MeshMeshesEveryFrameInOrderWithAnyThreadCount) {
   const test::TempDir out;
   const auto r = run_svkit("mesh " + q(capture()) + " -o " + q(out / "m2") + " --cut-angle 270 --threads 2 --report " +

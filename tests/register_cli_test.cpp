@@ -115,6 +115,17 @@ TEST(RegisterCli, BadInputAndUnits) {
   EXPECT_EQ(r.exit_code, 3) << r.err;
   EXPECT_FALSE(r.err.empty());
   EXPECT_FALSE(fs::exists(dir / "T.txt"));
+  // With --report: the report says why, still no pose file.
+  r = run_svkit("register " + q(dir / "three.xyz") + " " + q(chef) + " -o " + q(dir / "T.txt") + " --quiet --report " +
+                q(dir / "fail.json"));
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_FALSE(nlohmann::json::parse(test::read_file(dir / "fail.json"))["success"].get<bool>());
+  EXPECT_FALSE(fs::exists(dir / "T.txt"));
+  // The pose and the report are committed together.
+  test::expect_failed_run_changes_nothing(dir.path(),
+                                          "register -q " + q(chef) + " " + q(chef) + " -o " + q(dir / "old.txt") +
+                                              " --report " + q(dir / "nodir" / "r.json"),
+                                          2, {dir / "old.txt"});
   // The template in mm against itself in m: warned (whatever the pose).
   PointCloud mm = read_point_cloud(chef);
   for (auto& p : mm.positions) p *= 1000.0;

@@ -248,6 +248,16 @@ TEST(SegmentCli, AMovedSceneWithItsSensorOriginGivesTheSameLabels) {
   EXPECT_NE(original, old_view);
 }
 
+// The cloud, the labels and the report are committed together.
+TEST(SegmentCli, AFailingLabelsFileOrReportLeavesNoCloud) {
+  const test::TempDir dir;
+  const std::string run = "segment -q " + q(test::data_path("tabletop/test16.pcd")) + " -o " + q(dir / "o.ply");
+  test::expect_failed_run_changes_nothing(dir.path(), run + " --labels " + q(dir / "nodir" / "l.txt"), 2, {dir / "o.ply"});
+  test::expect_failed_run_changes_nothing(
+      dir.path(), run + " --labels " + q(dir / "l.txt") + " --report " + q(dir / "nodir" / "r.json"), 2,
+      {dir / "o.ply", dir / "l.txt"});
+}
+
 TEST(SegmentCli, BadArgumentsExitWithUsageOrIoErrors) {
   const test::TempDir dir;
   const std::string in = q(test::data_path("tabletop/test16.pcd"));

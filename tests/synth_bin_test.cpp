@@ -450,6 +450,14 @@ TEST(SynthBinCli, WritesCloudLabelsPosesAndTemplate) {
             0);
   EXPECT_EQ(read_labels(dir / "t.txt").size(), read_point_cloud(dir / "t.ply").size());
 
+  // All five outputs are committed together: a template that cannot be
+  // written leaves the old pile, labels, poses and template cloud.
+  test::expect_failed_run_changes_nothing(dir.path(),
+                                          "synth bin -q --parts 3 -o " + q(dir / "t.ply") + " --labels " + q(dir / "t.txt") +
+                                              " --poses " + q(dir / "p.json") + " --template-cloud " + q(dir / "c.ply") +
+                                              " --template " + q(dir / "nodir" / "tee.ply"),
+                                          2, {dir / "t.ply", dir / "t.txt", dir / "p.json", dir / "c.ply"});
+
   EXPECT_EQ(test::run_svkit("synth bin --part flange -o " + q(dir / "x.ply")).exit_code, 1);
   EXPECT_EQ(test::run_svkit("synth bin --parts 0 -o " + q(dir / "x.ply")).exit_code, 1);
 }

@@ -407,6 +407,15 @@ TEST(SynthCli, WritesTheCloudAndOneLabelPerPoint) {
   EXPECT_EQ(pcd.ring, f.cloud.ring);
 }
 
+// The cloud, the labels and the report are committed together.
+TEST(SynthCli, AFailingReportLeavesNoCloudAndNoLabels) {
+  test::TempDir tmp;
+  test::expect_failed_run_changes_nothing(tmp.path(),
+                                          "synth lidar -q --seed 4 -o " + test::q(tmp / "s.pcd") + " --labels " +
+                                              test::q(tmp / "l.txt") + " --report " + test::q(tmp / "nodir" / "r.json"),
+                                          2, {tmp / "s.pcd", tmp / "l.txt"});
+}
+
 TEST(SynthCli, FlatSceneAndBadOptions) {
   test::TempDir tmp;
   const auto r = test::run_svkit("synth lidar --scene flat --noise 0 --quiet -o '" + (tmp / "flat.pcd").string() +

@@ -2,6 +2,7 @@
 // Helpers for svkit tests: unique temporary folders, data paths, running the CLI.
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace svkit::test {
 
@@ -36,5 +37,13 @@ struct CommandResult {
 
 /// `p` in single quotes, for the shell command line of run_svkit.
 [[nodiscard]] std::string q(const std::filesystem::path& p);
+
+/// Writes `text` to each of `paths` (outputs a run is expected to keep), then
+/// runs svkit with `args` and checks that it exits with `exit_code` and that
+/// nothing under `dir` changed: no file or folder added or removed, every
+/// file's bytes as before. Returns the run's result.
+CommandResult expect_failed_run_changes_nothing(const std::filesystem::path& dir, const std::string& args,
+                                                int exit_code, const std::vector<std::filesystem::path>& paths = {},
+                                                const std::string& text = "old\n");
 
 }  // namespace svkit::test

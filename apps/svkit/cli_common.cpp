@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <ostream>
+#include <stdexcept>
 #include <string_view>
 #include <system_error>
 #include <vector>
@@ -241,6 +242,62 @@ void ProgressBar::draw(double fraction) {
   std::fflush(stderr);
   drawn_ = true;
   drawn_status_ = status_;
+}
+
+OutputSet::~OutputSet() {
+  if (committed_) return;
+  std::error_code ec;
+  for (const Staged& s : staged_) std::filesystem::remove(s.temporary, ec);
+  // Innermost first; a folder that holds anything else stays.
+  for (auto it = made_folders_.rbegin(); it != made_folders_.rend(); ++it) std::filesystem::remove(*it, ec);
+}
+
+std::filesystem::path OutputSet::stage(const std::filesystem::path& target) {
+  namespace fs = std::filesystem;
+  const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec))
+    throw IoError("cannot write '" + target.string() + "': folder '" + folder.string() + "' does not exist");
+  if (fs::is_directory(target, ec)) throw IoError("cannot write '" + target.string() + "': it is a folder");
+  const fs::path canonical = fs::weakly_canonical(target);
+  const std::lock_guard lock(mutex_);
+  if (!targets_.insert(canonical).second)
+    throw InvalidArgument("'" + target.string() + "' is named by two outputs of the same run");
+  const std::string name = ".svkit" + std::to_string(::getpid()) + "_" + std::to_string(staged_.size()) + "_" +
+                           target.filename().string();
+  staged_.push_back({target, folder / name});
+  return staged_.back().temporary;
+}
+
+void OutputSet::make_folder(const std::filesystem::path& folder) {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> missing;  // innermost first
+  std::error_code ec;
+  for (fs::path p = folder; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
+    missing.push_back(p);
+    if (p == p.parent_path()) break;
+  }
+  fs::create_directories(folder);
+  const std::lock_guard lock(mutex_);
+  made_folders_.insert(made_folders_.end(), missing.rbegin(), missing.rend());
+}
+
+void OutputSet::commit() {
+  namespace fs = std::filesystem;
+  const std::lock_guard lock(mutex_);
+  for (const Staged& s : staged_) {
+    std::error_code ec;
+    if (!fs::exists(s.temporary, ec)) throw std::logic_error("output '" + s.target.string() + "' was staged, never written");
+  }
+  for (std::size_t i = 0; i < staged_.size(); ++i) {
+    std::error_code ec;
+    fs::rename(staged_[i].temporary, staged_[i].target, ec);
+    if (ec)
+      throw IoError("cannot write '" + staged_[i].target.string() + "': rename failed: " + ec.message() + " (" +
+                    std::to_string(i) + " of the run's " + std::to_string(staged_.size()) +
+                    " outputs were already in place)");
+  }
+  committed_ = true;
 }
 
 void write_json(const std::filesystem::path& path, const nlohmann::json& report) {

@@ -6,8 +6,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
+#include <set>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Core>
@@ -133,6 +135,42 @@ class ProgressBar {
   std::chrono::steady_clock::time_point start_;
   std::chrono::steady_clock::time_point last_draw_;
   std::mutex mutex_;
+};
+
+/// The files one run writes, committed together. Each output is first
+/// written to a hidden temporary in its target's folder (the name ends with
+/// the target's file name, so the format follows the same extension);
+/// commit() renames them all into place once every one has been written. A
+/// run that ends without commit() (an exception) removes the temporaries and
+/// the folders the set made, so a failed run leaves no new output and every
+/// old one as it was. stage() and make_folder() may be called from any
+/// thread.
+class OutputSet {
+ public:
+  OutputSet() = default;
+  ~OutputSet();
+  OutputSet(const OutputSet&) = delete;
+  OutputSet& operator=(const OutputSet&) = delete;
+  /// The path to write `target` to now. Throws IoError when the target's
+  /// folder does not exist or the target is a folder, and InvalidArgument
+  /// when two outputs of the run name the same file.
+  [[nodiscard]] std::filesystem::path stage(const std::filesystem::path& target);
+  /// Creates `folder` and its missing parents; those it creates are removed
+  /// again, when still empty, if the run fails.
+  void make_folder(const std::filesystem::path& folder);
+  /// Renames every staged output onto its target, in staging order. A staged
+  /// output that was never written is an internal error (std::logic_error).
+  void commit();
+
+ private:
+  struct Staged {
+    std::filesystem::path target, temporary;
+  };
+  std::mutex mutex_;
+  std::vector<Staged> staged_;
+  std::set<std::filesystem::path> targets_;  // weakly_canonical
+  std::vector<std::filesystem::path> made_folders_;  // in creation order
+  bool committed_ = false;
 };
 
 /// Writes `report` (pretty, 2 spaces) through write_atomically. Reports are

@@ -48,7 +48,9 @@ void run_capture_convert(const ConvertOptions& o, const std::string& out_dir) {
   const FrameSelection sel = parse_frame_selection(o.capture.frames, o.capture.every);
   const VelodyneFrameParams p = capture_params(o.capture);
   VelodyneFrameReader reader(o.input, p);
-  fs::create_directories(out_dir);
+  OutputSet outputs;
+  outputs.make_folder(out_dir);
+  const fs::path report = o.report.empty() ? fs::path() : outputs.stage(o.report);
   const auto start = std::chrono::steady_clock::now();
   ProgressBar bar("convert", o.common.quiet);
   const double size = static_cast<double>(reader.pcap().size());
@@ -61,7 +63,7 @@ void run_capture_convert(const ConvertOptions& o, const std::string& out_dir) {
     char name[32];
     std::snprintf(name, sizeof name, "%06zu", frame.index);
     const fs::path path = fs::path(out_dir) / (std::string(name) + ext);
-    write_point_cloud(path, frame.cloud, wopt);
+    write_point_cloud(outputs.stage(path), frame.cloud, wopt);
     ++written;
     points += frame.cloud.size();
     if (!o.report.empty())
@@ -85,8 +87,9 @@ void run_capture_convert(const ConvertOptions& o, const std::string& out_dir) {
     j["summary"] = summary;
     j["frames"] = std::move(frames);
     j["wall_ms"] = ms_since(start);
-    write_json(o.report, j);
+    write_json(report, j);
   }
+  outputs.commit();
   const bool trouble = st.bad_packets || st.bad_blocks || ps.truncated_records || !ps.stop_reason.empty() || ps.truncated || ps.malformed;
   if (trouble) std::cerr << "warning: " << o.input << ": " << summary << "\n";
   if (!o.common.quiet) {
@@ -124,14 +127,18 @@ void run_file_convert(const ConvertOptions& o) {
   if (info.faces > 0 && is_mesh_format(info.format) && is_mesh_format(out_format)) {
     // Mesh to mesh: keep the faces. Mesh to a point format writes the vertices.
     const TriangleMesh mesh = read_mesh(o.input, ropt);
-    write_mesh(o.output, mesh, wopt);
+    OutputSet outputs;
+    write_mesh(outputs.stage(o.output), mesh, wopt);
+    outputs.commit();
     if (!o.common.quiet) {
       std::cout << "wrote " << mesh.num_vertices() << " vertices and " << mesh.num_faces() << " faces to "
                 << o.output << " (" << to_string(out_format) << ")\n";
     }
     return;
   }
-  write_point_cloud(o.output, cloud, wopt);
+  OutputSet outputs;
+  write_point_cloud(outputs.stage(o.output), cloud, wopt);
+  outputs.commit();
   if (!o.common.quiet) {
     // The encoding only means something for PCD and PLY.
     const bool encoded = out_format == FileFormat::Pcd || out_format == FileFormat::Ply;

@@ -194,7 +194,8 @@ void run_filter(const FilterOptions& o) {
     advance();
   }
 
-  write_point_cloud(o.output, cloud, wopt);
+  OutputSet outputs;
+  write_point_cloud(outputs.stage(o.output), cloud, wopt);
   bar.finish();
   if (!o.report.empty()) {
     nlohmann::ordered_json report = {{"command", "filter"},
@@ -206,8 +207,9 @@ void run_filter(const FilterOptions& o) {
                              {"steps", steps},
                              {"threads", o.common.threads > 0 ? o.common.threads : hardware_threads()},
                              {"ms", ms_since(start)}};
-    write_json(o.report, report);
+    write_json(outputs.stage(o.report), report);
   }
+  outputs.commit();
   if (!o.common.quiet) {
     for (const auto& l : lines) std::cout << l << "\n";
     std::cout << "wrote " << cloud.size() << " of " << input_points << " points to " << o.output << "\n";

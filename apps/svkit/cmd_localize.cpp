@@ -119,7 +119,9 @@ void run_localize(LocalizeOptions& o) {
     rep["segment_instances"] = segment_instances_found;
   }
   if (!r.warnings.empty()) rep["warnings"] = r.warnings;
-  write_json(o.output, rep);
+  OutputSet outputs;
+  write_json(outputs.stage(o.output), rep);
+  outputs.commit();
   if (!o.common.quiet) {
     std::size_t ok = 0, high = 0;
     for (const auto& in : r.instances) {

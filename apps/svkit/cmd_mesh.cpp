@@ -7,6 +7,7 @@
 // from the capture. Several frames are meshed in parallel and written in
 // input order with a bounded number in flight (ordered_pipeline, parallel.h).
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <exception>
 #include <cstdio>
@@ -227,14 +228,15 @@ FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool wa
   return out;
 }
 
-void write_frame(const FrameJob& job, const FrameOutput& out, const WriteOptions& wopt) {
-  write_mesh(job.mesh, out.mesh, wopt);
-  if (!job.labels.empty()) write_atomically(job.labels, [&](std::ostream& os) { os << out.labels; });
+// Staged in `outputs`, renamed into place when the whole run has succeeded.
+void write_frame(const FrameJob& job, const FrameOutput& out, const WriteOptions& wopt, OutputSet& outputs) {
+  write_mesh(outputs.stage(job.mesh), out.mesh, wopt);
+  if (!job.labels.empty()) write_atomically(outputs.stage(job.labels), [&](std::ostream& os) { os << out.labels; });
 }
 
 // A frame file's outputs written and its report filled in.
-void finish_frame(FrameJob& job, FrameOutput& out, const WriteOptions& wopt, bool want_report) {
-  write_frame(job, out, wopt);
+void finish_frame(FrameJob& job, FrameOutput& out, const WriteOptions& wopt, bool want_report, OutputSet& outputs) {
+  write_frame(job, out, wopt, outputs);
   if (want_report) {
     job.report = std::move(out.report);
     job.report["input"] = job.input.string();
@@ -244,18 +246,18 @@ void finish_frame(FrameJob& job, FrameOutput& out, const WriteOptions& wopt, boo
 
 // One frame file: read, reconstruct, write.
 void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
-               bool want_report, const ProgressCallback& progress) {
+               bool want_report, const ProgressCallback& progress, OutputSet& outputs) {
   const PointCloud cloud = read_point_cloud(job.input, ropt);
   FrameOutput out = compute_frame(cloud, o, !job.labels.empty(), want_report, progress);
-  finish_frame(job, out, wopt, want_report);
+  finish_frame(job, out, wopt, want_report, outputs);
 }
 
 // Several frame files: read and meshed in parallel, written in input order
-// (at most 2 x threads meshes held). A failing input does not stop the
-// others: every input that can be meshed is written, then the first failure
-// in input order is reported.
+// (at most 2 x threads meshes held). The first failing input in input order
+// fails the run (no further input is started) and is reported; nothing of
+// the run is committed then.
 void run_frames(std::vector<FrameJob>& jobs, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
-                bool want_report, ProgressBar& bar) {
+                bool want_report, ProgressBar& bar, OutputSet& outputs) {
   struct Meshed {
     std::size_t job;
     FrameOutput out;
@@ -263,10 +265,11 @@ void run_frames(std::vector<FrameJob>& jobs, const MeshOptions& o, const ReadOpt
   };
   std::size_t next = 0, done = 0;
   std::exception_ptr first_error;
+  std::atomic<bool> failed{false};
   const int threads = thread_count(o.common);
   ordered_pipeline(
       [&]() -> std::optional<std::size_t> {
-        if (next == jobs.size()) return std::nullopt;
+        if (next == jobs.size() || failed) return std::nullopt;
         return next++;
       },
       [&](std::size_t i) {
@@ -280,14 +283,18 @@ void run_frames(std::vector<FrameJob>& jobs, const MeshOptions& o, const ReadOpt
         return m;
       },
       [&](Meshed&& m) {
+        if (first_error) return;
         if (!m.error) {
           try {
-            finish_frame(jobs[m.job], m.out, wopt, want_report);
+            finish_frame(jobs[m.job], m.out, wopt, want_report, outputs);
           } catch (...) {
             m.error = std::current_exception();
           }
         }
-        if (m.error && !first_error) first_error = m.error;
+        if (m.error) {
+          first_error = m.error;
+          failed = true;
+        }
         bar.update(double(++done) / double(jobs.size()));
       },
       {.max_in_flight = 2 * static_cast<std::size_t>(threads), .threads = threads});
@@ -320,24 +327,24 @@ Json capture_report(const VelodyneFrameReader& reader) {
 // the capture and makes the folders, run() meshes, finish() reports.
 class CaptureMesher {
  public:
-  CaptureMesher(const MeshOptions& o, const fs::path& input, const WriteOptions& wopt)
+  CaptureMesher(const MeshOptions& o, const fs::path& input, const WriteOptions& wopt, OutputSet& outputs)
       : o_(o),
         input_(input),
         wopt_(wopt),
         sel_(parse_frame_selection(o.capture.frames, o.capture.every)),
         reader_(input, capture_params(o.capture)),
         threads_(thread_count(o.common)),
-        bar_("mesh", o.common.quiet) {
-    fs::create_directories(o.output);
-    if (!o.supervoxels.empty()) fs::create_directories(o.supervoxels);
+        bar_("mesh", o.common.quiet),
+        outputs_(outputs) {
+    outputs_.make_folder(o.output);
+    if (!o.supervoxels.empty()) outputs_.make_folder(o.supervoxels);
     ext_ = folder_mesh_extension(o.common);
     start_ = std::chrono::steady_clock::now();
   }
 
-  // A frame that fails to mesh or write does not stop the others; a capture
-  // that cannot be read further stops the stream (the frames taken before
-  // are written). Then the read error is reported, else the first failing
-  // frame's.
+  // The first frame that fails to mesh or write stops the stream, as does a
+  // capture that cannot be read further; the read error is reported, else
+  // the failing frame's, and nothing of the run is committed.
   void run() {
     std::exception_ptr read_error;
     try {
@@ -380,6 +387,7 @@ class CaptureMesher {
   VelodyneFrameReader reader_;
   const int threads_;
   ProgressBar bar_;
+  OutputSet& outputs_;
   std::chrono::steady_clock::time_point start_;  // once the capture is open and the folders made
   std::string ext_;
   const bool want_report_ = !o_.report.empty();
@@ -388,6 +396,7 @@ class CaptureMesher {
   std::size_t points_ = 0;       // source side
   std::size_t written_ = 0;      // sink side
   std::exception_ptr first_error_;  // sink side: of the first failing frame
+  std::atomic<bool> failed_{false};  // set by the sink, read by the source
   // Frames taken and the share of the capture's bytes read then: the source
   // sets them, the sink's progress line reads them.
   std::mutex read_mutex_;
@@ -399,7 +408,7 @@ class CaptureMesher {
 std::optional<CaptureMesher::Taken> CaptureMesher::next_frame() {
   const double capture_size = static_cast<double>(reader_.pcap().size());
   Taken t;
-  while (reader_.next(t.frame)) {
+  while (!failed_ && reader_.next(t.frame)) {
     if (t.frame.index >= sel_.end) break;
     if (!sel_.contains(t.frame.index) || (o_.capture.complete_only && !t.frame.complete)) continue;
     char name[32];
@@ -430,14 +439,18 @@ CaptureMesher::Meshed CaptureMesher::mesh(Taken&& t) const {
 
 // Called in frame order.
 void CaptureMesher::write(Meshed&& m) {
+  if (first_error_) return;
   if (!m.error) {
     try {
-      write_frame(m.job, m.out, wopt_);
+      write_frame(m.job, m.out, wopt_, outputs_);
     } catch (...) {
       m.error = std::current_exception();
     }
   }
-  if (m.error && !first_error_) first_error_ = m.error;
+  if (m.error) {
+    first_error_ = m.error;
+    failed_ = true;
+  }
   if (!m.error && want_report_) {
     Json& r = m.out.report;
     r["frame"] = m.index;
@@ -477,8 +490,9 @@ void CaptureMesher::finish() {
     report["threads"] = threads_;
     report["wall_ms"] = wall;
     report["frames_per_second"] = wall > 0 ? 1000.0 * double(written_) / wall : 0.0;
-    write_json(o_.report, report);
+    write_json(outputs_.stage(o_.report), report);
   }
+  outputs_.commit();
   const bool trouble = st.bad_packets || st.bad_blocks || ps.truncated_records || !ps.stop_reason.empty() || ps.truncated || ps.malformed;
   if (trouble) std::cerr << "warning: " << input_.string() << ": " << capture_summary(st, ps, o_.capture.port) << "\n";
   if (!o_.common.quiet) {
@@ -491,14 +505,15 @@ void CaptureMesher::finish() {
 }
 
 void run_capture(const MeshOptions& o, const fs::path& input, const WriteOptions& wopt) {
-  CaptureMesher capture(o, input, wopt);
+  OutputSet outputs;
+  CaptureMesher capture(o, input, wopt, outputs);
   capture.run();
   capture.finish();
 }
 
 // The jobs of plain frame files: one input gives OUT itself; several inputs
 // or a folder give OUT/<stem>.<ext> (and --supervoxels/<stem>.txt).
-std::vector<FrameJob> frame_jobs(const MeshOptions& o, bool& batch) {
+std::vector<FrameJob> frame_jobs(const MeshOptions& o, bool& batch, OutputSet& outputs) {
   const std::vector<fs::path> inputs = expand_inputs(o.inputs, batch);
   std::vector<FrameJob> jobs(inputs.size());
   if (!batch) {
@@ -507,8 +522,6 @@ std::vector<FrameJob> frame_jobs(const MeshOptions& o, bool& batch) {
     if (!o.supervoxels.empty()) jobs[0].labels = o.supervoxels;
     return jobs;
   }
-  fs::create_directories(o.output);
-  if (!o.supervoxels.empty()) fs::create_directories(o.supervoxels);
   const std::string ext = folder_mesh_extension(o.common);
   std::set<std::string> stems;
   for (std::size_t i = 0; i < inputs.size(); ++i) {
@@ -520,6 +533,8 @@ std::vector<FrameJob> frame_jobs(const MeshOptions& o, bool& batch) {
     jobs[i].mesh = fs::path(o.output) / (stem + ext);
     if (!o.supervoxels.empty()) jobs[i].labels = fs::path(o.supervoxels) / (stem + ".txt");
   }
+  outputs.make_folder(o.output);
+  if (!o.supervoxels.empty()) outputs.make_folder(o.supervoxels);
   return jobs;
 }
 
@@ -543,14 +558,15 @@ void run_mesh(MeshOptions& o) {
     throw InvalidArgument("mesh: --frames, --every, --calibration and --complete-only apply to .pcap/.pcapng inputs");
 
   bool batch = false;
-  std::vector<FrameJob> jobs = frame_jobs(o, batch);
+  OutputSet outputs;
+  std::vector<FrameJob> jobs = frame_jobs(o, batch, outputs);
   const bool want_report = !o.report.empty();
   const auto start = std::chrono::steady_clock::now();
   ProgressBar bar(batch ? "mesh " + std::to_string(jobs.size()) + " frames" : "mesh", o.common.quiet);
   if (!batch) {
-    run_frame(jobs[0], o, ropt, wopt, want_report, bar.callback());
+    run_frame(jobs[0], o, ropt, wopt, want_report, bar.callback(), outputs);
   } else {
-    run_frames(jobs, o, ropt, wopt, want_report, bar);
+    run_frames(jobs, o, ropt, wopt, want_report, bar, outputs);
   }
   bar.finish();
 
@@ -566,8 +582,9 @@ void run_mesh(MeshOptions& o) {
     report["params"] = params_report(o.params, !o.sensor.text.empty());
     report["threads"] = thread_count(o.common);
     report["wall_ms"] = ms_since(start);
-    write_json(o.report, report);
+    write_json(outputs.stage(o.report), report);
   }
+  outputs.commit();
   if (!o.common.quiet) {
     if (!batch) {
       std::cout << "wrote " << jobs[0].mesh.string() << "\n";

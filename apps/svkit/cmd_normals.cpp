@@ -50,7 +50,9 @@ void run_normals(const NormalsOptions& o) {
   bar.update(0.2);
   cloud.normals = estimate_normals(cloud.positions, params);
   bar.update(0.9);
-  write_point_cloud(o.output, cloud, wopt);
+  OutputSet outputs;
+  write_point_cloud(outputs.stage(o.output), cloud, wopt);
+  outputs.commit();
   bar.finish();
   if (!o.common.quiet) {
     std::cout << "wrote " << cloud.size() << " points with " << o.method << " normals (k " << params.k

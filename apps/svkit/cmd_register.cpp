@@ -138,6 +138,10 @@ void run_register(RegisterOptions& o) {
   const RegistrationResult r = register_clouds(source, target, o.params, bar.callback());
   bar.finish();
   for (const auto& w : r.warnings) std::cerr << "warning: " << w << "\n";
+  // The pose and the report are committed together; when no pose is found,
+  // the report (which says why) is still written, the pose file is not.
+  OutputSet outputs;
+  if (r.success) write_pose(outputs.stage(o.output), r.pose);
   if (!o.report.empty()) {
     Json rep;
     rep["source"] = o.source;
@@ -180,10 +184,10 @@ void run_register(RegisterOptions& o) {
                             {"registration", r.timing_ms.total}};
     rep["threads"] = o.common.threads > 0 ? o.common.threads : hardware_threads();
     rep["wall_ms"] = ms_since(start);
-    write_json(o.report, rep);
+    write_json(outputs.stage(o.report), rep);
   }
+  outputs.commit();
   if (!r.success) throw AlgorithmError("register: no pose found: " + r.message);
-  write_pose(o.output, r.pose);
   if (!o.common.quiet)
     std::cout << "wrote " << o.output << " (fitness_mse " << r.fitness_mse << ", inlier fraction "
               << r.inlier_fraction << ")\n";

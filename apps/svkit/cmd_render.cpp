@@ -43,7 +43,9 @@ void run_render(RenderOptions o) {
   if (!o.points.empty()) cloud = read_point_cloud(o.points);
   RenderCamera cam;
   const Image img = render_mesh(mesh, o.params, cloud.positions, {}, &cam);
-  write_png(o.output, img);
+  OutputSet outputs;
+  write_png(outputs.stage(o.output), img);
+  outputs.commit();
   if (!o.common.quiet) {
     std::cout << "wrote " << img.width << " x " << img.height << " px to " << o.output << " (" << mesh.num_faces()
               << " faces";

@@ -112,10 +112,11 @@ void run_segment(SegmentOptions& o) {
   for (std::size_t i = 0; i < out.labels.size(); ++i) out.colors[i] = instance_colour(out.labels[i]);
   WriteOptions wopt;
   wopt.format = FileFormat::Ply;
-  write_point_cloud(o.output, out, wopt);
+  OutputSet outputs;
+  write_point_cloud(outputs.stage(o.output), out, wopt);
   if (!o.labels.empty()) {
     const std::vector<std::int32_t> per_file = to_file_order<std::int32_t>(cloud, std::span<const std::int32_t>(r.labels), 0);
-    write_labels(o.labels, per_file);
+    write_labels(outputs.stage(o.labels), per_file);
   }
   const double write_ms = ms_since(t);
 
@@ -153,8 +154,9 @@ void run_segment(SegmentOptions& o) {
                           {"refine", tm.refine},   {"merge", tm.merge},     {"labels", tm.labels},
                           {"segment", tm.total},   {"write", write_ms},     {"wall", ms_since(start)}};
     j["threads"] = o.common.threads > 0 ? o.common.threads : hardware_threads();
-    write_json(o.report, j);
+    write_json(outputs.stage(o.report), j);
   }
+  outputs.commit();
   if (!o.common.quiet)
     std::cout << "segment: " << r.instances << " instances, " << r.supervoxels << " supervoxels, kept "
               << r.kept_fraction() * 100.0 << " % after refinement, " << r.timing_ms.total << " ms; wrote "

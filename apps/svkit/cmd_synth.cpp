@@ -47,8 +47,9 @@ void run_synth_lidar(SynthLidarOptions o) {
   ThreadLimit threads(o.common.threads);
 
   const SynthLidarFrame frame = synth_lidar_frame(o.scene_params, o.lidar_params);
-  write_point_cloud(o.output, frame.cloud, write_options(o.common));
-  if (!o.labels.empty()) write_synth_labels(o.labels, frame);
+  OutputSet outputs;
+  write_point_cloud(outputs.stage(o.output), frame.cloud, write_options(o.common));
+  if (!o.labels.empty()) write_synth_labels(outputs.stage(o.labels), frame);
 
   std::array<std::size_t, 5> objects{}, points{};
   for (auto c : frame.object_class) ++objects[static_cast<std::size_t>(c)];
@@ -73,8 +74,9 @@ void run_synth_lidar(SynthLidarOptions o) {
     }
     j["classes"] = per_class;
     j["timing_ms"] = ms_since(start);
-    write_json(o.report, j);
+    write_json(outputs.stage(o.report), j);
   }
+  outputs.commit();
   if (!o.common.quiet) {
     std::cout << "wrote " << frame.cloud.size() << " points (" << frame.rays << " rays) to " << o.output << " ("
               << to_string(out_format) << ")";
@@ -106,19 +108,21 @@ void run_synth_bin(SynthBinOptions o) {
   ThreadLimit threads(o.common.threads);
 
   const SynthBinScene scene = synth_bin(o.params);
-  write_point_cloud(o.output, scene.cloud, write_options(o.common));
+  OutputSet outputs;
+  write_point_cloud(outputs.stage(o.output), scene.cloud, write_options(o.common));
   if (!o.labels.empty()) {
     // One label per point of the written file: PCD keeps the organised
     // layout (lost pixels are NaN points, label 0), other formats store the
     // returns only.
     if (out_format == FileFormat::Pcd)
-      write_labels(o.labels, to_file_order<std::int32_t>(scene.cloud, scene.cloud.labels, 0));
+      write_labels(outputs.stage(o.labels), to_file_order<std::int32_t>(scene.cloud, scene.cloud.labels, 0));
     else
-      write_labels(o.labels, scene.cloud.labels);
+      write_labels(outputs.stage(o.labels), scene.cloud.labels);
   }
-  if (!o.poses.empty()) write_bin_poses(o.poses, scene);
-  if (!o.template_mesh.empty()) write_mesh(o.template_mesh, scene.part_template.mesh);
-  if (!o.template_cloud.empty()) write_point_cloud(o.template_cloud, scene.part_template.cloud);
+  if (!o.poses.empty()) write_bin_poses(outputs.stage(o.poses), scene);
+  if (!o.template_mesh.empty()) write_mesh(outputs.stage(o.template_mesh), scene.part_template.mesh);
+  if (!o.template_cloud.empty()) write_point_cloud(outputs.stage(o.template_cloud), scene.part_template.cloud);
+  outputs.commit();
   if (!o.common.quiet) {
     std::cout << "wrote " << scene.cloud.size() << " points (" << o.params.image_width << " x " << o.params.image_height
               << " depth image) of a pile of " << scene.poses.size() << " " << to_string(o.params.part) << "s to "
