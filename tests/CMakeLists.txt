@@ -56,6 +56,7 @@ set_tests_properties(installed_package_consumer PROPERTIES TIMEOUT 900)
 # PCD files svkit writes, read back by PCL's own reader (Debian's pcl-tools,
 # installed by scripts/setup.sh; a test dependency only, never linked).
 find_program(SVKIT_PCL_PCD2PLY pcl_pcd2ply REQUIRED)
+find_program(SVKIT_PCL_CONVERT_PCD pcl_convert_pcd_ascii_binary REQUIRED)
 add_test(NAME pcl_reads_svkit_pcd
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/pcl_reads_svkit_pcd.py $<TARGET_FILE:svkit_cli>
-          ${PROJECT_SOURCE_DIR}/data ${SVKIT_PCL_PCD2PLY})
+          ${PROJECT_SOURCE_DIR}/data ${SVKIT_PCL_PCD2PLY} ${SVKIT_PCL_CONVERT_PCD})

@@ -381,9 +381,7 @@ struct OutField {
   char type;
   std::size_t size;
   std::size_t offset = 0;
-  /// How the ascii writer reads the field: packed "rgb" as the unsigned
-  /// integer of its bits (PCL's convention), the others by type and size.
-  [[nodiscard]] Scalar text_scalar() const { return name == "rgb" ? Scalar::U32 : *pcd_scalar(type, size); }
+  [[nodiscard]] Scalar text_scalar() const { return *pcd_scalar(type, size); }
 };
 
 }  // namespace
@@ -404,8 +402,11 @@ void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding) {
   }
   if (cloud.has_intensity()) fields.push_back({"intensity", 'F', 4});
   if (cloud.has_ring()) fields.push_back({"ring", 'U', 2});
-  // Packed float "rgb" as PCL's PointXYZRGB stores it.
-  if (cloud.has_colors()) fields.push_back({"rgb", 'F', 4});
+  // Packed "rgb" 0x00RRGGBB as PCL writes it: in binary the float of
+  // PointXYZRGB (TYPE F, the same bits); in ascii the unsigned integer of the
+  // bits under TYPE U, since PCL's ascii reader parses a TYPE F value as a
+  // float number.
+  if (cloud.has_colors()) fields.push_back({"rgb", encoding == Encoding::Ascii ? 'U' : 'F', 4});
   // PCL's PointXYZL label is uint32: use it unless a label is negative.
   if (cloud.has_labels()) fields.push_back({"label", signed_labels ? 'I' : 'U', 4});
   std::size_t stride = 0;
