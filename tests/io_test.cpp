@@ -514,10 +514,29 @@ TEST_P(TextMeshRoundTrip, VerticesFacesNormalsColoursAreExact) {
   EXPECT_EQ(info.faces, 2u);
   EXPECT_EQ(r.vertices, m.vertices);
   EXPECT_EQ(r.faces, m.faces);
-  EXPECT_EQ(r.vertex_normals, m.vertex_normals);
+  // OFF is written without normals (plain OFF / COFF), OBJ keeps them.
+  if (std::string(GetParam()) == "off")
+    EXPECT_TRUE(r.vertex_normals.empty());
+  else
+    EXPECT_EQ(r.vertex_normals, m.vertex_normals);
   EXPECT_EQ(r.vertex_colors, m.vertex_colors);
   const PointCloud c = read_point_cloud(path);
   EXPECT_EQ(c.positions, m.vertices);
+}
+
+// meshio reads only a first line `OFF`: the header is plain OFF unless the
+// mesh has colours (COFF), whatever its normals.
+TEST(OffWriter, PlainOffUnlessColoured) {
+  TempDir tmp;
+  TriangleMesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  m.faces = {{0, 1, 2}};
+  m.vertex_normals = {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}};
+  write_mesh(tmp / "n.off", m);
+  EXPECT_EQ(test::read_file(tmp / "n.off"), "OFF\n3 1 0\n 0 0 0\n 1 0 0\n 0 1 0\n3 0 1 2\n");
+  m.vertex_colors = {{186, 0, 0}, {0, 255, 0}, {0, 0, 1}};
+  write_mesh(tmp / "c.off", m);
+  EXPECT_EQ(test::read_file(tmp / "c.off"), "COFF\n3 1 0\n 0 0 0 186 0 0\n 1 0 0 0 255 0\n 0 1 0 0 0 1\n3 0 1 2\n");
 }
 
 INSTANTIATE_TEST_SUITE_P(Formats, TextMeshRoundTrip, ::testing::Values("off", "obj"));

@@ -93,6 +93,23 @@ def write_off(path, verts, faces):
             f.write(f"{len(face)} " + " ".join(str(i) for i in face) + "\n")
 
 
+def write_ply_with_normals(path, verts, faces):
+    with open(path, "w") as f:
+        f.write(f"ply\nformat ascii 1.0\nelement vertex {len(verts)}\n")
+        f.write("property double x\nproperty double y\nproperty double z\n")
+        f.write("property float nx\nproperty float ny\nproperty float nz\n")
+        f.write(f"element face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n")
+        for v in verts:
+            f.write(" ".join(repr(float(c)) for c in v) + " 0 0 1\n")
+        for face in faces:
+            f.write(f"{len(face)} " + " ".join(str(i) for i in face) + "\n")
+
+
+def first_line(path):
+    with open(path) as f:
+        return f.readline().strip()
+
+
 def triangulate(faces):
     tris = []
     for face in faces:
@@ -143,6 +160,18 @@ def main():
             out = os.path.join(tmp, name)
             convert(cli, src, out, *extra)
             check_mesh(f"OFF -> {name}", out, verts, triangulate(faces))
+        # OFF is plain `OFF` (the only header meshio reads) unless the mesh
+        # has colours: normals are not written to OFF.
+        src = os.path.join(tmp, "normals.ply")
+        write_ply_with_normals(src, verts, faces)
+        out = os.path.join(tmp, "normals.off")
+        convert(cli, src, out)
+        check(first_line(out) == "OFF", "PLY mesh with normals -> OFF: header is plain OFF")
+        check_mesh("PLY mesh with normals -> OFF", out, verts, triangulate(faces))
+        out = os.path.join(tmp, "bunny.off")
+        convert(cli, bunny, out)
+        check_cloud("bun0 (normals) -> OFF", out, points_of(bcols), {})
+
         # Polygons are fan-triangulated.
         quad = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 1.5, 0.25]], dtype=np.float64)
         src = os.path.join(tmp, "poly.off")

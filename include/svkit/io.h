@@ -82,7 +82,8 @@ void write_point_cloud(const std::filesystem::path& path, const PointCloud& clou
 /// Writes a triangle mesh to PLY (binary unless Encoding::Ascii), OFF or OBJ,
 /// with svkit's own writers (double positions where float32 would lose
 /// precision; see doc/formats.md for why not OpenMesh 9.0); vertex normals,
-/// colours and extra properties go to PLY.
+/// colours and extra properties go to PLY, normals and colours to OBJ, and
+/// colours only to OFF (plain `OFF`, or `COFF` when coloured).
 void write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh, const WriteOptions& options = {});
 
 /// One integer per line. read_labels throws FormatError on a non-integer line.

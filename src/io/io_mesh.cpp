@@ -175,16 +175,15 @@ TriangleMesh read_off(const std::filesystem::path& path, std::string_view s, Fil
   return mesh;
 }
 
+// Plain `OFF` (what meshio and most readers take), or `COFF` with integer
+// colours when the mesh has them. Normals are not written: NOFF is refused
+// by meshio and dropped by most other readers; PLY and OBJ keep them.
 void write_off(std::ostream& out, const TriangleMesh& mesh) {
-  const bool normals = !mesh.vertex_normals.empty(), colors = !mesh.vertex_colors.empty();
-  std::string buf;
-  if (colors) buf += 'C';
-  if (normals) buf += 'N';
-  buf += "OFF\n";
+  const bool colors = !mesh.vertex_colors.empty();
+  std::string buf = colors ? "COFF\n" : "OFF\n";
   buf += std::to_string(mesh.num_vertices()) + " " + std::to_string(mesh.num_faces()) + " 0\n";
   for (std::size_t i = 0; i < mesh.num_vertices(); ++i) {
     append_row(buf, mesh.vertices[i]);
-    if (normals) append_row(buf, mesh.vertex_normals[i]);
     if (colors)
       for (const std::uint8_t c : {mesh.vertex_colors[i].r, mesh.vertex_colors[i].g, mesh.vertex_colors[i].b}) {
         buf.push_back(' ');
