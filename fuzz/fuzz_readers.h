@@ -65,10 +65,13 @@ inline void check_round_trip(const std::string& target, const PointCloud& cloud)
     for (std::size_t i = 0; i < cloud.size(); ++i)
       if (back.positions[i] != cloud.positions[i]) fail(target, std::string(how) + " round trip changed a position");
   };
+  // Double: the round trip must be exact, and Precision::Auto may round
+  // positions to float32 within kFloatPositionTolerance.
+  constexpr Precision kExact = Precision::Double;
   try {
     for (const Encoding e : {Encoding::Binary, Encoding::BinaryCompressed, Encoding::Ascii}) {
       std::ostringstream out;
-      detail::write_pcd(out, cloud, e);
+      detail::write_pcd(out, cloud, e, kExact);
       const std::string bytes = out.str();
       same(detail::read_pcd(detail::MappedFile("round_trip.pcd", bytes), nullptr), "PCD");
     }
@@ -81,7 +84,7 @@ inline void check_round_trip(const std::string& target, const PointCloud& cloud)
     d.labels = cloud.labels;
     for (const bool ascii : {false, true}) {
       std::ostringstream out;
-      detail::write_ply(out, d, ascii);
+      detail::write_ply(out, d, ascii, kExact);
       const std::string bytes = out.str();
       same(detail::read_ply_cloud(detail::MappedFile("round_trip.ply", bytes), nullptr), "PLY");
     }

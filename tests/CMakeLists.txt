@@ -57,6 +57,9 @@ set_tests_properties(installed_package_consumer PROPERTIES TIMEOUT 900)
 # installed by scripts/setup.sh; a test dependency only, never linked).
 find_program(SVKIT_PCL_PCD2PLY pcl_pcd2ply REQUIRED)
 find_program(SVKIT_PCL_CONVERT_PCD pcl_convert_pcd_ascii_binary REQUIRED)
+find_program(SVKIT_PCL_PLY2OBJ pcl_ply2obj REQUIRED)
+find_program(SVKIT_PCL_NORMALS pcl_normal_estimation REQUIRED)
 add_test(NAME pcl_reads_svkit_pcd
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/pcl_reads_svkit_pcd.py $<TARGET_FILE:svkit_cli>
-          ${PROJECT_SOURCE_DIR}/data ${SVKIT_PCL_PCD2PLY} ${SVKIT_PCL_CONVERT_PCD})
+          ${PROJECT_SOURCE_DIR}/data ${SVKIT_PCL_PCD2PLY} ${SVKIT_PCL_CONVERT_PCD} ${SVKIT_PCL_PLY2OBJ}
+          ${SVKIT_PCL_NORMALS})

@@ -364,6 +364,54 @@ TEST_P(PlyRoundTrip, FloatExactPositionsAreWrittenAsFloat) {
   EXPECT_NE(test::read_file(tmp / "f.ply").find("property float x"), std::string::npos);
 }
 
+// Computed positions near the origin (not float-exact) go to float32, which
+// moves none by more than kFloatPositionTolerance; --precision forces either.
+TEST_P(PlyRoundTrip, PositionsWithinTheToleranceOfFloatAreWrittenAsFloat) {
+  TempDir tmp;
+  PointCloud c = make_cloud(300, 0.0, false);
+  for (auto& p : c.positions) p = p * 1.0000001 + Eigen::Vector3d(100.00003, -200.00007, 0.1);
+  ASSERT_FALSE(positions_as_float(c.positions, Precision::Double));
+  write_point_cloud(tmp / "a.ply", c, {.format = FileFormat::Auto, .encoding = GetParam()});
+  EXPECT_NE(test::read_file(tmp / "a.ply").find("property float x"), std::string::npos);
+  const PointCloud r = read_point_cloud(tmp / "a.ply");
+  ASSERT_EQ(r.size(), c.size());
+  double worst = 0.0;
+  for (std::size_t i = 0; i < c.size(); ++i) worst = std::max(worst, (r.positions[i] - c.positions[i]).cwiseAbs().maxCoeff());
+  EXPECT_GT(worst, 0.0);  // rounded, not exact
+  EXPECT_LE(worst, kFloatPositionTolerance);
+  write_point_cloud(tmp / "d.ply", c, {.format = FileFormat::Auto, .encoding = GetParam(), .precision = Precision::Double});
+  EXPECT_NE(test::read_file(tmp / "d.ply").find("property double x"), std::string::npos);
+  expect_same_points(c, read_point_cloud(tmp / "d.ply"));
+}
+
+TEST(Precision, AutoKeepsFloatUpToTheToleranceAndForcedChoicesWin) {
+  // float32 spacing is 2^-12 = 2.4e-4 between 2048 and 4096: 3000 + 1.2e-4
+  // rounds by about 1.2e-4 > 1e-4, 3000 + 5e-5 by 5e-5.
+  const std::vector<Eigen::Vector3d> far = {{3000.00012, 0, 0}}, near = {{3000.00005, 0, 0}};
+  EXPECT_FALSE(positions_as_float(far, Precision::Auto));
+  EXPECT_TRUE(positions_as_float(near, Precision::Auto));
+  EXPECT_TRUE(positions_as_float(far, Precision::Float));
+  EXPECT_FALSE(positions_as_float(near, Precision::Double));
+  const std::vector<Eigen::Vector3d> invalid = {{std::nan(""), 0, 0}}, huge = {{1e39, 0, 0}};
+  EXPECT_TRUE(positions_as_float(invalid, Precision::Auto));
+  EXPECT_FALSE(positions_as_float(huge, Precision::Auto));
+  EXPECT_EQ(parse_precision("float"), Precision::Float);
+  EXPECT_THROW((void)parse_precision("half"), InvalidArgument);
+}
+
+TEST(Precision, PcdFollowsTheSameRule) {
+  TempDir tmp;
+  PointCloud c;
+  c.positions = {{3000.00012, 1, 2}, {0, 0, 0}};
+  write_point_cloud(tmp / "far.pcd", c);
+  EXPECT_NE(test::read_file(tmp / "far.pcd").find("SIZE 8 8 8"), std::string::npos);
+  write_point_cloud(tmp / "float.pcd", c, {.precision = Precision::Float});
+  EXPECT_NE(test::read_file(tmp / "float.pcd").find("SIZE 4 4 4"), std::string::npos);
+  c.positions[0].x() = 3000.00005;
+  write_point_cloud(tmp / "near.pcd", c, {.encoding = Encoding::Ascii});
+  EXPECT_NE(test::read_file(tmp / "near.pcd").find("SIZE 4 4 4"), std::string::npos);
+}
+
 TEST_P(PlyRoundTrip, MeshWithExtraVertexPropertiesKeepsThem) {
   TempDir tmp;
   TriangleMesh m;
@@ -629,16 +677,23 @@ TEST(BinRoundTrip, KittiAndNuscenes) {
 
 TEST(AllFormats, RoundTripIsExactAtScales1e8AndMinus8) {
   // Rescaled (not float-exact) positions: every format that stores doubles
-  // must give them back bit-exact; the float-only KITTI format to float32.
+  // must give them back bit-exact with Precision::Double, and within
+  // kFloatPositionTolerance with Precision::Auto (exact at 1e8, where Auto
+  // must choose double); the float-only KITTI format to float32.
   TempDir tmp;
   for (const double scale : {1e8, 1e-8, 1.0}) {
     PointCloud c = make_cloud(50, 0.0, false);
     for (auto& p : c.positions) p *= scale * 1.0000001;
     for (const char* name : {"a.pcd", "a.ply", "a.xyz", "a.off", "a.obj"}) {
       for (const Encoding e : {Encoding::Binary, Encoding::Ascii, Encoding::BinaryCompressed}) {
+        write_point_cloud(tmp / name, c, {.format = FileFormat::Auto, .encoding = e, .precision = Precision::Double});
+        expect_same_points(c, read_point_cloud(tmp / name));
         write_point_cloud(tmp / name, c, {.format = FileFormat::Auto, .encoding = e});
         const PointCloud r = read_point_cloud(tmp / name);
-        expect_same_points(c, r);
+        ASSERT_EQ(r.size(), c.size());
+        if (scale == 1e8) expect_same_points(c, r);
+        for (std::size_t i = 0; i < c.size(); ++i)
+          ASSERT_LE((r.positions[i] - c.positions[i]).cwiseAbs().maxCoeff(), kFloatPositionTolerance) << name;
       }
     }
     write_point_cloud(tmp / "a.bin", c);

@@ -138,6 +138,15 @@ void add_output_options(CLI::App& cmd, CommonOptions& o) {
                  "(PCD binary_compressed; same as binary for other formats)")
       ->check(CLI::IsMember({"binary", "ascii", "compressed"}))
       ->capture_default_str();
+  add_precision_option(cmd, o);
+}
+
+void add_precision_option(CLI::App& cmd, CommonOptions& o) {
+  cmd.add_option("--precision", o.precision,
+                 "Positions in PLY and PCD: auto (float32 unless that moves a coordinate by more than 1e-4 input "
+                 "units, then double), float or double")
+      ->check(CLI::IsMember({"auto", "float", "double"}))
+      ->capture_default_str();
 }
 
 svkit::ReadOptions read_options(const CommonOptions& o) {
@@ -158,6 +167,7 @@ svkit::WriteOptions write_options(const CommonOptions& o) {
   } else {
     throw InvalidArgument("--encoding: expected binary, ascii or compressed, got '" + o.encoding + "'");
   }
+  w.precision = svkit::parse_precision(o.precision);
   return w;
 }
 

@@ -62,12 +62,15 @@ struct CommonOptions {
   std::string input_format = "auto";  ///< --input-format
   std::string output_format = "auto"; ///< --output-format
   std::string encoding = "binary";    ///< --encoding
+  std::string precision = "auto";     ///< --precision
 };
 void add_quiet_flag(CLI::App& cmd, CommonOptions& o);
 void add_threads_option(CLI::App& cmd, CommonOptions& o);
 void add_input_format_option(CLI::App& cmd, CommonOptions& o);
-/// --output-format and --encoding.
+/// --output-format, --encoding and --precision.
 void add_output_options(CLI::App& cmd, CommonOptions& o);
+/// --precision alone (commands whose output format is fixed).
+void add_precision_option(CLI::App& cmd, CommonOptions& o);
 
 /// The options of a Velodyne capture input (info, convert, mesh).
 struct CaptureOptions {

@@ -112,6 +112,7 @@ void run_segment(SegmentOptions& o) {
   for (std::size_t i = 0; i < out.labels.size(); ++i) out.colors[i] = instance_colour(out.labels[i]);
   WriteOptions wopt;
   wopt.format = FileFormat::Ply;
+  wopt.precision = parse_precision(o.common.precision);
   OutputSet outputs;
   write_point_cloud(outputs.stage(o.output), out, wopt);
   if (!o.labels.empty()) {
@@ -207,6 +208,7 @@ void add_segment_command(CLI::App& app) {
                        "above the table instead)");
   cmd->add_option("--report", o->report, "JSON report: counts and milliseconds per stage");
   add_input_format_option(*cmd, o->common);
+  add_precision_option(*cmd, o->common);
   add_threads_option(*cmd, o->common);
   add_quiet_flag(*cmd, o->common);
   cmd->callback([o] { run_segment(*o); });

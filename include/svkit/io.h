@@ -65,10 +65,30 @@ enum class Encoding {
   BinaryCompressed,  ///< PCD binary_compressed (LZF); PLY: same as Binary
 };
 
+/// How PLY and PCD store positions (binary and ascii alike). The text
+/// formats (XYZ, OFF, OBJ) always write the shortest decimal that reads back
+/// as the same double; KITTI / nuScenes .bin are float32 by definition.
+enum class Precision {
+  Auto,    ///< float32 unless that moves a coordinate by more than kFloatPositionTolerance, then double
+  Float,   ///< float32 (the type PCL's tools and most viewers expect), whatever is lost
+  Double,  ///< double
+};
+
+/// Largest rounding of a coordinate Precision::Auto accepts for float32
+/// [input units]. float32 keeps it up to |coordinate| ~ 1677 (2^24 x 1e-4);
+/// far-from-origin data such as UTM coordinates are written as double.
+inline constexpr double kFloatPositionTolerance = 1e-4;
+
 struct WriteOptions {
   FileFormat format = FileFormat::Auto;  ///< Auto = from the extension
   Encoding encoding = Encoding::Binary;
+  Precision precision = Precision::Auto;  ///< positions in PLY and PCD
 };
+
+/// "auto", "float", "double"; throws InvalidArgument for anything else.
+[[nodiscard]] Precision parse_precision(std::string_view name);
+/// Whether `positions` are written as float32 under `precision`.
+[[nodiscard]] bool positions_as_float(std::span<const Eigen::Vector3d> positions, Precision precision);
 
 /// Writes a point cloud with all its attributes. An organised cloud written to
 /// PCD gets back its width x height layout, with NaN at the invalid points.

@@ -115,12 +115,6 @@ std::uint8_t to_color8(double v, Scalar t) {
   return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0, 255.0)));
 }
 
-bool positions_fit_float(std::span<const Eigen::Vector3d> p) {
-  for (const auto& v : p)
-    for (int k = 0; k < 3; ++k)
-      if (static_cast<double>(static_cast<float>(v[k])) != v[k] && !std::isnan(v[k])) return false;
-  return true;
-}
 
 void append_number(std::string& out, double v) {
   char buf[64];
@@ -407,6 +401,22 @@ void write_atomically(const std::filesystem::path& path, const std::function<voi
   }
 }
 
+Precision parse_precision(std::string_view name) {
+  if (name == "auto") return Precision::Auto;
+  if (name == "float") return Precision::Float;
+  if (name == "double") return Precision::Double;
+  throw InvalidArgument("precision: expected auto, float or double, got '" + std::string(name) + "'");
+}
+
+bool positions_as_float(std::span<const Eigen::Vector3d> positions, Precision precision) {
+  if (precision != Precision::Auto) return precision == Precision::Float;
+  for (const auto& v : positions)
+    for (int k = 0; k < 3; ++k)
+      // NaN (invalid points) fits; a value beyond float's range does not.
+      if (std::abs(static_cast<double>(static_cast<float>(v[k])) - v[k]) > kFloatPositionTolerance) return false;
+  return true;
+}
+
 void write_point_cloud(const std::filesystem::path& path, const PointCloud& cloud, const WriteOptions& options) {
   const FileFormat format = resolve(path, options.format);
   // Attribute lengths must match. Not the whole validate(): a cloud whose
@@ -426,11 +436,13 @@ void write_point_cloud(const std::filesystem::path& path, const PointCloud& clou
   check(cloud.file_index.size(), "file_index");
   switch (format) {
     case FileFormat::Pcd:
-      write_atomically(path, [&](std::ostream& out) { detail::write_pcd(out, cloud, options.encoding); });
+      write_atomically(path, [&](std::ostream& out) { detail::write_pcd(out, cloud, options.encoding, options.precision); });
       break;
     case FileFormat::Ply: {
       const detail::PlyWriteData d = detail::ply_write_data(cloud);
-      write_atomically(path, [&](std::ostream& out) { detail::write_ply(out, d, options.encoding == Encoding::Ascii); });
+      write_atomically(path, [&](std::ostream& out) {
+        detail::write_ply(out, d, options.encoding == Encoding::Ascii, options.precision);
+      });
       break;
     }
     case FileFormat::Xyz: write_atomically(path, [&](std::ostream& out) { detail::write_xyz(out, cloud); }); break;
@@ -465,7 +477,9 @@ void write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh, con
       // svkit's own PLY writer, not OpenMesh 9.0's: that one writes positions
       // as float32 and needs a manifold halfedge mesh (doc/formats.md).
       const detail::PlyWriteData d = detail::ply_write_data(mesh);
-      write_atomically(path, [&](std::ostream& out) { detail::write_ply(out, d, options.encoding == Encoding::Ascii); });
+      write_atomically(path, [&](std::ostream& out) {
+        detail::write_ply(out, d, options.encoding == Encoding::Ascii, options.precision);
+      });
       break;
     }
     case FileFormat::Off:

@@ -144,7 +144,6 @@ void fill_cloud(const PointColumns& c, std::size_t n, PointCloud& cloud);
 [[nodiscard]] std::uint8_t to_color8(double v, Scalar t);
 
 /// True when every coordinate is exactly a float32, so float32 is lossless.
-[[nodiscard]] bool positions_fit_float(std::span<const Eigen::Vector3d> p);
 
 /// Shortest text that reads back to the same value (std::to_chars).
 void append_number(std::string& out, double v);
@@ -224,7 +223,7 @@ TriangleMesh read_mesh(const MappedFile& file, FileFormat format, FileInfo* info
 std::vector<std::int32_t> read_labels(const MappedFile& file);
 
 PointCloud read_pcd(const MappedFile& file, FileInfo* info);
-void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding);
+void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding, Precision precision);
 
 /// PLY: vertices (and, for meshes, the triangulated faces).
 PointCloud read_ply_cloud(const MappedFile& file, FileInfo* info);
@@ -245,7 +244,7 @@ struct PlyWriteData {
 /// attributes and faces); views into `cloud` or `mesh`.
 [[nodiscard]] PlyWriteData ply_write_data(const PointCloud& cloud);
 [[nodiscard]] PlyWriteData ply_write_data(const TriangleMesh& mesh);
-void write_ply(std::ostream& out, const PlyWriteData& data, bool ascii);
+void write_ply(std::ostream& out, const PlyWriteData& data, bool ascii, Precision precision);
 
 PointCloud read_xyz(const MappedFile& file, FileInfo* info);
 void write_xyz(std::ostream& out, const PointCloud& cloud);

@@ -386,8 +386,8 @@ struct OutField {
 
 }  // namespace
 
-void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding) {
-  const bool f64 = !positions_fit_float(cloud.positions);
+void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding, Precision precision) {
+  const bool f64 = !positions_as_float(cloud.positions, precision);
   bool signed_labels = false;
   for (const std::int32_t l : cloud.labels) signed_labels |= l < 0;
   std::vector<OutField> fields;

@@ -483,9 +483,9 @@ struct OutProp {
 
 }  // namespace
 
-void write_ply(std::ostream& out, const PlyWriteData& d, bool ascii) {
+void write_ply(std::ostream& out, const PlyWriteData& d, bool ascii, Precision precision) {
   const std::size_t n = d.positions.size();
-  const Scalar pt = positions_fit_float(d.positions) ? Scalar::F32 : Scalar::F64;
+  const Scalar pt = positions_as_float(d.positions, precision) ? Scalar::F32 : Scalar::F64;
   std::vector<OutProp> props{{"x", pt}, {"y", pt}, {"z", pt}};
   if (!d.normals.empty())
     for (const char* nm : {"nx", "ny", "nz"}) props.push_back({nm, Scalar::F32});
