@@ -590,6 +590,26 @@ TEST(CliHelp, TopLevelListsCommandsAndExitCodes) {
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
 }
 
+TEST(CliHelp, VersionIsPrintedAndInTheReports) {
+  const auto r = run_svkit("--version");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.rfind("svkit ", 0), 0u) << r.out;
+  const std::string version = r.out.substr(6, r.out.find_last_not_of("\n") - 5);
+  EXPECT_FALSE(version.empty());
+  TempDir tmp;
+  ASSERT_EQ(run_svkit("filter -q " + q(data_path("registration/bun0.pcd")) + " -o " + q(tmp / "f.pcd") +
+                      " --voxel 0.01 --report " + q(tmp / "r.json"))
+                .exit_code,
+            0);
+  EXPECT_EQ(nlohmann::json::parse(svkit::test::read_file(tmp / "r.json"))["svkit_version"], version);
+}
+
+TEST(CliHelp, AnUnknownCommandIsNamedWithTheCommands) {
+  const auto r = run_svkit("foo x.pcd");
+  EXPECT_EQ(r.exit_code, 1);
+  for (const char* s : {"'foo'", "info", "convert", "mesh", "localize"}) EXPECT_NE(r.err.find(s), std::string::npos) << s << "\n" << r.err;
+}
+
 TEST(CliHelp, EveryOptionIsListedWithItsUnitAndDefault) {
   struct Case {
     const char* command;

@@ -193,6 +193,13 @@ TEST(MeshCli, AFailingReportLeavesNoMeshAndNoSupervoxels) {
                                           2);
 }
 
+TEST(MeshCli, SeveralInputsWithAMeshFileNameAsOutputAreAUsageError) {
+  const test::TempDir dir;
+  const auto r = test::expect_failed_run_changes_nothing(
+      dir.path(), "mesh -q " + q(kFrameA) + " " + q(kFrameB) + " -o " + q(dir / "single.ply"), 1);
+  EXPECT_NE(r.err.find("folder"), std::string::npos) << r.err;
+}
+
 TEST(MeshCli, ErrorsMapToExitCodes) {
   const test::TempDir dir;
   EXPECT_EQ(run_svkit("mesh " + q(dir / "missing.pcd") + " -o " + q(dir / "m.ply")).exit_code, 2);

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "svkit/error.h"
+#include "svkit/io.h"
 #include "test_support.h"
 
 namespace svkit {
@@ -316,6 +317,18 @@ TEST(StatsCli, PrintsTheFiguresOfAnOffMesh) {
   EXPECT_NE(h.out.find("faces                 5"), std::string::npos) << h.out;
   const auto missing = test::run_svkit("stats '" + (tmp / "none.off").string() + "'");
   EXPECT_EQ(missing.exit_code, 2);
+}
+
+// A point cloud has vertices only: no faces, so no clean manifold.
+TEST(StatsCli, APointCloudSaysItHasNoFaces) {
+  test::TempDir tmp;
+  write_point_cloud(tmp / "c.ply", read_point_cloud(test::data_path("registration/bun0.pcd")));
+  const auto h = test::run_svkit("stats " + test::q(tmp / "c.ply"));
+  ASSERT_EQ(h.exit_code, 0) << h.err;
+  EXPECT_NE(h.out.find("faces                 0 (a point cloud: no faces)"), std::string::npos) << h.out;
+  EXPECT_NE(h.out.find("clean manifold        no (no faces)"), std::string::npos) << h.out;
+  const auto j = test::run_svkit("stats " + test::q(tmp / "c.ply") + " --json");
+  EXPECT_NE(j.out.find("\"clean_manifold\": false"), std::string::npos) << j.out;
 }
 
 }  // namespace

@@ -6,5 +6,6 @@ add_executable(svkit_cli main.cpp cli_common.cpp
   cmd_synth.cpp cmd_segment.cpp cmd_eval.cpp cmd_register.cpp cmd_localize.cpp)
 set_target_properties(svkit_cli PROPERTIES OUTPUT_NAME svkit RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_compile_options(svkit_cli PRIVATE ${SVKIT_WARNINGS})
+target_compile_definitions(svkit_cli PRIVATE SVKIT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(svkit_cli PRIVATE svkit::svkit CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS svkit_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -311,12 +311,13 @@ void OutputSet::commit() {
 }
 
 void write_json(const std::filesystem::path& path, const nlohmann::json& report) {
-  const std::string text = report.dump(2) + "\n";
-  svkit::write_atomically(path, [&](std::ostream& os) { os << text; });
+  write_json(path, nlohmann::ordered_json(report));
 }
 
 void write_json(const std::filesystem::path& path, const nlohmann::ordered_json& report) {
-  const std::string text = report.dump(2) + "\n";
+  nlohmann::ordered_json j = report;
+  if (j.is_object()) j["svkit_version"] = SVKIT_VERSION;
+  const std::string text = j.dump(2) + "\n";
   svkit::write_atomically(path, [&](std::ostream& os) { os << text; });
 }
 

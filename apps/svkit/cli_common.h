@@ -176,8 +176,9 @@ class OutputSet {
   bool committed_ = false;
 };
 
-/// Writes `report` (pretty, 2 spaces) through write_atomically. Reports are
-/// best built as ordered_json, so keys stay in the order they were added.
+/// Writes `report` (pretty, 2 spaces) through write_atomically, with an
+/// "svkit_version" key added last to an object. Reports are best built as
+/// ordered_json, so keys stay in the order they were added.
 void write_json(const std::filesystem::path& path, const nlohmann::json& report);
 void write_json(const std::filesystem::path& path, const nlohmann::ordered_json& report);
 

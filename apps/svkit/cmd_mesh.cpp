@@ -66,6 +66,16 @@ bool is_cloud_file(const fs::path& p) {
   }
 }
 
+// Whether `p` ends like a mesh file (.ply, .off, .obj).
+bool is_mesh_file_name(const fs::path& p) {
+  try {
+    const FileFormat f = format_from_path(p);
+    return f == FileFormat::Ply || f == FileFormat::Off || f == FileFormat::Obj;
+  } catch (const InvalidArgument&) {
+    return false;
+  }
+}
+
 // Inputs expanded: folders give their point-cloud files (sorted by name).
 std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs, bool& batch) {
   std::vector<fs::path> out;
@@ -523,6 +533,10 @@ std::vector<FrameJob> frame_jobs(const MeshOptions& o, bool& batch, OutputSet& o
     return jobs;
   }
   const std::string ext = folder_mesh_extension(o.common);
+  std::error_code ec;
+  if (is_mesh_file_name(o.output) && !fs::is_directory(o.output, ec))
+    throw InvalidArgument("mesh: " + std::to_string(inputs.size()) + " inputs give one mesh each, so -o names a " +
+                          "folder, not a mesh file like '" + o.output + "'");
   std::set<std::string> stems;
   for (std::size_t i = 0; i < inputs.size(); ++i) {
     const std::string stem = frame_stem(inputs[i]);

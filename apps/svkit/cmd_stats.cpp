@@ -47,7 +47,8 @@ void run_stats(const StatsOptions& o) {
     j["degenerate_faces"] = t.degenerate_faces;
     j["duplicate_faces"] = t.duplicate_faces;
     j["inconsistent_edges"] = t.inconsistent_edges;
-    j["clean_manifold"] = t.is_clean_manifold();
+    // A point cloud (no faces) is no manifold mesh.
+    j["clean_manifold"] = t.faces > 0 && t.is_clean_manifold();
     j["edge_length"] = {{"min", t.edge_length_min}, {"mean", t.edge_length_mean}, {"max", t.edge_length_max}};
     j["faces_per_vertex"] = t.faces_per_vertex();
     j["faces_per_edge"] = t.faces_per_edge();
@@ -58,7 +59,7 @@ void run_stats(const StatsOptions& o) {
   out << "file                  " << o.input << "\n"
       << "vertices              " << t.vertices << " (" << t.referenced_vertices << " used by faces)\n"
       << "edges                 " << t.edges << "\n"
-      << "faces                 " << t.faces << "\n"
+      << "faces                 " << t.faces << (t.faces == 0 ? " (a point cloud: no faces)" : "") << "\n"
       << "euler characteristic  " << t.euler_characteristic << "\n"
       << "components            " << t.connected_components << "\n"
       << "boundary edges        " << t.boundary_edges << " in " << t.boundary_loops << " loops\n"
@@ -67,7 +68,7 @@ void run_stats(const StatsOptions& o) {
       << "degenerate faces      " << t.degenerate_faces << "\n"
       << "duplicate faces       " << t.duplicate_faces << "\n"
       << "inconsistent edges    " << t.inconsistent_edges << "\n"
-      << "clean manifold        " << (t.is_clean_manifold() ? "yes" : "no") << "\n"
+      << "clean manifold        " << (t.faces == 0 ? "no (no faces)" : t.is_clean_manifold() ? "yes" : "no") << "\n"
       << "edge length           min " << number(t.edge_length_min) << "  mean " << number(t.edge_length_mean)
       << "  max " << number(t.edge_length_max) << "\n"
       << "faces per vertex      " << number(t.faces_per_vertex()) << "\n"

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <iostream>
 #include <new>
+#include <string>
 
 #include "cli_common.h"
 #include "commands.h"
@@ -32,11 +33,28 @@ int main(int argc, char** argv) {
   svkit::cli::add_register_command(app);
   svkit::cli::add_localize_command(app);
   svkit::cli::require_plain_unsigned(app);
+  app.set_version_flag("--version", std::string("svkit ") + SVKIT_VERSION);
+  // A first word that is no option and no command is named, with the list.
+  if (argc > 1 && argv[1][0] != '-') {
+    std::string names;
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands({})) {
+      known |= sub->get_name() == argv[1];
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    }
+    if (!known) {
+      std::cerr << "svkit: error: unknown command '" << argv[1] << "'; the commands are " << names
+                << " (svkit --help)\n";
+      return svkit::cli::kExitUsage;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);
