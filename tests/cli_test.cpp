@@ -550,6 +550,28 @@ TEST(CliExitCodes, FailedRunLeavesTheExistingOutputIntact) {
   EXPECT_EQ(files_in(tmp.path()), files_before);
 }
 
+// The outputs of a run are committed together: a report that cannot be
+// written costs the run its cloud too, and the old cloud stays.
+TEST(CliExitCodes, AFailingReportLeavesNoFilteredCloud) {
+  TempDir tmp;
+  svkit::test::expect_failed_run_changes_nothing(
+      tmp.path(),
+      "filter -q " + q(data_path("registration/bun0.pcd")) + " -o " + q(tmp / "out.pcd") + " --voxel 0.01 --report " +
+          q(tmp / "nodir" / "r.json"),
+      2, {tmp / "out.pcd"});
+}
+
+TEST(CliExitCodes, OutputsNamingOneFileOrAFolderWriteNothing) {
+  TempDir tmp;
+  const std::string in = q(data_path("registration/bun0.pcd"));
+  const auto r = svkit::test::expect_failed_run_changes_nothing(
+      tmp.path(), "filter -q " + in + " -o " + q(tmp / "x.pcd") + " --voxel 0.01 --report " + q(tmp / "x.pcd"), 1);
+  EXPECT_NE(r.err.find("two outputs"), std::string::npos) << r.err;
+  fs::create_directories(tmp / "folder.pcd");
+  const auto f = svkit::test::expect_failed_run_changes_nothing(tmp.path(), "convert -q " + in + " " + q(tmp / "folder.pcd"), 2);
+  EXPECT_NE(f.err.find("is a folder"), std::string::npos) << f.err;
+}
+
 TEST(CliExitCodes, OutputReplacedOnlyOnSuccess) {
   TempDir tmp;
   const fs::path out = tmp / "out.pcd";
@@ -566,6 +588,26 @@ TEST(CliHelp, TopLevelListsCommandsAndExitCodes) {
   ASSERT_EQ(r.exit_code, 0);
   for (const char* s : {"info", "convert", "filter", "normals", "Exit codes", "usage error"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
+}
+
+TEST(CliHelp, VersionIsPrintedAndInTheReports) {
+  const auto r = run_svkit("--version");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.rfind("svkit ", 0), 0u) << r.out;
+  const std::string version = r.out.substr(6, r.out.find_last_not_of("\n") - 5);
+  EXPECT_FALSE(version.empty());
+  TempDir tmp;
+  ASSERT_EQ(run_svkit("filter -q " + q(data_path("registration/bun0.pcd")) + " -o " + q(tmp / "f.pcd") +
+                      " --voxel 0.01 --report " + q(tmp / "r.json"))
+                .exit_code,
+            0);
+  EXPECT_EQ(nlohmann::json::parse(svkit::test::read_file(tmp / "r.json"))["svkit_version"], version);
+}
+
+TEST(CliHelp, AnUnknownCommandIsNamedWithTheCommands) {
+  const auto r = run_svkit("foo x.pcd");
+  EXPECT_EQ(r.exit_code, 1);
+  for (const char* s : {"'foo'", "info", "convert", "mesh", "localize"}) EXPECT_NE(r.err.find(s), std::string::npos) << s << "\n" << r.err;
 }
 
 TEST(CliHelp, EveryOptionIsListedWithItsUnitAndDefault) {
