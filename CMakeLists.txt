@@ -37,6 +37,7 @@ find_package(CGAL 5.5 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
 find_package(liblzf CONFIG REQUIRED)
+find_package(JPEG REQUIRED)  # CMake's module; Debian libjpeg62-turbo-dev (svkit render -o x.jpg)
 
 set(SVKIT_WARNINGS -Wall -Wextra)
 if(SVKIT_SANITIZE)

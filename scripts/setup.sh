@@ -10,6 +10,7 @@ PACKAGES=(
   libcgal-dev libeigen3-dev libboost-dev libgmp-dev libmpfr-dev
   libopenmesh-dev libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev
   libnanoflann-dev liblzf-dev libpcap-dev nlohmann-json3-dev libcli11-dev
+  libjpeg62-turbo-dev      # JPEG pictures (svkit render -o x.jpg)
   python3 python3-meshio python3-numpy
   pcl-tools libpng-tools   # readers that are not ours, for the tests (PCL is never linked by svkit)
   clang libclang-rt-14-dev # libFuzzer and its sanitizer runtimes for fuzz/ (scripts/fuzz.sh)

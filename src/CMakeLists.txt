@@ -1,8 +1,8 @@
 # The library, one folder per module (doc/architecture.md gives the
 # allowed directions between them: core at the bottom). Each folder lists
-# its files in its own CMakeLists.txt. CGAL, TBB and LZF stay in here.
+# its files in its own CMakeLists.txt. CGAL, TBB, LZF and libjpeg stay in here.
 # Shared, so an installed svkit carries its private dependencies (CGAL,
-# TBB, LZF) itself and consumers only see Eigen.
+# TBB, LZF, libjpeg) itself and consumers only see Eigen.
 find_package(nlohmann_json 3 CONFIG REQUIRED)  # header-only, private (JSON outputs of the library)
 add_library(svkit SHARED)
 add_library(svkit::svkit ALIAS svkit)
@@ -20,6 +20,7 @@ target_link_libraries(svkit
   PUBLIC Eigen3::Eigen
   PRIVATE $<BUILD_INTERFACE:CGAL::CGAL>
           $<BUILD_INTERFACE:liblzf::liblzf>
+          $<BUILD_INTERFACE:JPEG::JPEG>
           $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> Threads::Threads)
 if(SVKIT_STD_THREADS)
   target_compile_definitions(svkit PRIVATE SVKIT_STD_THREADS=1)

@@ -38,6 +38,7 @@ foreach(name ${SVKIT_TESTS})
 endforeach()
 # OpenMesh's halfedge mesh is the independent check of svkit's topology figures.
 target_link_libraries(openmesh_crosscheck_test PRIVATE OpenMeshCore)
+target_link_libraries(render_test PRIVATE JPEG::JPEG)  # an independent decoder of svkit's JPEG files
 
 # The modules include each other only in the directions doc/architecture.md allows.
 add_test(NAME module_dependencies

@@ -683,13 +683,25 @@ TEST(Labels, RoundTrip) {
 
 TEST(Labels, NonIntegerLineIsFormatErrorWithLineNumber) {
   TempDir tmp;
-  std::ofstream(tmp / "l.txt") << "1\n2\nthree\n";
-  try {
-    (void)read_labels(tmp / "l.txt");
-    FAIL();
-  } catch (const FormatError& e) {
-    EXPECT_NE(std::string(e.what()).find("line 3"), std::string::npos) << e.what();
+  // One label per line, or lines of several (svkit mesh --supervoxels: "id sharp").
+  for (const auto& [text, line] : {std::pair{"1\n2\nthree\n", "line 3"}, std::pair{"1 2\n3 x\n", "line 2"}}) {
+    std::ofstream(tmp / "l.txt") << text;
+    try {
+      (void)read_labels(tmp / "l.txt");
+      ADD_FAILURE() << text;
+    } catch (const FormatError& e) {
+      EXPECT_NE(std::string(e.what()).find(line), std::string::npos) << e.what();
+    }
   }
+}
+
+TEST(Labels, ColumnOfSvkitMeshSupervoxelFile) {
+  // svkit mesh --supervoxels writes "supervoxel_id sharp" per point.
+  TempDir tmp;
+  std::ofstream(tmp / "sv.txt") << "615 0\n-1 0\n1017 1\n";
+  EXPECT_EQ(read_labels(tmp / "sv.txt"), (std::vector<std::int32_t>{615, -1, 1017}));
+  EXPECT_EQ(read_labels(tmp / "sv.txt", 1), (std::vector<std::int32_t>{0, 0, 1}));
+  EXPECT_THROW((void)read_labels(tmp / "sv.txt", 2), FormatError);
 }
 
 // ---- formats by name -------------------------------------------------------------

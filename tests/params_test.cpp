@@ -873,7 +873,12 @@ TEST(ParamsJson, RenderSynthCapture) {
        SVKIT_FIELD(ambient, p.ambient /= 2), SVKIT_FIELD(light, p.light.z() = 1),
        SVKIT_FIELD(wireframe, p.wireframe = !p.wireframe), SVKIT_FIELD(wire_color, p.wire_color.b = 0),
        SVKIT_FIELD(wire_width_px, p.wire_width_px *= 2), SVKIT_FIELD(point_color, p.point_color.r = 0),
-       SVKIT_FIELD(point_size_px, ++p.point_size_px), SVKIT_FIELD(supersample, ++p.supersample)});
+       SVKIT_FIELD(point_size_px, ++p.point_size_px), SVKIT_FIELD(supersample, ++p.supersample),
+       SVKIT_FIELD(sensor, p.sensor = Eigen::Vector3d(1, 0, 0)), SVKIT_FIELD(lidar_min_extent, p.lidar_min_extent *= 2),
+       SVKIT_FIELD(lidar_view, p.lidar_view *= 2), SVKIT_FIELD(nearest_vertex_color, p.nearest_vertex_color = true)});
+  expect_json_fields<ColorParams>(
+      {SVKIT_FIELD(by, p.by = ColorBy::Supervoxel), SVKIT_FIELD(legend_entries, ++p.legend_entries),
+       SVKIT_FIELD(clip_share, p.clip_share *= 2), SVKIT_FIELD(none_color, p.none_color.r = 0)});
   expect_json_fields<SynthSceneParams>(
       {SVKIT_FIELD(seed, ++p.seed), SVKIT_FIELD(sensor_height, p.sensor_height *= 2),
        SVKIT_FIELD(extent, p.extent *= 2), SVKIT_FIELD(clear_radius, p.clear_radius *= 2),

@@ -3,14 +3,20 @@
 #include "svkit/render.h"
 
 #include <cmath>
+#include <csetjmp>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <numbers>
 #include <random>
+#include <set>
+#include <tuple>
 
 #include <gtest/gtest.h>
+#include <jpeglib.h>
 
 #include "svkit/error.h"
+#include "svkit/io.h"
 #include "test_support.h"
 
 namespace svkit {
@@ -38,10 +44,17 @@ RenderParams top_down_ortho(int w, int h, double view_height) {
   return p;
 }
 
-TEST(Render, OrthographicHalfSquareCoversHalfTheImage) {
+/// The triangle (0,0,0), (1,0,0), (0,1,0), with the given corner colours (or none).
+TriangleMesh unit_triangle(std::vector<Rgb> colors = {}) {
   TriangleMesh m;
   m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   m.faces = {Face{0, 1, 2}};
+  m.vertex_colors = std::move(colors);
+  return m;
+}
+
+TEST(Render, OrthographicHalfSquareCoversHalfTheImage) {
+  const TriangleMesh m = unit_triangle();
   const RenderParams p = top_down_ortho(200, 200, 1.0);
   const Image img = render_mesh(m, p);
   ASSERT_EQ(img.width, 200);
@@ -85,10 +98,7 @@ TEST(Render, PerspectiveCoverageMatchesTheProjectedArea) {
 }
 
 TEST(Render, FacingTheLightGivesTheFullColour) {
-  TriangleMesh m;
-  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
-  m.faces = {Face{0, 1, 2}};
-  m.vertex_colors = {Rgb{200, 40, 40}, Rgb{200, 40, 40}, Rgb{200, 40, 40}};
+  const TriangleMesh m = unit_triangle({Rgb{200, 40, 40}, Rgb{200, 40, 40}, Rgb{200, 40, 40}});
   RenderParams p = top_down_ortho(50, 50, 1.0);
   p.light = Eigen::Vector3d::UnitZ();
   EXPECT_EQ(render_mesh(m, p).pixel(5, 45), (Rgb{200, 40, 40}));
@@ -191,6 +201,201 @@ TEST(Render, BadParametersThrow) {
   bad.faces = {Face{0, 1, 2}};
   EXPECT_THROW((void)render_mesh(bad, RenderParams{}), InvalidArgument);
   EXPECT_THROW((void)encode_png(Image{}), InvalidArgument);
+}
+
+// ---- colours, legends, default camera ------------------------------------------
+
+std::set<std::tuple<int, int, int>> distinct_colors(const Image& img, Rgb bg) {
+  std::set<std::tuple<int, int, int>> out;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      if (const Rgb c = img.pixel(x, y); !(c == bg)) out.insert({c.r, c.g, c.b});
+  return out;
+}
+
+/// Two 1 x 1 clusters of points 4 units apart, labelled 1 and 2.
+PointCloud two_instances() {
+  PointCloud c;
+  for (int k = 0; k < 2; ++k)
+    for (int i = 0; i < 20; ++i)
+      for (int j = 0; j < 20; ++j) {
+        c.positions.push_back({4.0 * k + i / 20.0, j / 20.0, 0.0});
+        c.labels.push_back(k + 1);
+      }
+  return c;
+}
+
+TEST(Render, TwoInstanceCloudByInstanceShowsBothIdColours) {
+  const TriangleMesh pts = point_mesh(two_instances());
+  ColorParams cp;
+  cp.by = ColorBy::Instance;
+  const Coloring col = color_vertices(pts, cp);
+  RenderParams p;
+  p.width = 200;
+  p.height = 120;
+  p.supersample = 1;  // no averaging: pixels keep the exact point colours
+  const Image img = render_mesh(TriangleMesh{}, p, pts.vertices, col.colors);
+  const auto colors = distinct_colors(img, p.background);
+  EXPECT_EQ(colors.size(), 2u);
+  for (std::int64_t id : {1, 2}) {
+    const Rgb c = id_color(id);
+    EXPECT_EQ(colors.count({c.r, c.g, c.b}), 1u) << "id " << id;
+  }
+  // The legend lists both instances with their point counts.
+  ASSERT_EQ(col.legend.entries.size(), 2u);
+  EXPECT_EQ(col.legend.entries[0].text, "1: 400 pts");
+  EXPECT_EQ(col.legend.entries[1].text, "2: 400 pts");
+}
+
+TEST(Render, ConsecutiveIdsGetClearlyDifferentColours) {
+  // Golden-angle hue steps with alternating brightness: consecutive ids are
+  // far apart in RGB (the smallest distance over the first 10^5 ids is 247).
+  constexpr double kMinRgbDistance = 200.0;
+  for (std::int64_t id = -5; id < 100000; ++id) {
+    const Rgb a = id_color(id), b = id_color(id + 1);
+    const double d = std::hypot(double(a.r) - b.r, double(a.g) - b.g, double(a.b) - b.b);
+    ASSERT_GT(d, kMinRgbDistance) << "ids " << id << ", " << id + 1;
+  }
+  EXPECT_EQ(id_color(7), id_color(7));
+}
+
+TEST(Render, HeightSpansTheColourBar) {
+  TriangleMesh pts;
+  for (int i = 0; i <= 100; ++i) pts.vertices.push_back({0.0, 0.0, -2.0 + 0.05 * i});
+  ColorParams cp;
+  cp.by = ColorBy::Height;
+  cp.clip_share = 0.0;
+  const Coloring col = color_vertices(pts, cp);
+  EXPECT_TRUE(col.legend.bar);
+  EXPECT_DOUBLE_EQ(col.legend.min, -2.0);
+  EXPECT_NEAR(col.legend.max, 3.0, 1e-12);
+  EXPECT_EQ(col.colors.front(), scalar_color(0.0));
+  EXPECT_EQ(col.colors.back(), scalar_color(1.0));
+  EXPECT_EQ(col.colors[50], scalar_color(0.5));
+  // A few outliers do not flatten the scale: with the default 1 % clip the
+  // bar's top stays at the bulk of the values.
+  pts.vertices.push_back({0.0, 0.0, 1000.0});
+  EXPECT_LT(color_vertices(pts, ColorParams{ColorBy::Height}).legend.max, 3.01);
+}
+
+TEST(Render, ColouringByAMissingAttributeNamesIt) {
+  const TriangleMesh pts = point_mesh(two_instances());
+  for (ColorBy by : {ColorBy::Supervoxel, ColorBy::Intensity, ColorBy::Sharp, ColorBy::Normal, ColorBy::Rgb}) {
+    ColorParams cp;
+    cp.by = by;
+    try {
+      (void)color_vertices(pts, cp);
+      ADD_FAILURE() << to_string(by);
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string(to_string(by))), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("label"), std::string::npos) << "lists what there is: " << e.what();
+    }
+  }
+  EXPECT_THROW((void)parse_color_by("colour"), InvalidArgument);
+  for (const char* name : {"auto", "label", "instance", "supervoxel", "rgb", "intensity", "height", "sharp", "normal"})
+    EXPECT_EQ(to_string(parse_color_by(name)), name);
+}
+
+TEST(Render, LegendIsDrawnTopLeftWithItsSwatches) {
+  Image img{400, 300, std::vector<std::uint8_t>(3 * 400 * 300, 255)};
+  Legend empty;
+  draw_legend(img, empty);
+  EXPECT_EQ(count_not(img, Rgb{255, 255, 255}), 0u);
+  Legend l;
+  l.title = "instance (2 ids)";
+  l.entries = {{Rgb{10, 200, 30}, "1: 5 pts"}, {std::nullopt, "+ 3 more"}};
+  draw_legend(img, l);
+  const auto colors = distinct_colors(img, Rgb{255, 255, 255});
+  EXPECT_EQ(colors.count({10, 200, 30}), 1u);
+  // Ink only in the top-left quarter.
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      if (x >= img.width / 2 || y >= img.height / 2) {
+        ASSERT_EQ(img.pixel(x, y), (Rgb{255, 255, 255})) << x << "," << y;
+      }
+  Legend bar;
+  bar.title = "height z";
+  bar.bar = true;
+  bar.min = -1;
+  bar.max = 2;
+  Image img2{400, 300, std::vector<std::uint8_t>(3 * 400 * 300, 255)};
+  draw_legend(img2, bar);
+  const auto bar_colors = distinct_colors(img2, Rgb{255, 255, 255});
+  EXPECT_EQ(bar_colors.count({68, 1, 84}), 1u);     // viridis at 0
+  EXPECT_EQ(bar_colors.count({253, 231, 37}), 1u);  // and at 1
+}
+
+TEST(Render, NearestVertexColourMakesPatchesNotBlends) {
+  const TriangleMesh m = unit_triangle({Rgb{200, 0, 0}, Rgb{0, 200, 0}, Rgb{0, 0, 200}});
+  RenderParams p = top_down_ortho(100, 100, 1.0);
+  p.light = Eigen::Vector3d::UnitZ();
+  p.nearest_vertex_color = true;
+  EXPECT_EQ(distinct_colors(render_mesh(m, p), p.background).size(), 3u);
+  p.nearest_vertex_color = false;
+  EXPECT_GT(distinct_colors(render_mesh(m, p), p.background).size(), 100u);
+}
+
+/// A LiDAR-like frame: ground rings around the sensor out to `range`, plus a wall.
+std::vector<Eigen::Vector3d> lidar_like(const Eigen::Vector3d& sensor, double range) {
+  std::vector<Eigen::Vector3d> pts;
+  for (double r = 3.0; r <= range; r += 1.0)
+    for (int a = 0; a < 360; a += 2)
+      pts.push_back(sensor + Eigen::Vector3d(r * std::cos(a * std::numbers::pi / 180), r * std::sin(a * std::numbers::pi / 180), -1.7));
+  for (double z = -1.7; z < 4; z += 0.2) pts.push_back(sensor + Eigen::Vector3d(10, 0, z));
+  return pts;
+}
+
+TEST(Render, LidarFrameIsViewedAroundTheSensor) {
+  RenderParams p;
+  const std::vector<Eigen::Vector3d> frame = lidar_like(Eigen::Vector3d::Zero(), 80.0);
+  const RenderCamera lidar = default_camera(frame, p);
+  EXPECT_TRUE(lidar.lidar_frame);
+  EXPECT_NEAR(lidar.target.x(), 0.0, 1e-9);
+  EXPECT_NEAR(lidar.target.y(), 0.0, 1e-9);
+  // Nearer than the whole-box view, by about the ratio of the extents (160 m box, 40 m disc).
+  const RenderCamera box = default_camera(bounding_box(frame), p);
+  EXPECT_FALSE(box.lidar_frame);
+  EXPECT_LT((lidar.eye - lidar.target).norm(), 0.4 * (box.eye - box.target).norm());
+  // Rendered: the 20 m ring fills the picture's width without leaving it.
+  std::vector<Eigen::Vector3d> ring;
+  for (int a = 0; a < 360; ++a) ring.push_back({19.0 * std::cos(a * std::numbers::pi / 180), 19.0 * std::sin(a * std::numbers::pi / 180), -1.7});
+  p.eye = lidar.eye;
+  p.target = lidar.target;
+  p.width = 320;
+  p.height = 200;
+  const Image img = render_mesh(TriangleMesh{}, p, ring);
+  int xmin = img.width, xmax = -1;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      if (!(img.pixel(x, y) == p.background)) {
+        xmin = std::min(xmin, x);
+        xmax = std::max(xmax, x);
+      }
+  EXPECT_GT(xmax - xmin, img.width / 2);
+  EXPECT_GT(xmin, 0);
+  EXPECT_LT(xmax, img.width - 1);
+  // The same frame far from the origin, with its sensor given: the same view, moved.
+  const Eigen::Vector3d utm(5.0e5, 4.2e6, 100.0);
+  p = {};
+  p.sensor = utm;
+  const RenderCamera moved = default_camera(lidar_like(utm, 80.0), p);
+  EXPECT_TRUE(moved.lidar_frame);
+  EXPECT_LT(((moved.eye - utm) - lidar.eye).norm(), 1e-6 * utm.norm());
+}
+
+TEST(Render, ObjectsAndTabletopsKeepTheBoxView) {
+  RenderParams p;
+  // An object around the origin, 15 cm across: the origin is inside, the extent small.
+  std::vector<Eigen::Vector3d> object;
+  for (int i = 0; i < 1000; ++i) object.push_back({0.15 * std::sin(i), 0.15 * std::cos(3 * i), 0.1 * std::sin(7 * i)});
+  EXPECT_FALSE(default_camera(object, p).lidar_frame);
+  // A depth camera's tabletop frame: the sensor (origin) is outside the box.
+  std::vector<Eigen::Vector3d> table;
+  for (int i = 0; i < 1000; ++i) table.push_back({-0.5 + 0.001 * i, 0.3 * std::sin(i), 1.0 + 0.5 * std::cos(i)});
+  EXPECT_FALSE(default_camera(table, p).lidar_frame);
+  // A LiDAR frame whose sensor lies elsewhere is no LiDAR frame for this rule.
+  p.sensor = Eigen::Vector3d(500, 0, 0);
+  EXPECT_FALSE(default_camera(lidar_like(Eigen::Vector3d::Zero(), 80.0), p).lidar_frame);
 }
 
 // ---- PNG ---------------------------------------------------------------------
@@ -361,6 +566,90 @@ TEST(Png, WritePngReplacesTheFileAtomically) {
   EXPECT_EQ(test::read_file(tmp / "a.png"), encode_png(img));
 }
 
+// ---- JPEG ----------------------------------------------------------------------
+
+struct JpegDecodeError {
+  jpeg_error_mgr mgr;
+  std::jmp_buf jump;
+};
+
+/// Decodes JPEG bytes with libjpeg's decompressor (svkit only compresses);
+/// an empty image on failure.
+Image decode_jpeg(const std::string& bytes) {
+  jpeg_decompress_struct d;
+  JpegDecodeError err;
+  d.err = jpeg_std_error(&err.mgr);
+  err.mgr.error_exit = [](j_common_ptr c) { std::longjmp(reinterpret_cast<JpegDecodeError*>(c->err)->jump, 1); };
+  static Image out;  // outside the setjmp frame: no destructor is skipped by longjmp
+  out = Image{};
+  if (setjmp(err.jump)) {
+    jpeg_destroy_decompress(&d);
+    out = Image{};
+    return out;
+  }
+  jpeg_create_decompress(&d);
+  jpeg_mem_src(&d, reinterpret_cast<const unsigned char*>(bytes.data()), static_cast<unsigned long>(bytes.size()));
+  jpeg_read_header(&d, TRUE);
+  d.out_color_space = JCS_RGB;
+  jpeg_start_decompress(&d);
+  out.width = int(d.output_width);
+  out.height = int(d.output_height);
+  out.rgb.resize(3 * std::size_t(out.width) * std::size_t(out.height));
+  while (d.output_scanline < d.output_height) {
+    JSAMPROW row = out.rgb.data() + 3 * std::size_t(out.width) * d.output_scanline;
+    jpeg_read_scanlines(&d, &row, 1);
+  }
+  jpeg_finish_decompress(&d);
+  jpeg_destroy_decompress(&d);
+  return out;
+}
+
+TEST(Jpeg, LibjpegDecodesAnImageCloseToTheOriginal) {
+  TriangleMesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0.3}, {0, 1, 0.1}, {1, 1, 0.5}};
+  m.faces = {Face{0, 1, 2}, Face{1, 3, 2}};
+  m.vertex_colors = {Rgb{200, 30, 30}, Rgb{30, 200, 30}, Rgb{30, 30, 200}, Rgb{200, 200, 30}};
+  RenderParams p;
+  p.width = 160;
+  p.height = 100;
+  const Image img = render_mesh(m, p);
+  const std::string jpg = encode_jpeg(img, 95);
+  ASSERT_GE(jpg.size(), 4u);
+  EXPECT_EQ(jpg.substr(0, 3), std::string("\xFF\xD8\xFF", 3));
+  EXPECT_EQ(jpg.substr(jpg.size() - 2), std::string("\xFF\xD9", 2));
+  const Image back = decode_jpeg(jpg);
+  ASSERT_EQ(back.width, img.width);
+  ASSERT_EQ(back.height, img.height);
+  // Lossy: at quality 95 a smooth rendering comes back within a few levels.
+  constexpr double kMeanAbsError = 4.0;  // [levels of 255]
+  double err = 0;
+  for (std::size_t i = 0; i < img.rgb.size(); ++i) err += std::abs(int(img.rgb[i]) - int(back.rgb[i]));
+  EXPECT_LT(err / double(img.rgb.size()), kMeanAbsError);
+  EXPECT_THROW((void)encode_jpeg(img, 0), InvalidArgument);
+  EXPECT_THROW((void)encode_jpeg(Image{}), InvalidArgument);
+}
+
+TEST(Jpeg, FormatFollowsTheExtension) {
+  EXPECT_EQ(image_format("a/b.png"), ImageFormat::Png);
+  EXPECT_EQ(image_format("b.PNG"), ImageFormat::Png);
+  EXPECT_EQ(image_format("b.jpg"), ImageFormat::Jpeg);
+  EXPECT_EQ(image_format("b.JPEG"), ImageFormat::Jpeg);
+  for (const char* bad : {"b.bmp", "b", "b.png.txt", "b.tif"}) {
+    try {
+      (void)image_format(bad);
+      ADD_FAILURE() << bad;
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find(".png, .jpg or .jpeg"), std::string::npos) << e.what();
+    }
+  }
+  test::TempDir tmp;
+  const Image img{8, 8, std::vector<std::uint8_t>(192, 77)};
+  write_image(tmp / "a.png", img);
+  write_image(tmp / "a.jpg", img);
+  EXPECT_EQ(test::read_file(tmp / "a.png"), encode_png(img));
+  EXPECT_EQ(test::read_file(tmp / "a.jpg"), encode_jpeg(img));
+}
+
 // ---- CLI ---------------------------------------------------------------------
 
 TEST(RenderCli, RendersAnOffMeshToPng) {
@@ -377,6 +666,90 @@ TEST(RenderCli, RendersAnOffMeshToPng) {
   const auto bad = test::run_svkit("render '" + (tmp / "quad.off").string() + "' -o '" + (tmp / "q.png").string() +
                                    "' --eye 1,2");
   EXPECT_EQ(bad.exit_code, 1);
+}
+
+/// The RGB pixels of a PNG the CLI wrote, decoded by Python's zlib.
+Image read_png_pixels(const test::TempDir& tmp, const std::filesystem::path& png, int w, int h) {
+  const std::string rgb = decode_with_python(tmp, test::read_file(png), png.stem().string() + "_decoded");
+  Image img{w, h, std::vector<std::uint8_t>(rgb.begin(), rgb.end())};
+  EXPECT_EQ(img.rgb.size(), 3u * std::size_t(w) * std::size_t(h));
+  return img;
+}
+
+/// svkit render of two_instances() written as tmp/c.ply, to tmp/`output` at 200 x 120 px.
+test::CommandResult render_two_instances(const test::TempDir& tmp, const std::string& output) {
+  write_point_cloud(tmp / "c.ply", two_instances());
+  return test::run_svkit("render " + test::q(tmp / "c.ply") + " -o " + test::q(tmp / output) + " --width 200 --height 120");
+}
+
+TEST(RenderCli, CloudWithoutFacesIsDrawnAsPoints) {
+  // A PLY cloud (no faces) used to give a blank picture.
+  test::TempDir tmp;
+  const auto r = render_two_instances(tmp, "c.png");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Image img = read_png_pixels(tmp, tmp / "c.png", 200, 120);
+  // Two 1 x 1 squares in a view of the 5 x 1 box: well over 2 % of the picture.
+  constexpr double kMinInkShare = 0.02;
+  EXPECT_GT(double(count_not(img, Rgb{255, 255, 255})) / (200.0 * 120.0), kMinInkShare);
+}
+
+TEST(RenderCli, LabelsFileColoursTheCloudByInstance) {
+  test::TempDir tmp;
+  PointCloud c = two_instances();
+  const std::vector<std::int32_t> labels = c.labels;
+  c.labels.clear();
+  write_point_cloud(tmp / "c.pcd", c);
+  write_labels(tmp / "l.txt", labels);
+  const std::string base = "render " + test::q(tmp / "c.pcd") + " -o " + test::q(tmp / "c.png") +
+                           " --width 200 --height 120 --supersample 1 --no-legend";
+  const auto r = test::run_svkit(base + " --labels " + test::q(tmp / "l.txt") + " --color-by instance");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto colors = distinct_colors(read_png_pixels(tmp, tmp / "c.png", 200, 120), Rgb{255, 255, 255});
+  EXPECT_EQ(colors.size(), 2u);
+  // The same file as svkit mesh --supervoxels writes it ("id sharp"): sharp from the second column.
+  {
+    std::ofstream f(tmp / "sv.txt");
+    for (std::size_t i = 0; i < labels.size(); ++i) f << labels[i] + 10 << ' ' << (labels[i] == 2 ? 1 : 0) << '\n';
+  }
+  const auto s = test::run_svkit(base + " --labels " + test::q(tmp / "sv.txt") + " --color-by sharp");
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  EXPECT_EQ(distinct_colors(read_png_pixels(tmp, tmp / "c.png", 200, 120), Rgb{255, 255, 255}).size(), 2u);
+  // Too few labels, or an attribute the cloud lacks: usage errors naming the cause.
+  write_labels(tmp / "short.txt", std::vector<std::int32_t>(5, 1));
+  const auto bad = test::run_svkit(base + " --labels " + test::q(tmp / "short.txt") + " --color-by label");
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("5 labels for 800 points"), std::string::npos) << bad.err;
+  const auto missing = test::run_svkit(base + " --color-by intensity");
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("intensity"), std::string::npos) << missing.err;
+}
+
+TEST(RenderCli, JpegExtensionWritesJpegAndUnknownOnesAreRefused) {
+  test::TempDir tmp;
+  const auto r = render_two_instances(tmp, "c.jpg");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Image jpg = decode_jpeg(test::read_file(tmp / "c.jpg"));
+  EXPECT_EQ(jpg.width, 200);
+  EXPECT_EQ(jpg.height, 120);
+  const auto bad = render_two_instances(tmp, "c.bmp");
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find(".png, .jpg or .jpeg"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "c.bmp"));
+}
+
+TEST(RenderCli, LidarFrameFromDataGetsTheSensorView) {
+  test::TempDir tmp;
+  const auto r = test::run_svkit("render " + test::q(test::data_path("lidar/251370668.pcd")) + " -o " +
+                                 test::q(tmp / "f.png") + " --width 320 --height 200 --color-by height");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("LiDAR frame view"), std::string::npos) << r.out;
+  const Image img = read_png_pixels(tmp, tmp / "f.png", 320, 200);
+  constexpr double kMinInkShare = 0.05;  // the near field's rings and walls, besides the legend
+  EXPECT_GT(double(count_not(img, Rgb{255, 255, 255})) / (320.0 * 200.0), kMinInkShare);
+  const auto t = test::run_svkit("render " + test::q(test::data_path("tabletop/test34.pcd")) + " -o " +
+                                 test::q(tmp / "t.png") + " --width 320 --height 200 --color-by label");
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_EQ(t.out.find("LiDAR"), std::string::npos) << t.out;
 }
 
 }  // namespace

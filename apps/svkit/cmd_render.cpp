@@ -1,5 +1,6 @@
-// svkit render MESH -o out.png: a picture of a mesh (and optionally a point
-// cloud on top) from svkit's own software renderer (svkit/render.h).
+// svkit render INPUT -o out.png|.jpg: a picture of a mesh or a point cloud
+// (and optionally a point cloud on top of a mesh), coloured by an attribute,
+// from svkit's own software renderer (svkit/render.h).
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -19,9 +20,15 @@ struct RenderOptions {
   std::string input;
   std::string output;
   std::string points;
+  std::string labels;
+  std::string color_by = "auto";
+  ViewpointOption sensor;
   std::string eye, target, up;
   std::string point_color;
+  bool no_legend = false;
+  int jpeg_quality = 90;
   RenderParams params;
+  ColorParams color;
 };
 
 Rgb parse_rgb(const std::string& text, const std::string& option) {
@@ -32,24 +39,94 @@ Rgb parse_rgb(const std::string& text, const std::string& option) {
   return Rgb{std::uint8_t(v.x()), std::uint8_t(v.y()), std::uint8_t(v.z())};
 }
 
+/// One input as vertices with attributes (a cloud is a mesh without faces),
+/// with the map from file points to vertices for --labels.
+struct Layer {
+  TriangleMesh mesh;
+  PointCloud cloud;  // positions empty for mesh files; else the cloud read (file_index, sensor origin)
+  [[nodiscard]] std::size_t file_points() const { return cloud.empty() ? mesh.num_vertices() : cloud.file_points(); }
+};
+
+Layer read_layer(const std::string& path, const ReadOptions& ropt) {
+  const FileFormat f = ropt.format == FileFormat::Auto ? format_from_path(path) : ropt.format;
+  Layer layer;
+  if (f == FileFormat::Ply || f == FileFormat::Off || f == FileFormat::Obj) {
+    layer.mesh = read_mesh(path, ropt);
+  } else {
+    layer.cloud = read_point_cloud(path, ropt);
+    layer.mesh = point_mesh(layer.cloud);
+  }
+  return layer;
+}
+
+/// --labels: the file's ids (column 0; for sharp the flag in column 1, as
+/// svkit mesh --supervoxels writes "supervoxel_id sharp") as the vertex
+/// property that `by` reads.
+void attach_labels(Layer& layer, const std::string& path, ColorBy by) {
+  const char* name = by == ColorBy::Supervoxel ? "supervoxel_id" : by == ColorBy::Sharp ? "sharp" : "label";
+  if (by != ColorBy::Label && by != ColorBy::Instance && by != ColorBy::Supervoxel && by != ColorBy::Sharp)
+    throw InvalidArgument("--labels goes with --color-by label, instance, supervoxel or sharp, not " +
+                          std::string(to_string(by)));
+  const std::vector<std::int32_t> ids = read_labels(path, by == ColorBy::Sharp ? 1 : 0);
+  if (ids.size() != layer.file_points())
+    throw InvalidArgument("--labels '" + path + "': " + std::to_string(ids.size()) + " labels for " +
+                          std::to_string(layer.file_points()) + " points in the file (one per line, in file order)");
+  VertexProperty prop{name, VertexProperty::Type::Int32, std::vector<double>(layer.mesh.num_vertices())};
+  for (std::size_t i = 0; i < prop.values.size(); ++i)
+    prop.values[i] = ids[layer.cloud.empty() ? i : layer.cloud.index_in_file(i)];
+  std::erase_if(layer.mesh.vertex_properties, [&](const VertexProperty& p) { return p.name == name; });
+  layer.mesh.vertex_properties.push_back(std::move(prop));
+}
+
 void run_render(RenderOptions o) {
   if (!o.eye.empty()) o.params.eye = parse_vector3(o.eye, "--eye");
   if (!o.target.empty()) o.params.target = parse_vector3(o.target, "--target");
   if (!o.up.empty()) o.params.up = parse_vector3(o.up, "--up");
   if (!o.point_color.empty()) o.params.point_color = parse_rgb(o.point_color, "--point-color");
+  o.sensor.check("--sensor");
+  o.color.by = parse_color_by(o.color_by);
   o.params.validate();
-  const TriangleMesh mesh = read_mesh(o.input, read_options(o.common));
-  PointCloud cloud;
-  if (!o.points.empty()) cloud = read_point_cloud(o.points);
+  o.color.validate();
+  (void)image_format(o.output);  // the extension is checked before anything is read
+  if (o.jpeg_quality < 1 || o.jpeg_quality > 100)
+    throw InvalidArgument("--quality must be 1..100, got " + std::to_string(o.jpeg_quality));
+
+  const ReadOptions ropt = read_options(o.common);
+  Layer input = read_layer(o.input, ropt);
+  Layer overlay;
+  if (!o.points.empty()) overlay = read_layer(o.points, ReadOptions{});
+  // The points drawn: --points, else the input's vertices when it has no faces.
+  const bool input_is_points = input.mesh.faces.empty();
+  Layer* colored = !o.points.empty() ? &overlay : &input;
+  if (!o.labels.empty()) attach_labels(*colored, o.labels, o.color.by);
+  o.params.sensor = o.sensor.resolve(colored->cloud.empty() ? input.cloud : colored->cloud);
+  const Coloring coloring = color_vertices(colored->mesh, o.color);
+  const ColorBy by = o.color.by;
+  o.params.nearest_vertex_color =
+      by == ColorBy::Label || by == ColorBy::Instance || by == ColorBy::Supervoxel || by == ColorBy::Sharp;
+
+  TriangleMesh mesh;
+  std::vector<Rgb> point_colors;
+  const std::vector<Eigen::Vector3d>* points = nullptr;
+  if (!o.points.empty() || input_is_points) {
+    points = &colored->mesh.vertices;
+    point_colors = coloring.colors;
+    if (!input_is_points) mesh = std::move(input.mesh);
+  } else {
+    mesh = std::move(input.mesh);
+    if (!coloring.colors.empty()) mesh.vertex_colors = coloring.colors;
+  }
   RenderCamera cam;
-  const Image img = render_mesh(mesh, o.params, cloud.positions, {}, &cam);
-  write_png(o.output, img);
+  Image img = render_mesh(mesh, o.params, points ? std::span<const Eigen::Vector3d>(*points) : std::span<const Eigen::Vector3d>(),
+                          point_colors, &cam);
+  if (!o.no_legend) draw_legend(img, coloring.legend);
+  write_image(o.output, img, o.jpeg_quality);
   if (!o.common.quiet) {
     std::cout << "wrote " << img.width << " x " << img.height << " px to " << o.output << " (" << mesh.num_faces()
-              << " faces";
-    if (!o.points.empty()) std::cout << ", " << cloud.size() << " points";
-    std::cout << "); camera --eye " << cam.eye.x() << "," << cam.eye.y() << "," << cam.eye.z() << " --target "
-              << cam.target.x() << "," << cam.target.y() << "," << cam.target.z() << "\n";
+              << " faces, " << (points ? points->size() : 0) << " points, colour by " << to_string(o.color.by)
+              << "); camera " << (cam.lidar_frame ? "(LiDAR frame view) " : "") << "--eye " << cam.eye.x() << ","
+              << cam.eye.y() << "," << cam.eye.z() << " --target " << cam.target.x() << "," << cam.target.y() << ","
+              << cam.target.z() << "\n";
   }
 }
 
@@ -59,26 +136,45 @@ void add_render_command(CLI::App& app) {
   auto o = std::make_shared<RenderOptions>();
   CLI::App* cmd = app.add_subcommand(
       "render",
-      "Render a triangle mesh (PLY, OFF, OBJ) to PNG with svkit's software renderer: z-buffer, Lambert shading with "
-      "the vertex colours, optional wireframe and point overlay. Default camera: a bird's-eye oblique view of the "
-      "mesh's bounding box");
-  cmd->add_option("MESH", o->input, "Input mesh")->required();
-  cmd->add_option("-o,--output", o->output, "Output PNG")->required();
-  cmd->add_option("--width", o->params.width, "Image width [px]")->capture_default_str();
-  cmd->add_option("--height", o->params.height, "Image height [px]")->capture_default_str();
+      "Render a triangle mesh (PLY, OFF, OBJ) or a point cloud (any readable format; a PLY without faces is drawn as "
+      "points) to PNG or JPEG with svkit's software renderer: z-buffer, Lambert shading, optional wireframe, points "
+      "coloured by an attribute with a legend. Default camera: a bird's-eye oblique view of the bounding box; for a "
+      "LiDAR frame (sensor inside the box, box at least --lidar-min-extent wide) the --lidar-view disc around the "
+      "sensor");
+  cmd->add_option("INPUT", o->input, "Input mesh or point cloud")->required();
+  cmd->add_option("-o,--output", o->output, "Output picture: .png, or .jpg / .jpeg")->required();
+  cmd->add_option("--color-by", o->color_by,
+                  "Colour points (or, without points, the mesh vertices) by: auto (own colours if any), label, "
+                  "instance, supervoxel, rgb, intensity, height, sharp, normal")
+      ->capture_default_str();
+  cmd->add_option("--labels", o->labels,
+                  "Label file for --color-by label|instance|supervoxel|sharp: one line per point of the coloured file, "
+                  "in file order (svkit segment --labels, svkit mesh --supervoxels: 'supervoxel_id sharp')");
+  cmd->add_flag("--no-legend", o->no_legend, "Draw no legend or colour bar");
+  cmd->add_option("--legend-entries", o->color.legend_entries, "Ids listed in the legend, 0..256")->capture_default_str();
+  add_viewpoint_option(*cmd, o->sensor, "--sensor", "Sensor position X,Y,Z for the LiDAR-frame camera rule");
+  cmd->add_option("--lidar-min-extent", o->params.lidar_min_extent,
+                  "LiDAR-frame rule: minimum larger horizontal side of the box [input units], > 0")
+      ->capture_default_str();
+  cmd->add_option("--lidar-view", o->params.lidar_view,
+                  "LiDAR frames: diameter of the disc around the sensor in view [input units], > 0")
+      ->capture_default_str();
+  cmd->add_option("--width", o->params.width, "Image width [px], 1..16384")->capture_default_str();
+  cmd->add_option("--height", o->params.height, "Image height [px], 1..16384")->capture_default_str();
   cmd->add_option("--eye", o->eye, "Camera position X,Y,Z (default: above the box, from the south-west)");
   cmd->add_option("--target", o->target, "Point the camera looks at X,Y,Z (default: the box centre)");
   cmd->add_option("--up", o->up, "World direction that is up in the picture X,Y,Z (default 0,0,1)");
-  cmd->add_option("--fov", o->params.fov_deg, "Vertical field of view [deg]")->capture_default_str();
+  cmd->add_option("--fov", o->params.fov_deg, "Vertical field of view [deg], (0, 170)")->capture_default_str();
   cmd->add_flag("--ortho", o->params.orthographic, "Parallel projection");
   cmd->add_option("--ortho-height", o->params.ortho_height, "Orthographic view height [input units], 0 = fit");
   cmd->add_option("--points", o->points, "Point cloud to draw on top of the mesh");
-  cmd->add_option("--point-size", o->params.point_size_px, "Point square side [px]")->capture_default_str();
-  cmd->add_option("--point-color", o->point_color, "Point colour R,G,B (0..255)");
+  cmd->add_option("--point-size", o->params.point_size_px, "Point square side [px], >= 1")->capture_default_str();
+  cmd->add_option("--point-color", o->point_color, "Colour of points without a colouring, R,G,B (0..255)");
   cmd->add_flag("--wireframe", o->params.wireframe, "Darken triangle edges");
   cmd->add_option("--supersample", o->params.supersample, "Samples per pixel side, 1..4 (anti-aliasing)")
       ->capture_default_str();
   cmd->add_option("--ambient", o->params.ambient, "Ambient light share, 0..1")->capture_default_str();
+  cmd->add_option("--quality", o->jpeg_quality, "JPEG quality, 1..100")->capture_default_str();
   add_input_format_option(*cmd, o->common);
   add_quiet_flag(*cmd, o->common);
   cmd->callback([o] { run_render(*o); });

@@ -17,6 +17,7 @@
 #include "svkit/error.h"
 #include "svkit/io.h"
 #include "svkit/parallel.h"
+#include "svkit/render.h"
 #include "svkit/segment.h"
 
 namespace svkit::cli {
@@ -39,26 +40,8 @@ struct SegmentOptions {
   SegmentParams params;
 };
 
-// A distinct colour per instance (golden-angle hue walk), grey background.
-Rgb instance_colour(std::int32_t label) {
-  if (label <= 0) return {128, 128, 128};
-  const double h = std::fmod(static_cast<double>(label) * 137.50776405, 360.0) / 60.0;
-  const double s = 0.85, v = label % 2 ? 0.95 : 0.75;
-  const int i = static_cast<int>(h) % 6;
-  const double f = h - std::floor(h);
-  const double p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
-  double r = 0, g = 0, b = 0;
-  switch (i) {
-    case 0: r = v, g = t, b = p; break;
-    case 1: r = q, g = v, b = p; break;
-    case 2: r = p, g = v, b = t; break;
-    case 3: r = p, g = q, b = v; break;
-    case 4: r = t, g = p, b = v; break;
-    default: r = v, g = p, b = q; break;
-  }
-  auto c = [](double x) { return static_cast<std::uint8_t>(std::lround(std::clamp(x, 0.0, 1.0) * 255.0)); };
-  return {c(r), c(g), c(b)};
-}
+// A distinct colour per instance (id_color), grey background.
+Rgb instance_colour(std::int32_t label) { return label <= 0 ? Rgb{128, 128, 128} : id_color(label); }
 
 // Every SegmentParams field as given (vccs, mls, merge and bridge as objects:
 // --merge is merge.method, --no-bridge bridge.enabled), plus the voxel and seed

@@ -85,9 +85,12 @@ void write_point_cloud(const std::filesystem::path& path, const PointCloud& clou
 /// colours and extra properties go to PLY.
 void write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh, const WriteOptions& options = {});
 
-/// One integer per line. read_labels throws FormatError on a non-integer line.
+/// One integer per line. read_labels takes the integer in `column` (0 = the
+/// first) of lines of whitespace-separated integers, as svkit mesh
+/// --supervoxels writes "supervoxel_id sharp"; it throws FormatError on a
+/// line without that column or with a non-integer in it.
 void write_labels(const std::filesystem::path& path, std::span<const std::int32_t> labels);
-[[nodiscard]] std::vector<std::int32_t> read_labels(const std::filesystem::path& path);
+[[nodiscard]] std::vector<std::int32_t> read_labels(const std::filesystem::path& path, std::size_t column = 0);
 
 /// Runs `body` on a stream to a temporary file next to `path`, then renames it
 /// to `path`. If `body` throws, the temporary file is removed and `path` is

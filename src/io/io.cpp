@@ -492,17 +492,18 @@ void write_labels(const std::filesystem::path& path, std::span<const std::int32_
   });
 }
 
-std::vector<std::int32_t> read_labels(const std::filesystem::path& path) {
+std::vector<std::int32_t> read_labels(const std::filesystem::path& path, std::size_t column) {
   const detail::MappedFile file(path);
-  return detail::read_labels(file);
+  return detail::read_labels(file, column);
 }
 
 namespace detail {
 
-std::vector<std::int32_t> read_labels(const MappedFile& file) {
+std::vector<std::int32_t> read_labels(const MappedFile& file, std::size_t column) {
   const std::filesystem::path& path = file.path();
   const std::string_view s = file.bytes();
   std::vector<std::int32_t> labels;
+  std::vector<std::string_view> tokens;
   LineReader lines(s);
   while (const std::optional<std::string_view> next = lines.next()) {
     std::string_view l = *next;
@@ -510,10 +511,19 @@ std::vector<std::int32_t> read_labels(const MappedFile& file) {
     while (!l.empty() && (l.back() == '\r' || l.back() == ' ' || l.back() == '\t')) l.remove_suffix(1);
     while (!l.empty() && (l.front() == ' ' || l.front() == '\t')) l.remove_prefix(1);
     if (l.empty()) continue;
+    tokens.clear();
+    split_tokens(l, tokens);
+    if (column >= tokens.size())
+      throw_format(path, "line " + std::to_string(line) + ": '" + std::string(l.substr(0, 40)) + "' has no column " +
+                             std::to_string(column + 1));
     std::int32_t v{};
-    if (!parse_scalar(l, Scalar::I32, reinterpret_cast<char*>(&v)))
-      throw_format(path, "line " + std::to_string(line) + ": '" + std::string(l.substr(0, 40)) +
-                                     "' is not a 32-bit integer label");
+    for (std::size_t k = 0; k < tokens.size(); ++k) {
+      std::int32_t t{};
+      if (!parse_scalar(tokens[k], Scalar::I32, reinterpret_cast<char*>(&t)))
+        throw_format(path, "line " + std::to_string(line) + ": '" + std::string(l.substr(0, 40)) +
+                               "' is not a line of 32-bit integer labels");
+      if (k == column) v = t;
+    }
     labels.push_back(v);
   }
   return labels;

@@ -221,7 +221,7 @@ void split_tokens(std::string_view line, std::vector<std::string_view>& out, boo
 /// directly.
 PointCloud read_point_cloud(const MappedFile& file, FileFormat format, FileInfo* info);
 TriangleMesh read_mesh(const MappedFile& file, FileFormat format, FileInfo* info);
-std::vector<std::int32_t> read_labels(const MappedFile& file);
+std::vector<std::int32_t> read_labels(const MappedFile& file, std::size_t column = 0);
 
 PointCloud read_pcd(const MappedFile& file, FileInfo* info);
 void write_pcd(std::ostream& out, const PointCloud& cloud, Encoding encoding);

@@ -96,7 +96,7 @@ struct ScreenVertex {
 
 /// Fills one screen triangle. `wire_edge[i]` says whether edge (i+1, i+2) is a
 /// mesh edge to darken.
-void raster_triangle(Buffers& buf, const std::array<ScreenVertex, 3>& v, bool ortho, float shade,
+void raster_triangle(Buffers& buf, const std::array<ScreenVertex, 3>& v, bool ortho, bool nearest, float shade,
                      const std::array<bool, 3>& wire_edge, double wire_px, const Eigen::Vector3f& wire_color) {
   const double area = (v[1].s - v[0].s).x() * (v[2].s - v[0].s).y() - (v[1].s - v[0].s).y() * (v[2].s - v[0].s).x();
   if (!(std::abs(area) > 0.0) || !std::isfinite(area)) return;
@@ -142,9 +142,10 @@ void raster_triangle(Buffers& buf, const std::array<ScreenVertex, 3>& v, bool or
       const std::size_t idx = static_cast<std::size_t>(y) * static_cast<std::size_t>(buf.w) + static_cast<std::size_t>(x);
       if (!(static_cast<float>(z) < buf.depth[idx])) continue;
       buf.depth[idx] = static_cast<float>(z);
-      Eigen::Vector3f col = (static_cast<float>(c0) * v[0].color + static_cast<float>(c1) * v[1].color +
-                             static_cast<float>(c2) * v[2].color) *
-                            shade;
+      Eigen::Vector3f col = nearest ? v[c0 >= c1 && c0 >= c2 ? 0 : c1 >= c2 ? 1 : 2].color
+                                    : static_cast<float>(c0) * v[0].color + static_cast<float>(c1) * v[1].color +
+                                          static_cast<float>(c2) * v[2].color;
+      col *= shade;
       if (any_wire) {
         double dmin = std::numeric_limits<double>::infinity();
         for (int i = 0; i < 3; ++i)
@@ -375,26 +376,31 @@ void RenderParams::validate() const {
   if (!(wire_width_px > 0.0)) throw InvalidArgument("wire width must be > 0 px");
   if (point_size_px < 1) throw InvalidArgument("point size must be >= 1 px, got " + std::to_string(point_size_px));
   if (supersample < 1 || supersample > 4) throw InvalidArgument("supersample must be 1..4, got " + std::to_string(supersample));
+  if (sensor && !sensor->allFinite()) throw InvalidArgument("sensor position must be finite");
+  if (!(lidar_min_extent > 0.0) || !std::isfinite(lidar_min_extent))
+    throw InvalidArgument("LiDAR minimum extent must be > 0, got " + std::to_string(lidar_min_extent));
+  if (!(lidar_view > 0.0) || !std::isfinite(lidar_view))
+    throw InvalidArgument("LiDAR view must be > 0, got " + std::to_string(lidar_view));
 }
 
 std::string RenderParams::to_json() const {
   return detail::json_text({
       {"width", width}, {"height", height}, {"eye", detail::json_value(eye)}, {"target", detail::json_value(target)},
+      {"sensor", detail::json_value(sensor)}, {"lidar_min_extent", lidar_min_extent}, {"lidar_view", lidar_view},
       {"up", detail::json_value(up)}, {"fov_deg", fov_deg}, {"orthographic", orthographic},
       {"ortho_height", ortho_height}, {"background", detail::json_value(background)},
       {"mesh_color", detail::json_value(mesh_color)}, {"ambient", ambient}, {"light", detail::json_value(light)},
-      {"wireframe", wireframe}, {"wire_color", detail::json_value(wire_color)}, {"wire_width_px", wire_width_px},
+      {"nearest_vertex_color", nearest_vertex_color}, {"wireframe", wireframe}, {"wire_color", detail::json_value(wire_color)}, {"wire_width_px", wire_width_px},
       {"point_color", detail::json_value(point_color)}, {"point_size_px", point_size_px}, {"supersample", supersample}});
 }
 
-RenderCamera default_camera(const BoundingBox& box, const RenderParams& params) {
+namespace {
+
+/// The default direction (50 deg down, from the south-west) at the nearest
+/// distance from `target` at which all of `fit` is inside both fields of view.
+RenderCamera fit_camera(const Eigen::Vector3d& target, std::span<const Eigen::Vector3d> fit, const RenderParams& params) {
   RenderCamera cam;
-  if (box.empty) {
-    cam.target = Eigen::Vector3d::Zero();
-    cam.eye = Eigen::Vector3d(-1, -2, 2);
-    return cam;
-  }
-  cam.target = 0.5 * (box.min + box.max);
+  cam.target = target;
   constexpr double kElevationDeg = 50.0, kAzimuthDeg = -120.0;  // from the south-west, looking down
   const double el = kElevationDeg * kDegToRad, az = kAzimuthDeg * kDegToRad;
   const Eigen::Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
@@ -402,18 +408,59 @@ RenderCamera default_camera(const BoundingBox& box, const RenderParams& params) 
   Eigen::Vector3d up = params.up.norm() > 0 ? params.up.normalized() : Eigen::Vector3d::UnitZ();
   if (dir.cross(up).norm() < 1e-9) up = Eigen::Vector3d::UnitY();
   const Eigen::Vector3d right = (-dir).cross(up).normalized(), cam_up = right.cross(-dir);
-  // The nearest distance at which all eight corners of the box fit both fields of view.
+  // The nearest distance at which every point of `fit` is inside both fields of view.
   const double tan_v = std::tan(0.5 * params.fov_deg * kDegToRad);
   const double tan_h = tan_v * double(params.width) / double(params.height);
   double dist = 1e-9;
-  for (int k = 0; k < 8; ++k) {
-    const Eigen::Vector3d corner((k & 1) ? box.max.x() : box.min.x(), (k & 2) ? box.max.y() : box.min.y(),
-                                 (k & 4) ? box.max.z() : box.min.z());
-    const Eigen::Vector3d c = corner - cam.target;
+  for (const Eigen::Vector3d& p : fit) {
+    const Eigen::Vector3d c = p - cam.target;
     dist = std::max({dist, c.dot(dir) + std::abs(c.dot(right)) / tan_h, c.dot(dir) + std::abs(c.dot(cam_up)) / tan_v});
   }
   dist *= 1.08;  // margin
   cam.eye = cam.target + dir * dist;
+  return cam;
+}
+
+}  // namespace
+
+RenderCamera default_camera(const BoundingBox& box, const RenderParams& params) {
+  if (box.empty) {
+    RenderCamera cam;
+    cam.eye = Eigen::Vector3d(-1, -2, 2);
+    return cam;
+  }
+  std::array<Eigen::Vector3d, 8> corners;
+  for (int k = 0; k < 8; ++k)
+    corners[static_cast<std::size_t>(k)] = {(k & 1) ? box.max.x() : box.min.x(), (k & 2) ? box.max.y() : box.min.y(),
+                                            (k & 4) ? box.max.z() : box.min.z()};
+  return fit_camera(0.5 * (box.min + box.max), corners, params);
+}
+
+RenderCamera default_camera(std::span<const Eigen::Vector3d> points, const RenderParams& params) {
+  const BoundingBox box = bounding_box(points);
+  const Eigen::Vector3d sensor = params.sensor.value_or(Eigen::Vector3d::Zero());
+  const double half = 0.5 * params.lidar_view;
+  const bool lidar = !box.empty && sensor.x() >= box.min.x() && sensor.x() <= box.max.x() && sensor.y() >= box.min.y() &&
+                     sensor.y() <= box.max.y() && sensor.z() >= box.min.z() - half && sensor.z() <= box.max.z() + half &&
+                     std::max(box.max.x() - box.min.x(), box.max.y() - box.min.y()) >= params.lidar_min_extent;
+  if (!lidar) return default_camera(box, params);
+  // The disc around the sensor, as high as the points over it reach.
+  double zmin = sensor.z(), zmax = sensor.z();
+  for (const auto& p : points)
+    if ((p.head<2>() - sensor.head<2>()).squaredNorm() <= half * half) {
+      zmin = std::min(zmin, p.z());
+      zmax = std::max(zmax, p.z());
+    }
+  constexpr int kRim = 16;  // the disc's rim at both heights
+  std::array<Eigen::Vector3d, 2 * kRim> rim;
+  for (int k = 0; k < kRim; ++k) {
+    const double a = 2.0 * std::numbers::pi * k / kRim;
+    const Eigen::Vector3d r(sensor.x() + half * std::cos(a), sensor.y() + half * std::sin(a), zmin);
+    rim[static_cast<std::size_t>(2 * k)] = r;
+    rim[static_cast<std::size_t>(2 * k + 1)] = {r.x(), r.y(), zmax};
+  }
+  RenderCamera cam = fit_camera({sensor.x(), sensor.y(), 0.5 * (zmin + zmax)}, rim, params);
+  cam.lidar_frame = true;
   return cam;
 }
 
@@ -430,22 +477,24 @@ Image render_mesh(const TriangleMesh& mesh, const RenderParams& params, std::spa
                           std::to_string(points.size()) + " points");
   const bool vertex_colors = mesh.vertex_colors.size() == nv && nv > 0;
 
-  // Camera: given, or the default view of the mesh's (else the points') box.
+  // Camera: given, or the default view of the mesh's (else the points') extent.
   BoundingBox box;
+  RenderCamera cam;
   {
     std::vector<Eigen::Vector3d> used;
     used.reserve(3 * mesh.faces.size());
     for (const auto& f : mesh.faces)
       for (auto v : f) used.push_back(mesh.vertices[v]);
-    box = bounding_box(used.empty() ? points : std::span<const Eigen::Vector3d>(used));
+    const std::span<const Eigen::Vector3d> drawn = used.empty() ? points : std::span<const Eigen::Vector3d>(used);
+    box = bounding_box(drawn);
+    cam = default_camera(drawn, params);
   }
-  RenderCamera cam = default_camera(box, params);
+  const RenderCamera fallback = cam;
   if (params.target) cam.target = *params.target;
   if (params.eye) cam.eye = *params.eye;
-  if (params.target && !params.eye) {  // keep the default direction and distance around the given target
-    const RenderCamera d = default_camera(box, params);
-    cam.eye = *params.target + (d.eye - d.target);
-  }
+  if (params.target && !params.eye)  // keep the default direction and distance around the given target
+    cam.eye = *params.target + (fallback.eye - fallback.target);
+  if (params.eye || params.target) cam.lidar_frame = false;
   if (camera_out) *camera_out = cam;
 
   const int ss = params.supersample;
@@ -513,8 +562,8 @@ Image render_mesh(const TriangleMesh& mesh, const RenderParams& params, std::spa
       // corner 1 is (k+1, 0), opposite corner 2 is (0, k).
       const std::array<bool, 3> wire_edge = {mesh_edge(k, k + 1), k + 1 == m - 1 && mesh_edge(k + 1, 0),
                                              k == 1 && mesh_edge(0, k)};
-      raster_triangle(buf, {sv[0], sv[static_cast<std::size_t>(k)], sv[static_cast<std::size_t>(k + 1)]}, view.ortho, shade,
-                      wire_edge, wire_px, wire);
+      raster_triangle(buf, {sv[0], sv[static_cast<std::size_t>(k)], sv[static_cast<std::size_t>(k + 1)]}, view.ortho,
+                      params.nearest_vertex_color, shade, wire_edge, wire_px, wire);
     }
   }
 
