@@ -875,7 +875,8 @@ TEST(ParamsJson, RenderSynthCapture) {
        SVKIT_FIELD(wire_width_px, p.wire_width_px *= 2), SVKIT_FIELD(point_color, p.point_color.r = 0),
        SVKIT_FIELD(point_size_px, ++p.point_size_px), SVKIT_FIELD(supersample, ++p.supersample),
        SVKIT_FIELD(sensor, p.sensor = Eigen::Vector3d(1, 0, 0)), SVKIT_FIELD(lidar_min_extent, p.lidar_min_extent *= 2),
-       SVKIT_FIELD(lidar_view, p.lidar_view *= 2), SVKIT_FIELD(nearest_vertex_color, p.nearest_vertex_color = true)});
+       SVKIT_FIELD(lidar_view, p.lidar_view *= 2), SVKIT_FIELD(nearest_vertex_color, p.nearest_vertex_color = true),
+       SVKIT_FIELD(point_depth_bias, p.point_depth_bias = -0.01)});
   expect_json_fields<ColorParams>(
       {SVKIT_FIELD(by, p.by = ColorBy::Supervoxel), SVKIT_FIELD(legend_entries, ++p.legend_entries),
        SVKIT_FIELD(clip_share, p.clip_share *= 2), SVKIT_FIELD(none_color, p.none_color.r = 0)});

@@ -136,6 +136,11 @@ TEST(Render, PointsShowInFrontAndHideBehind) {
   EXPECT_NE(img.pixel(75, 25), p.point_color);  // below it: hidden
   const std::vector<Rgb> colors = {Rgb{1, 2, 3}, Rgb{4, 5, 6}};
   EXPECT_EQ(render_mesh(m, p, pts, colors).pixel(25, 75), (Rgb{1, 2, 3}));
+  // A point on the surface shows by default; with a negative bias the surface wins.
+  const std::vector<Eigen::Vector3d> on = {{0.25, 0.25, 0.0}};
+  EXPECT_EQ(render_mesh(m, p, on).pixel(25, 75), p.point_color);
+  p.point_depth_bias = -0.005;
+  EXPECT_NE(render_mesh(m, p, on).pixel(25, 75), p.point_color);
 }
 
 TEST(Render, CameraInsideTheSceneClipsAtTheNearPlane) {
@@ -188,6 +193,9 @@ TEST(Render, SameInputSameBytes) {
 TEST(Render, BadParametersThrow) {
   RenderParams p;
   p.width = 0;
+  EXPECT_THROW((void)render_mesh(TriangleMesh{}, p), InvalidArgument);
+  p = {};
+  p.point_depth_bias = 0.5;
   EXPECT_THROW((void)render_mesh(TriangleMesh{}, p), InvalidArgument);
   p = {};
   p.supersample = 9;
@@ -750,6 +758,44 @@ TEST(RenderCli, LidarFrameFromDataGetsTheSensorView) {
                                  test::q(tmp / "t.png") + " --width 320 --height 200 --color-by label");
   ASSERT_EQ(t.exit_code, 0) << t.err;
   EXPECT_EQ(t.out.find("LiDAR"), std::string::npos) << t.out;
+}
+
+TEST(RenderCli, TemplateIsDrawnAtEachLocalizedPose) {
+  test::TempDir tmp;
+  PointCloud scene;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j) scene.positions.push_back({i / 20.0, j / 20.0, 0.0});
+  write_point_cloud(tmp / "scene.pcd", scene);
+  PointCloud part;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) part.positions.push_back({i / 30.0, j / 30.0, 0.0});
+  write_point_cloud(tmp / "part.ply", part);
+  // As svkit localize writes it: instance 3 found, instance 4 not (left out).
+  std::ofstream(tmp / "poses.json")
+      << R"({"instances": [{"label": 3, "pose": [[1,0,0,0.5],[0,1,0,0.5],[0,0,1,0.3],[0,0,0,1]], "success": true},)"
+      << R"( {"label": 4, "pose": [[1,0,0,1.2],[0,1,0,1.2],[0,0,1,0.3],[0,0,0,1]], "success": false}]})";
+  const std::string base = "render " + test::q(tmp / "scene.pcd") + " -o " + test::q(tmp / "p.png") +
+                           " --width 200 --height 120 --supersample 1 --no-legend --eye 1,-1.5,3 --target 1,1,0 --point-color 0,0,0";
+  const auto r = test::run_svkit(base + " --poses " + test::q(tmp / "poses.json") + " --template " + test::q(tmp / "part.ply"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto colors = distinct_colors(read_png_pixels(tmp, tmp / "p.png", 200, 120), Rgb{255, 255, 255});
+  const Rgb found = id_color(3), failed = id_color(4), plain{0, 0, 0};
+  EXPECT_EQ(colors.count({found.r, found.g, found.b}), 1u);
+  EXPECT_EQ(colors.count({failed.r, failed.g, failed.b}), 0u);
+  EXPECT_EQ(colors.count({plain.r, plain.g, plain.b}), 1u);  // the scene around it
+  // A mesh template at a pose from svkit register's 4x4 text output adds
+  // shaded faces over the scene's points.
+  std::ofstream(tmp / "tet.off") << "OFF\n4 4 0\n0 0 0\n0.6 0 0\n0 0.6 0\n0 0 0.6\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+  std::ofstream(tmp / "T.txt") << "1 0 0 1\n0 1 0 1\n0 0 1 0.2\n0 0 0 1\n";
+  const auto m = test::run_svkit(base + " --poses " + test::q(tmp / "T.txt") + " --template " + test::q(tmp / "tet.off"));
+  ASSERT_EQ(m.exit_code, 0) << m.err;
+  const Image img = read_png_pixels(tmp, tmp / "p.png", 200, 120);
+  std::size_t faces = 0;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) faces += img.pixel(x, y) == Rgb{255, 255, 255} || img.pixel(x, y) == plain ? 0 : 1;
+  constexpr std::size_t kMinFacePixels = 150;  // the 0.6 tetrahedron covers 254 px of this view
+  EXPECT_GT(faces, kMinFacePixels);
+  EXPECT_EQ(test::run_svkit(base + " --poses " + test::q(tmp / "T.txt")).exit_code, 1);  // no --template
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <fstream>
 #include <ostream>
 #include <string_view>
 #include <system_error>
@@ -10,7 +11,10 @@
 
 #include <unistd.h>
 
+#include <Eigen/LU>
+
 #include "svkit/error.h"
+#include "svkit/registration.h"
 
 namespace svkit::cli {
 namespace {
@@ -259,6 +263,76 @@ double ms_since(std::chrono::steady_clock::time_point start) {
 
 nlohmann::ordered_json to_json(const Eigen::Vector3d& v) {
   return nlohmann::ordered_json::array({v.x(), v.y(), v.z()});
+}
+
+nlohmann::ordered_json pose_json(const Eigen::Matrix4d& m) {
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  for (int r = 0; r < 4; ++r) rows.push_back(nlohmann::ordered_json{m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
+  return rows;
+}
+
+namespace {
+
+Eigen::Matrix4d checked_rigid(const Eigen::Matrix4d& m, const std::string& where) {
+  if (!m.allFinite()) throw FormatError(where + " holds a non-finite number");
+  const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
+  if ((r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-3 || r.determinant() < 0.0)
+    throw FormatError(where + " is not a rigid transform (rotation part not orthonormal with det +1)");
+  return orthonormalize(m);
+}
+
+}  // namespace
+
+Eigen::Matrix4d read_pose(const std::filesystem::path& path, const std::string& what) {
+  std::ifstream in(path);
+  if (!in) throw IoError("cannot open the " + what + " " + path.string());
+  Eigen::Matrix4d m;
+  for (int i = 0; i < 16; ++i)
+    if (!(in >> m(i / 4, i % 4)))
+      throw FormatError("the " + what + " " + path.string() + " must hold 16 numbers (4x4 row-major), number " +
+                        std::to_string(i + 1) + " is missing or not a number");
+  return checked_rigid(m, "the " + what + " in " + path.string());
+}
+
+std::vector<LabelledPose> read_poses(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError("cannot open the poses file " + path.string());
+  if (in.peek() != '{') return {LabelledPose{0, read_pose(path, "pose")}};
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw FormatError("poses file " + path.string() + ": " + e.what());
+  }
+  const auto pose_of = [&](const nlohmann::json& a, const std::string& where) {
+    Eigen::Matrix4d m;
+    if (!a.is_array() || a.size() != 4) throw FormatError(where + ": \"pose\" must be 4 rows of 4 numbers");
+    for (int r = 0; r < 4; ++r) {
+      if (!a[r].is_array() || a[r].size() != 4) throw FormatError(where + ": \"pose\" must be 4 rows of 4 numbers");
+      for (int c = 0; c < 4; ++c) {
+        if (!a[r][c].is_number()) throw FormatError(where + ": \"pose\" must be 4 rows of 4 numbers");
+        m(r, c) = a[r][c].get<double>();
+      }
+    }
+    return checked_rigid(m, where);
+  };
+  std::vector<LabelledPose> out;
+  if (j.contains("pose")) out.push_back({0, pose_of(j["pose"], path.string())});
+  for (const char* key : {"instances", "parts"}) {
+    if (!j.contains(key)) continue;
+    const nlohmann::json& list = j[key];
+    if (!list.is_array()) throw FormatError(path.string() + ": \"" + key + "\" must be an array");
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      const nlohmann::json& e = list[k];
+      const std::string where = path.string() + ": " + key + "[" + std::to_string(k) + "]";
+      if (!e.is_object() || !e.contains("pose")) throw FormatError(where + " has no \"pose\"");
+      if (e.contains("success") && e["success"] == false) continue;
+      out.push_back({e.value("label", std::int64_t{0}), pose_of(e["pose"], where)});
+    }
+  }
+  if (out.empty() && !j.contains("instances") && !j.contains("parts"))
+    throw FormatError(path.string() + ": no \"pose\", \"instances\" or \"parts\" (svkit register, localize or synth bin)");
+  return out;
 }
 
 void add_capture_options(CLI::App& cmd, CaptureOptions& o, bool frame_selection) {

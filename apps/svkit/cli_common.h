@@ -146,4 +146,24 @@ double ms_since(std::chrono::steady_clock::time_point start);
 /// [x, y, z] as a JSON array.
 [[nodiscard]] nlohmann::ordered_json to_json(const Eigen::Vector3d& v);
 
+/// A 4x4 pose as JSON, four rows of four numbers (svkit localize and register).
+[[nodiscard]] nlohmann::ordered_json pose_json(const Eigen::Matrix4d& m);
+/// A rigid 4x4 pose from 16 numbers (row-major) in a text file, as svkit
+/// register -o writes it; re-orthonormalised. Throws FormatError naming
+/// `what` and the file when a number is missing or the rotation part is not
+/// orthonormal with det +1.
+[[nodiscard]] Eigen::Matrix4d read_pose(const std::filesystem::path& path, const std::string& what);
+
+/// A pose read from a poses file, with the label it belongs to (0 = none).
+struct LabelledPose {
+  std::int64_t label = 0;
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();
+};
+/// The poses of svkit's pose files: a JSON object with "instances" (svkit
+/// localize; entries with "success": false are left out) or "parts" (svkit
+/// synth bin --poses), each entry with "label" and a 4x4 "pose", or a
+/// top-level "pose" (svkit register --report); otherwise a text 4x4 pose
+/// (svkit register -o). Throws FormatError naming the file.
+[[nodiscard]] std::vector<LabelledPose> read_poses(const std::filesystem::path& path);
+
 }  // namespace svkit::cli

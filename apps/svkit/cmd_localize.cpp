@@ -38,12 +38,6 @@ struct LocalizeOptions {
   SegmentParams segment_params;
 };
 
-Json pose_json(const Eigen::Matrix4d& m) {
-  Json rows = Json::array();
-  for (int r = 0; r < 4; ++r) rows.push_back(Json{m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
-  return rows;
-}
-
 void run_localize(LocalizeOptions& o) {
   if (!o.segment && o.labels.empty())
     throw InvalidArgument("localize: give --labels L.txt (per-point instance labels) or --segment");

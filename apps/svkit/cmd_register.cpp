@@ -38,29 +38,6 @@ struct RegisterOptions {
   RegistrationParams params;
 };
 
-Json pose_json(const Eigen::Matrix4d& m) {
-  Json rows = Json::array();
-  for (int r = 0; r < 4; ++r) rows.push_back(Json{m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
-  return rows;
-}
-
-// A 4x4 matrix from 16 numbers (row-major) in a text file.
-Eigen::Matrix4d read_pose(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError("register: cannot open the initial pose " + path.string());
-  Eigen::Matrix4d m;
-  for (int i = 0; i < 16; ++i)
-    if (!(in >> m(i / 4, i % 4)))
-      throw FormatError("register: " + path.string() + " must hold 16 numbers (4x4 row-major), number " +
-                        std::to_string(i + 1) + " is missing or not a number");
-  if (!m.allFinite()) throw FormatError("register: " + path.string() + " holds a non-finite number");
-  const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
-  if ((r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-3 || r.determinant() < 0.0)
-    throw FormatError("register: the initial pose in " + path.string() + " is not a rigid transform (rotation part "
-                      "not orthonormal with det +1)");
-  return orthonormalize(m);
-}
-
 }  // namespace
 
 /// A point cloud, or a mesh sampled with its face normals (shared with cmd_localize.cpp).
@@ -122,7 +99,7 @@ void run_register(RegisterOptions& o) {
   else throw InvalidArgument("register: --loss must be 'huber' or 'truncated', got '" + o.loss + "'");
   if (o.mesh_samples < 1 || o.mesh_samples > 10'000'000)
     throw InvalidArgument("register: --mesh-samples must be in [1, 10000000], got " + std::to_string(o.mesh_samples));
-  if (!o.initial.empty()) o.params.initial = read_pose(o.initial);
+  if (!o.initial.empty()) o.params.initial = read_pose(o.initial, "initial pose");
   o.params.validate();
   const ThreadLimit threads(o.common.threads);
   const ReadOptions ropt = read_options(o.common);

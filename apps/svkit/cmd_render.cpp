@@ -1,6 +1,7 @@
 // svkit render INPUT -o out.png|.jpg: a picture of a mesh or a point cloud
-// (and optionally a point cloud on top of a mesh), coloured by an attribute,
-// from svkit's own software renderer (svkit/render.h).
+// (and optionally a point cloud on top of a mesh, or a template at the poses
+// svkit localize found), coloured by an attribute, from svkit's own software
+// renderer (svkit/render.h).
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -21,6 +22,7 @@ struct RenderOptions {
   std::string output;
   std::string points;
   std::string labels;
+  std::string poses, template_path;
   std::string color_by = "auto";
   ViewpointOption sensor;
   std::string eye, target, up;
@@ -78,11 +80,54 @@ void attach_labels(Layer& layer, const std::string& path, ColorBy by) {
   layer.mesh.vertex_properties.push_back(std::move(prop));
 }
 
+/// The template at each pose, in the pose's id colour: faces join `mesh`, a
+/// template without faces joins the points. Returns the legend lines.
+std::vector<LegendEntry> add_posed_templates(const RenderOptions& o, TriangleMesh& mesh,
+                                             std::vector<Eigen::Vector3d>& points, std::vector<Rgb>& point_colors) {
+  const std::vector<LabelledPose> poses = read_poses(o.poses);
+  const TriangleMesh tpl = read_layer(o.template_path, ReadOptions{}).mesh;
+  const bool faces = !tpl.faces.empty();
+  if (faces) {  // one colour per vertex from here on; the rest of the mesh keeps its own
+    if (mesh.vertex_colors.empty()) mesh.vertex_colors.assign(mesh.num_vertices(), o.params.mesh_color);
+    mesh.vertex_normals.clear();
+    mesh.vertex_properties.clear();
+  } else if (point_colors.empty()) {
+    point_colors.assign(points.size(), o.params.point_color);
+  }
+  std::vector<LegendEntry> legend;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    const std::int64_t id = poses[k].label != 0 ? poses[k].label : static_cast<std::int64_t>(k + 1);
+    const Rgb color = id_color(id);
+    const Eigen::Matrix3d r = poses[k].pose.topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = poses[k].pose.topRightCorner<3, 1>();
+    const auto base = static_cast<std::uint32_t>(mesh.num_vertices());
+    for (const auto& v : tpl.vertices) {
+      const Eigen::Vector3d p = r * v + t;
+      if (faces) {
+        mesh.vertices.push_back(p);
+        mesh.vertex_colors.push_back(color);
+      } else {
+        points.push_back(p);
+        point_colors.push_back(color);
+      }
+    }
+    if (faces)
+      for (const auto& f : tpl.faces) mesh.faces.push_back({f[0] + base, f[1] + base, f[2] + base});
+    if (legend.size() < static_cast<std::size_t>(o.color.legend_entries))
+      legend.push_back({color, "pose " + std::to_string(id)});
+  }
+  if (poses.size() > legend.size())
+    legend.push_back({std::nullopt, "+ " + std::to_string(poses.size() - legend.size()) + " more"});
+  return legend;
+}
+
 void run_render(RenderOptions o) {
   if (!o.eye.empty()) o.params.eye = parse_vector3(o.eye, "--eye");
   if (!o.target.empty()) o.params.target = parse_vector3(o.target, "--target");
   if (!o.up.empty()) o.params.up = parse_vector3(o.up, "--up");
   if (!o.point_color.empty()) o.params.point_color = parse_rgb(o.point_color, "--point-color");
+  else if (!o.poses.empty()) o.params.point_color = Rgb{170, 170, 170};  // grey scene under coloured poses
+  if (!o.poses.empty()) o.params.point_depth_bias = -o.params.point_depth_bias;  // templates over the points they fit
   o.sensor.check("--sensor");
   o.color.by = parse_color_by(o.color_by);
   o.params.validate();
@@ -90,6 +135,7 @@ void run_render(RenderOptions o) {
   (void)image_format(o.output);  // the extension is checked before anything is read
   if (o.jpeg_quality < 1 || o.jpeg_quality > 100)
     throw InvalidArgument("--quality must be 1..100, got " + std::to_string(o.jpeg_quality));
+  if (o.poses.empty() != o.template_path.empty()) throw InvalidArgument("--poses and --template go together");
 
   const ReadOptions ropt = read_options(o.common);
   Layer input = read_layer(o.input, ropt);
@@ -100,30 +146,35 @@ void run_render(RenderOptions o) {
   Layer* colored = !o.points.empty() ? &overlay : &input;
   if (!o.labels.empty()) attach_labels(*colored, o.labels, o.color.by);
   o.params.sensor = o.sensor.resolve(colored->cloud.empty() ? input.cloud : colored->cloud);
-  const Coloring coloring = color_vertices(colored->mesh, o.color);
+  Coloring coloring = color_vertices(colored->mesh, o.color);
   const ColorBy by = o.color.by;
   o.params.nearest_vertex_color =
       by == ColorBy::Label || by == ColorBy::Instance || by == ColorBy::Supervoxel || by == ColorBy::Sharp;
 
   TriangleMesh mesh;
   std::vector<Rgb> point_colors;
-  const std::vector<Eigen::Vector3d>* points = nullptr;
+  std::vector<Eigen::Vector3d> points;
   if (!o.points.empty() || input_is_points) {
-    points = &colored->mesh.vertices;
-    point_colors = coloring.colors;
+    points = colored->mesh.vertices;
+    point_colors = std::move(coloring.colors);
     if (!input_is_points) mesh = std::move(input.mesh);
   } else {
     mesh = std::move(input.mesh);
-    if (!coloring.colors.empty()) mesh.vertex_colors = coloring.colors;
+    if (!coloring.colors.empty()) mesh.vertex_colors = std::move(coloring.colors);
+  }
+  if (!o.poses.empty()) {
+    const std::vector<LegendEntry> lines = add_posed_templates(o, mesh, points, point_colors);
+    Legend& legend = coloring.legend;
+    if (legend.title.empty()) legend.title = "poses";
+    legend.entries.insert(legend.entries.end(), lines.begin(), lines.end());
   }
   RenderCamera cam;
-  Image img = render_mesh(mesh, o.params, points ? std::span<const Eigen::Vector3d>(*points) : std::span<const Eigen::Vector3d>(),
-                          point_colors, &cam);
+  Image img = render_mesh(mesh, o.params, points, point_colors, &cam);
   if (!o.no_legend) draw_legend(img, coloring.legend);
   write_image(o.output, img, o.jpeg_quality);
   if (!o.common.quiet) {
     std::cout << "wrote " << img.width << " x " << img.height << " px to " << o.output << " (" << mesh.num_faces()
-              << " faces, " << (points ? points->size() : 0) << " points, colour by " << to_string(o.color.by)
+              << " faces, " << points.size() << " points, colour by " << to_string(o.color.by)
               << "); camera " << (cam.lidar_frame ? "(LiDAR frame view) " : "") << "--eye " << cam.eye.x() << ","
               << cam.eye.y() << "," << cam.eye.z() << " --target " << cam.target.x() << "," << cam.target.y() << ","
               << cam.target.z() << "\n";
@@ -168,8 +219,12 @@ void add_render_command(CLI::App& app) {
   cmd->add_flag("--ortho", o->params.orthographic, "Parallel projection");
   cmd->add_option("--ortho-height", o->params.ortho_height, "Orthographic view height [input units], 0 = fit");
   cmd->add_option("--points", o->points, "Point cloud to draw on top of the mesh");
+  cmd->add_option("--poses", o->poses,
+                  "Poses to draw --template at, one colour each: svkit localize's poses.json (failed instances left "
+                  "out), svkit synth bin --poses, svkit register's --report or its 4x4 text output");
+  cmd->add_option("--template", o->template_path, "Part (mesh or cloud) drawn at each of --poses, template -> scene");
   cmd->add_option("--point-size", o->params.point_size_px, "Point square side [px], >= 1")->capture_default_str();
-  cmd->add_option("--point-color", o->point_color, "Colour of points without a colouring, R,G,B (0..255)");
+  cmd->add_option("--point-color", o->point_color, "Colour of points without a colouring, R,G,B (0..255); default 20,90,200, with --poses 170,170,170");
   cmd->add_flag("--wireframe", o->params.wireframe, "Darken triangle edges");
   cmd->add_option("--supersample", o->params.supersample, "Samples per pixel side, 1..4 (anti-aliasing)")
       ->capture_default_str();

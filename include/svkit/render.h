@@ -37,8 +37,8 @@ struct RenderParams {
   int width = 1600;    ///< image width [px], 1..16384
   int height = 1000;   ///< image height [px], 1..16384
   /// Camera position and the point it looks at; unset = the default
-  /// bird's-eye oblique view of the bounding box of the mesh (or of the
-  /// points when the mesh has no faces), looking down at 50 deg from the
+  /// bird's-eye oblique view of the bounding box of what is drawn (the
+  /// mesh's faces and the points), looking down at 50 deg from the
   /// south-west so that the whole box is in view. A LiDAR frame (see
   /// `lidar_min_extent`) gets the same view of the disc of diameter
   /// `lidar_view` around the sensor instead of the whole box.
@@ -71,6 +71,10 @@ struct RenderParams {
   double wire_width_px = 0.8;     ///< edge line half-width [px of the final image], > 0
   Rgb point_color{20, 90, 200};   ///< overlay points without their own colour
   int point_size_px = 3;          ///< side of the square drawn per point [px], >= 1
+  /// Points up to this share of their depth behind a surface still show, so
+  /// points on a surface are drawn over it; negative = the surface wins
+  /// (a template drawn at a pose over the scene's points), [-0.1, 0.1].
+  double point_depth_bias = 0.005;
   int supersample = 2;            ///< render at k x k samples per pixel and average, 1..4
   void validate() const;          ///< throws svkit::InvalidArgument
   /// Every field as a JSON object (field name -> value; nested params as

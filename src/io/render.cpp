@@ -374,6 +374,8 @@ void RenderParams::validate() const {
   if ((eye && !eye->allFinite()) || (target && !target->allFinite())) throw InvalidArgument("camera eye and target must be finite");
   if (eye && target && (*eye - *target).norm() == 0.0) throw InvalidArgument("camera eye and target coincide");
   if (!(wire_width_px > 0.0)) throw InvalidArgument("wire width must be > 0 px");
+  if (!(point_depth_bias >= -0.1 && point_depth_bias <= 0.1))
+    throw InvalidArgument("point depth bias must be in [-0.1, 0.1], got " + std::to_string(point_depth_bias));
   if (point_size_px < 1) throw InvalidArgument("point size must be >= 1 px, got " + std::to_string(point_size_px));
   if (supersample < 1 || supersample > 4) throw InvalidArgument("supersample must be 1..4, got " + std::to_string(supersample));
   if (sensor && !sensor->allFinite()) throw InvalidArgument("sensor position must be finite");
@@ -391,7 +393,7 @@ std::string RenderParams::to_json() const {
       {"ortho_height", ortho_height}, {"background", detail::json_value(background)},
       {"mesh_color", detail::json_value(mesh_color)}, {"ambient", ambient}, {"light", detail::json_value(light)},
       {"nearest_vertex_color", nearest_vertex_color}, {"wireframe", wireframe}, {"wire_color", detail::json_value(wire_color)}, {"wire_width_px", wire_width_px},
-      {"point_color", detail::json_value(point_color)}, {"point_size_px", point_size_px}, {"supersample", supersample}});
+      {"point_color", detail::json_value(point_color)}, {"point_size_px", point_size_px}, {"point_depth_bias", point_depth_bias}, {"supersample", supersample}});
 }
 
 namespace {
@@ -477,15 +479,15 @@ Image render_mesh(const TriangleMesh& mesh, const RenderParams& params, std::spa
                           std::to_string(points.size()) + " points");
   const bool vertex_colors = mesh.vertex_colors.size() == nv && nv > 0;
 
-  // Camera: given, or the default view of the mesh's (else the points') extent.
+  // Camera: given, or the default view of what is drawn (face corners and points).
   BoundingBox box;
   RenderCamera cam;
   {
-    std::vector<Eigen::Vector3d> used;
-    used.reserve(3 * mesh.faces.size());
+    std::vector<Eigen::Vector3d> drawn;
+    drawn.reserve(3 * mesh.faces.size() + points.size());
     for (const auto& f : mesh.faces)
-      for (auto v : f) used.push_back(mesh.vertices[v]);
-    const std::span<const Eigen::Vector3d> drawn = used.empty() ? points : std::span<const Eigen::Vector3d>(used);
+      for (auto v : f) drawn.push_back(mesh.vertices[v]);
+    drawn.insert(drawn.end(), points.begin(), points.end());
     box = bounding_box(drawn);
     cam = default_camera(drawn, params);
   }
@@ -570,7 +572,6 @@ Image render_mesh(const TriangleMesh& mesh, const RenderParams& params, std::spa
   // Points on top, depth-tested with a small bias so points on the surface show.
   const int half = (params.point_size_px * ss) / 2;
   const int side = params.point_size_px * ss;
-  constexpr double kDepthBias = 0.005;  // relative to the depth
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d c = view.to_camera(points[i]);
     if (!view.ortho && c.z() < view.near) continue;
@@ -578,7 +579,7 @@ Image render_mesh(const TriangleMesh& mesh, const RenderParams& params, std::spa
     if (!s.allFinite()) continue;
     const Rgb col = point_colors.empty() ? params.point_color : point_colors[i];
     const int x0 = static_cast<int>(std::floor(s.x())) - half, y0 = static_cast<int>(std::floor(s.y())) - half;
-    const double bias = kDepthBias * std::abs(c.z()) + 1e-9 * dist;
+    const double bias = params.point_depth_bias * std::abs(c.z()) + 1e-9 * dist;
     for (int y = std::max(0, y0); y < std::min(H, y0 + side); ++y)
       for (int x = std::max(0, x0); x < std::min(W, x0 + side); ++x) {
         const std::size_t idx = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x);
