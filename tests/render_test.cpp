@@ -195,6 +195,9 @@ TEST(Render, BadParametersThrow) {
   p.width = 0;
   EXPECT_THROW((void)render_mesh(TriangleMesh{}, p), InvalidArgument);
   p = {};
+  p.point_size_px = 65;
+  EXPECT_THROW((void)render_mesh(TriangleMesh{}, p), InvalidArgument);
+  p = {};
   p.point_depth_bias = 0.5;
   EXPECT_THROW((void)render_mesh(TriangleMesh{}, p), InvalidArgument);
   p = {};

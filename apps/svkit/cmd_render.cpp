@@ -223,7 +223,7 @@ void add_render_command(CLI::App& app) {
                   "Poses to draw --template at, one colour each: svkit localize's poses.json (failed instances left "
                   "out), svkit synth bin --poses, svkit register's --report or its 4x4 text output");
   cmd->add_option("--template", o->template_path, "Part (mesh or cloud) drawn at each of --poses, template -> scene");
-  cmd->add_option("--point-size", o->params.point_size_px, "Point square side [px], >= 1")->capture_default_str();
+  cmd->add_option("--point-size", o->params.point_size_px, "Point square side [px], 1..64")->capture_default_str();
   cmd->add_option("--point-color", o->point_color, "Colour of points without a colouring, R,G,B (0..255); default 20,90,200, with --poses 170,170,170");
   cmd->add_flag("--wireframe", o->params.wireframe, "Darken triangle edges");
   cmd->add_option("--supersample", o->params.supersample, "Samples per pixel side, 1..4 (anti-aliasing)")

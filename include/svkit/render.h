@@ -70,7 +70,7 @@ struct RenderParams {
   Rgb wire_color{60, 60, 60};
   double wire_width_px = 0.8;     ///< edge line half-width [px of the final image], > 0
   Rgb point_color{20, 90, 200};   ///< overlay points without their own colour
-  int point_size_px = 3;          ///< side of the square drawn per point [px], >= 1
+  int point_size_px = 3;          ///< side of the square drawn per point [px], 1..64
   /// Points up to this share of their depth behind a surface still show, so
   /// points on a surface are drawn over it; negative = the surface wins
   /// (a template drawn at a pose over the scene's points), [-0.1, 0.1].

@@ -376,7 +376,8 @@ void RenderParams::validate() const {
   if (!(wire_width_px > 0.0)) throw InvalidArgument("wire width must be > 0 px");
   if (!(point_depth_bias >= -0.1 && point_depth_bias <= 0.1))
     throw InvalidArgument("point depth bias must be in [-0.1, 0.1], got " + std::to_string(point_depth_bias));
-  if (point_size_px < 1) throw InvalidArgument("point size must be >= 1 px, got " + std::to_string(point_size_px));
+  if (point_size_px < 1 || point_size_px > 64)
+    throw InvalidArgument("point size must be 1..64 px, got " + std::to_string(point_size_px));
   if (supersample < 1 || supersample > 4) throw InvalidArgument("supersample must be 1..4, got " + std::to_string(supersample));
   if (sensor && !sensor->allFinite()) throw InvalidArgument("sensor position must be finite");
   if (!(lidar_min_extent > 0.0) || !std::isfinite(lidar_min_extent))
