@@ -145,7 +145,8 @@ void run_render(RenderOptions o) {
   const bool input_is_points = input.mesh.faces.empty();
   Layer* colored = !o.points.empty() ? &overlay : &input;
   if (!o.labels.empty()) attach_labels(*colored, o.labels, o.color.by);
-  o.params.sensor = o.sensor.resolve(colored->cloud.empty() ? input.cloud : colored->cloud);
+  // --sensor, else the input's recorded sensor (PCD VIEWPOINT), else the overlay's, else the origin.
+  o.params.sensor = o.sensor.resolve(input.cloud.sensor_origin ? input.cloud : overlay.cloud);
   Coloring coloring = color_vertices(colored->mesh, o.color);
   const ColorBy by = o.color.by;
   o.params.nearest_vertex_color =
