@@ -89,8 +89,8 @@ struct LidarMeshTiming {
 struct LidarMeshResult {
   /// Vertices at the supervoxel centres (vertex i = supervoxel i; copies made
   /// when splitting bow ties follow), vertex normals = supervoxel normals,
-  /// colours red (sharp) / grey, vertex properties `supervoxel_id` (int32)
-  /// and `width` (float32, metres).
+  /// colours red (sharp) / grey, vertex properties `supervoxel_id` (int32),
+  /// `width` (float32, metres) and `sharp` (int32, 1 = sharp).
   TriangleMesh mesh;
   Supervoxels supervoxels;
   SharpResult sharp;

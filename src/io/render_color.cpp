@@ -305,7 +305,7 @@ Coloring color_vertices(const TriangleMesh& mesh, const ColorParams& p) {
       return color_scalars(z, p, "height z");
     }
     case ColorBy::Sharp: {
-      const VertexProperty& s = require_property(mesh, p.by, "sharp", "the second column of svkit mesh's --supervoxels file");
+      const VertexProperty& s = require_property(mesh, p.by, "sharp", "svkit mesh's vertices, or the second column of its --supervoxels file");
       constexpr Rgb kSharp{220, 30, 30};
       Coloring out;
       out.colors.resize(n);

@@ -201,8 +201,8 @@ NeighborLists voxel_neighbours(const Voxels& voxels, const LidarMeshParams& para
 }
 
 // The mesh: vertex i at supervoxel i's centre (bow-tie copies after them),
-// with its normal, colour (red = sharp) and the supervoxel_id and width
-// properties.
+// with its normal, colour (red = sharp) and the supervoxel_id, width and
+// sharp properties.
 TriangleMesh supervoxel_mesh(const Supervoxels& sv, const DualTriangulation& tri, const SharpResult& sharp) {
   const std::size_t ns = sv.size();
   const auto& split = tri.split_sources;
@@ -213,6 +213,7 @@ TriangleMesh supervoxel_mesh(const Supervoxels& sv, const DualTriangulation& tri
   mesh.vertex_colors.resize(nv);
   VertexProperty id_prop{"supervoxel_id", VertexProperty::Type::Int32, std::vector<double>(nv)};
   VertexProperty width_prop{"width", VertexProperty::Type::Float32, std::vector<double>(nv)};
+  VertexProperty sharp_prop{"sharp", VertexProperty::Type::Int32, std::vector<double>(nv)};
   constexpr Rgb kSharp{255, 0, 0}, kPlain{160, 160, 160};
   for (std::size_t v = 0; v < nv; ++v) {
     const std::size_t s = v < ns ? v : split[v - ns];
@@ -221,9 +222,11 @@ TriangleMesh supervoxel_mesh(const Supervoxels& sv, const DualTriangulation& tri
     mesh.vertex_colors[v] = sharp.sharp[s] ? kSharp : kPlain;
     id_prop.values[v] = double(s);
     width_prop.values[v] = double(sv.widths[s]);
+    sharp_prop.values[v] = sharp.sharp[s] ? 1.0 : 0.0;
   }
   mesh.vertex_properties.push_back(std::move(id_prop));
   mesh.vertex_properties.push_back(std::move(width_prop));
+  mesh.vertex_properties.push_back(std::move(sharp_prop));
   mesh.faces = tri.faces;
   return mesh;
 }
