@@ -204,7 +204,7 @@ void add_render_command(CLI::App& app) {
                   "in file order (svkit segment --labels, svkit mesh --supervoxels: 'supervoxel_id sharp')");
   cmd->add_flag("--no-legend", o->no_legend, "Draw no legend or colour bar");
   cmd->add_option("--legend-entries", o->color.legend_entries, "Ids listed in the legend, 0..256")->capture_default_str();
-  add_viewpoint_option(*cmd, o->sensor, "--sensor", "Sensor position X,Y,Z for the LiDAR-frame camera rule");
+  add_viewpoint_option(*cmd, o->sensor, "--sensor", "Sensor position for the LiDAR-frame camera rule");
   cmd->add_option("--lidar-min-extent", o->params.lidar_min_extent,
                   "LiDAR-frame rule: minimum larger horizontal side of the box [input units], > 0")
       ->capture_default_str();
