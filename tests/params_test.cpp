@@ -543,8 +543,20 @@ TEST(Params, Render) {
              {"--fov", "0", kUsage, "field of view"},
              {"--fov", "nan", kUsage, "field of view"},
              {"--point-size", "1", kOk},
-             {"--point-size", "1000", kOk},
+             {"--point-size", "64", kOk},
+             {"--point-size", "65", kUsage, "point size"},
              {"--point-size", "0", kUsage, "point size"},
+             {"--color-by", "height", kOk},
+             {"--color-by", "colour", kUsage, "colouring"},
+             {"--lidar-view", "1e-300", kOk},
+             {"--lidar-view", "0", kUsage, "LiDAR view"},
+             {"--lidar-view", "nan", kUsage, "LiDAR view"},
+             {"--lidar-min-extent", "1e300", kOk},
+             {"--lidar-min-extent", "-1", kUsage, "LiDAR minimum extent"},
+             {"--legend-entries", "256", kOk},
+             {"--legend-entries", "257", kUsage, "legend entries"},
+             {"--quality", "100", kOk},
+             {"--quality", "0", kUsage, "--quality"},
              {"--point-color", "255,255,255", kOk},
              {"--point-color", "256,0,0", kUsage, "--point-color"},
              {"--point-color", "nan,0,0", kUsage, "--point-color"},
@@ -861,7 +873,13 @@ TEST(ParamsJson, RenderSynthCapture) {
        SVKIT_FIELD(ambient, p.ambient /= 2), SVKIT_FIELD(light, p.light.z() = 1),
        SVKIT_FIELD(wireframe, p.wireframe = !p.wireframe), SVKIT_FIELD(wire_color, p.wire_color.b = 0),
        SVKIT_FIELD(wire_width_px, p.wire_width_px *= 2), SVKIT_FIELD(point_color, p.point_color.r = 0),
-       SVKIT_FIELD(point_size_px, ++p.point_size_px), SVKIT_FIELD(supersample, ++p.supersample)});
+       SVKIT_FIELD(point_size_px, ++p.point_size_px), SVKIT_FIELD(supersample, ++p.supersample),
+       SVKIT_FIELD(sensor, p.sensor = Eigen::Vector3d(1, 0, 0)), SVKIT_FIELD(lidar_min_extent, p.lidar_min_extent *= 2),
+       SVKIT_FIELD(lidar_view, p.lidar_view *= 2), SVKIT_FIELD(nearest_vertex_color, p.nearest_vertex_color = true),
+       SVKIT_FIELD(point_depth_bias, p.point_depth_bias = -0.01)});
+  expect_json_fields<ColorParams>(
+      {SVKIT_FIELD(by, p.by = ColorBy::Supervoxel), SVKIT_FIELD(legend_entries, ++p.legend_entries),
+       SVKIT_FIELD(clip_share, p.clip_share *= 2), SVKIT_FIELD(none_color, p.none_color.r = 0)});
   expect_json_fields<SynthSceneParams>(
       {SVKIT_FIELD(seed, ++p.seed), SVKIT_FIELD(sensor_height, p.sensor_height *= 2),
        SVKIT_FIELD(extent, p.extent *= 2), SVKIT_FIELD(clear_radius, p.clear_radius *= 2),
