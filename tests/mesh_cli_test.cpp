@@ -1,5 +1,7 @@
 // `svkit mesh` end to end on the real frames of data/: written meshes read
 // back, report keys, per-point supervoxel file, batch mode, exit codes.
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <optional>
 #include <fstream>
@@ -10,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "svkit/io.h"
+#include "svkit/plane.h"
 #include "svkit/lidar_mesh.h"
 #include "svkit/topology.h"
 #include "test_support.h"
@@ -82,6 +85,68 @@ TEST(MeshCli, OneFrameWritesMeshReportAndSupervoxels) {
   EXPECT_EQ(lines, cloud.file_points());
   EXPECT_GT(unassigned, 0u);
   EXPECT_GT(sharp, 0u);
+}
+
+TEST(MeshCli, ClassesArePerPointOfTheFileAndOnTheMesh) {
+  const test::TempDir dir;
+  const auto r = run_svkit("mesh " + q(kFrameA) + " -o " + q(dir / "a.ply") + " --report " + q(dir / "r.json") +
+                           " --supervoxels " + q(dir / "s.txt") + " --classes " + q(dir / "c.txt") + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json rep = nlohmann::json::parse(test::read_file(dir / "r.json"));
+  const nlohmann::json& cls = rep["classes"];
+  // One line per point of the file: 0 exactly for the points in no supervoxel
+  // (the no-returns at 0,0,0 among them), 1 or 2 for the rest.
+  std::istringstream classes(test::read_file(dir / "c.txt")), labels(test::read_file(dir / "s.txt"));
+  const PointCloud cloud = read_point_cloud(kFrameA);
+  std::size_t n = 0, counts[3] = {0, 0, 0};
+  int c = 0, id = 0, sharp = 0;
+  while (classes >> c) {
+    ASSERT_TRUE(labels >> id >> sharp);
+    ASSERT_TRUE(c >= 0 && c <= 2) << c;
+    EXPECT_EQ(c == 0, id < 0) << "point " << n;
+    if (cloud.positions[n].isZero()) {
+      EXPECT_EQ(c, 0);
+    }
+    ++counts[c];
+    ++n;
+  }
+  EXPECT_EQ(n, cloud.size());
+  EXPECT_EQ(counts[0], cls["unknown_points"].get<std::size_t>());
+  EXPECT_EQ(counts[1], cls["ground_points"].get<std::size_t>());
+  EXPECT_EQ(counts[2], cls["obstacle_points"].get<std::size_t>());
+  EXPECT_GT(counts[1], cloud.size() / 5) << "the road around the vehicle";
+  EXPECT_GT(counts[2], cloud.size() / 5) << "the walls";
+  EXPECT_TRUE(rep["timing_ms"].contains("classes"));
+  // The road at the vehicle's foot is ground: the points 2.5-6 m from the
+  // sensor within 5 cm of the RANSAC plane through them (the frame is tilted
+  // by about 6 degrees against the road, so no height threshold will do).
+  std::vector<Eigen::Vector3d> foot;
+  std::vector<int> foot_class;
+  std::istringstream again(test::read_file(dir / "c.txt"));
+  for (std::size_t i = 0; i < cloud.size() && again >> c; ++i) {
+    const double d = std::hypot(cloud.positions[i].x(), cloud.positions[i].y());
+    if (d < 2.5 || d > 6.0) continue;
+    foot.push_back(cloud.positions[i]);
+    foot_class.push_back(c);
+  }
+  PlaneParams pp;
+  pp.distance_threshold = 0.05;
+  const PlaneResult road = fit_plane_ransac(foot, pp);
+  ASSERT_TRUE(road.success);
+  ASSERT_GT(road.inliers.size(), 5000u);
+  EXPECT_GT(std::abs(road.coefficients.z()), 0.98) << "a level plane";
+  std::size_t road_ground = 0;
+  for (const std::uint32_t i : road.inliers) road_ground += foot_class[i] == 1;
+  EXPECT_GT(double(road_ground) / double(road.inliers.size()), 0.99);
+  // The mesh: a class property per vertex, grey ground and red obstacles.
+  const TriangleMesh mesh = read_mesh(dir / "a.ply");
+  const auto prop = std::find_if(mesh.vertex_properties.begin(), mesh.vertex_properties.end(),
+                                 [](const VertexProperty& v) { return v.name == "class"; });
+  ASSERT_NE(prop, mesh.vertex_properties.end());
+  for (std::size_t v = 0; v < mesh.num_vertices(); ++v) {
+    ASSERT_TRUE(prop->values[v] == 1.0 || prop->values[v] == 2.0) << v;
+    EXPECT_EQ(mesh.vertex_colors[v].r == 255, prop->values[v] == 2.0) << v;
+  }
 }
 
 TEST(MeshCli, SameBytesForOneAndTwoThreadsAndOtherFormats) {

@@ -30,6 +30,7 @@
 #include "svkit/eval.h"
 #include "svkit/fpfh.h"
 #include "svkit/io.h"
+#include "svkit/ground.h"
 #include "svkit/lidar_mesh.h"
 #include "svkit/metrics.h"
 #include "svkit/normals.h"
@@ -357,8 +358,21 @@ TEST(Params, Normals) {
 }
 
 TEST(Params, Mesh) {
-  run_table("mesh " + q(lidar()) + " -o {out}/m.ply --report {out}/r.json --supervoxels {out}/s.txt -q",
+  run_table("mesh " + q(lidar()) + " -o {out}/m.ply --report {out}/r.json --supervoxels {out}/s.txt --classes {out}/c.txt -q",
             with_threads({{"--voxel", "0.05", kOk},
+                           {"--max-slope", "0", kOk},
+                           {"--max-slope", "89.9", kOk},
+                           {"--max-slope", "90", kUsage, "max_slope_deg"},
+                           {"--max-slope", "-1", kUsage, "max_slope_deg"},
+                           {"--max-slope", "nan", kUsage, "max_slope_deg"},
+                           {"--max-step", "0", kOk},
+                           {"--max-step", "1e300", kOk},
+                           {"--max-step", "-0.1", kUsage, "max_step"},
+                           {"--max-step", "inf", kUsage, "max_step"},
+                           {"--sensor-height", "0", kOk},
+                           {"--sensor-height", "1e300", kOk},
+                           {"--sensor-height", "-1", kUsage, "sensor_height"},
+                           {"--sensor-height", "nan", kUsage, "sensor_height"},
                            {"--voxel", "1", kOk},  // = the default seed
                            {"--voxel", "1000", kUsage, "seed"},  // larger than the seed
                            {"--voxel", "1e-300", kUsage, "voxel"},
@@ -784,7 +798,12 @@ TEST(ParamsJson, Lidar) {
        SVKIT_FIELD(voxel_size, p.voxel_size *= 2), SVKIT_FIELD(normal_k, ++p.normal_k),
        SVKIT_FIELD(seeds, p.seeds.seed_size *= 2), SVKIT_FIELD(growth, ++p.growth.k_max),
        SVKIT_FIELD(adjacency, p.adjacency.reliable_factor *= 2), SVKIT_FIELD(surface, p.surface.max_edge *= 2),
-       SVKIT_FIELD(sharp, p.sharp.threshold = 0.5)});
+       SVKIT_FIELD(sharp, p.sharp.threshold = 0.5), SVKIT_FIELD(ground, p.ground.max_step *= 2)});
+  expect_json_fields<GroundParams>(
+      {SVKIT_FIELD(max_slope_deg, p.max_slope_deg *= 2), SVKIT_FIELD(max_step, p.max_step *= 2),
+       SVKIT_FIELD(obstacle_height, p.obstacle_height *= 2), SVKIT_FIELD(ground_band, p.ground_band /= 2),
+       SVKIT_FIELD(sensor_height, p.sensor_height += 1), SVKIT_FIELD(seed_radius, p.seed_radius *= 2),
+       SVKIT_FIELD(max_ground_gap, p.max_ground_gap *= 2)});
 }
 
 TEST(ParamsJson, Segment) {

@@ -42,6 +42,7 @@ struct MeshOptions {
   std::string output;
   std::string report;
   std::string supervoxels;
+  std::string classes;
   ViewpointOption sensor;  ///< --sensor; left out: each input's sensor origin, else 0,0,0
   std::string projection = "spherical";
   LidarMeshParams params;
@@ -151,7 +152,18 @@ Json frame_report(const LidarMeshResult& r, const MeshCoverage* coverage, const 
                         {"adjacency", tm.adjacency},
                         {"triangulation", tm.triangulation},
                         {"sharp", tm.sharp},
+                        {"classes", tm.classes},
                         {"total", tm.total}};
+  const GroundResult& g = r.ground;
+  j["classes"] = Json{{"ground_points", g.ground_points},
+                      {"obstacle_points", g.obstacle_points},
+                      {"unknown_points", g.unknown_points},
+                      {"ground_supervoxels", g.ground_supervoxels},
+                      {"obstacle_supervoxels", g.obstacle_supervoxels},
+                      {"ground_plane", Json::array({g.plane.x(), g.plane.y(), g.plane.z(), g.plane.w()})},
+                      {"slope_deg", g.slope_deg},
+                      {"ground_height", g.ground_height},
+                      {"height_estimated", g.height_estimated}};
   return j;
 }
 
@@ -175,21 +187,41 @@ std::string folder_mesh_extension(const CommonOptions& c) {
   return "." + std::string(to_string(f));
 }
 
+// A frame's input and output paths (labels: --supervoxels, classes:
+// --classes; empty when not asked for).
 struct FrameJob {
-  fs::path input, mesh, labels;
+  fs::path input, mesh, labels, classes;
   Json report;
 };
 
-// What one frame gives: the mesh, the per-point labels text and the report.
+// What one frame gives: the mesh, the per-point texts and the report.
 struct FrameOutput {
   TriangleMesh mesh;
-  std::string labels;  // empty unless asked for
+  std::string labels;   // empty unless asked for
+  std::string classes;  // empty unless asked for
   Json report;
 };
 
+// One line per point of the file: its GroundClass (0 unknown, 1 ground,
+// 2 obstacle; 0 for invalid points).
+std::string class_lines(const PointCloud& cloud, const GroundResult& ground) {
+  std::vector<std::uint8_t> per_point(ground.point_class.size());
+  for (std::size_t i = 0; i < per_point.size(); ++i) per_point[i] = static_cast<std::uint8_t>(ground.point_class[i]);
+  const std::vector<std::uint8_t> ordered =
+      to_file_order<std::uint8_t>(cloud, std::span<const std::uint8_t>(per_point), 0);
+  std::string buf;
+  buf.reserve(ordered.size() * 2);
+  for (const std::uint8_t c : ordered) {
+    buf += static_cast<char>('0' + c);
+    buf += '\n';
+  }
+  return buf;
+}
+
 // Reconstructs one loaded frame; nothing is written.
-FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool want_labels, bool want_report,
+FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, const FrameJob& job, bool want_report,
                           const ProgressCallback& progress) {
+  const bool want_labels = !job.labels.empty();
   FrameOutput out;
   LidarMeshParams params = o.params;
   params.sensor = o.sensor.resolve(cloud);
@@ -231,6 +263,7 @@ FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool wa
     out.report["sensor"] = to_json(params.sensor);
     out.report["sensor_from"] = o.sensor.source(cloud);
   }
+  if (!job.classes.empty()) out.classes = class_lines(cloud, r.ground);
   out.mesh = std::move(r.mesh);
   return out;
 }
@@ -239,6 +272,8 @@ FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, bool wa
 void write_frame(const FrameJob& job, const FrameOutput& out, const WriteOptions& wopt, OutputSet& outputs) {
   write_mesh(outputs.stage(job.mesh), out.mesh, wopt);
   if (!job.labels.empty()) write_atomically(outputs.stage(job.labels), [&](std::ostream& os) { os << out.labels; });
+  if (!job.classes.empty())
+    write_atomically(outputs.stage(job.classes), [&](std::ostream& os) { os << out.classes; });
 }
 
 // A frame file's outputs written and its report filled in.
@@ -255,7 +290,7 @@ void finish_frame(FrameJob& job, FrameOutput& out, const WriteOptions& wopt, boo
 void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
                bool want_report, const ProgressCallback& progress, OutputSet& outputs) {
   const PointCloud cloud = read_point_cloud(job.input, ropt);
-  FrameOutput out = compute_frame(cloud, o, !job.labels.empty(), want_report, progress);
+  FrameOutput out = compute_frame(cloud, o, job, want_report, progress);
   finish_frame(job, out, wopt, want_report, outputs);
 }
 
@@ -283,7 +318,7 @@ void run_frames(std::vector<FrameJob>& jobs, const MeshOptions& o, const ReadOpt
         Meshed m{i, {}, {}};
         try {
           const PointCloud cloud = read_point_cloud(jobs[i].input, ropt);
-          m.out = compute_frame(cloud, o, !jobs[i].labels.empty(), want_report, {});
+          m.out = compute_frame(cloud, o, jobs[i], want_report, {});
         } catch (...) {
           m.error = std::current_exception();
         }
@@ -345,6 +380,7 @@ class CaptureMesher {
         outputs_(outputs) {
     outputs_.make_folder(o.output);
     if (!o.supervoxels.empty()) outputs_.make_folder(o.supervoxels);
+    if (!o.classes.empty()) outputs_.make_folder(o.classes);
     ext_ = folder_mesh_extension(o.common);
     start_ = std::chrono::steady_clock::now();
   }
@@ -398,7 +434,6 @@ class CaptureMesher {
   std::chrono::steady_clock::time_point start_;  // once the capture is open and the folders made
   std::string ext_;
   const bool want_report_ = !o_.report.empty();
-  const bool want_labels_ = !o_.supervoxels.empty();
   Json frames_ = Json::array();  // report entries, sink side
   std::size_t points_ = 0;       // source side
   std::size_t written_ = 0;      // sink side
@@ -421,7 +456,8 @@ std::optional<CaptureMesher::Taken> CaptureMesher::next_frame() {
     char name[32];
     std::snprintf(name, sizeof name, "%06zu", t.frame.index);
     t.job.mesh = fs::path(o_.output) / (std::string(name) + ext_);
-    if (want_labels_) t.job.labels = fs::path(o_.supervoxels) / (std::string(name) + ".txt");
+    if (!o_.supervoxels.empty()) t.job.labels = fs::path(o_.supervoxels) / (std::string(name) + ".txt");
+    if (!o_.classes.empty()) t.job.classes = fs::path(o_.classes) / (std::string(name) + ".txt");
     points_ += t.frame.cloud.size();
     const std::lock_guard lock(read_mutex_);
     ++taken_;
@@ -437,7 +473,7 @@ std::optional<CaptureMesher::Taken> CaptureMesher::next_frame() {
 CaptureMesher::Meshed CaptureMesher::mesh(Taken&& t) const {
   Meshed m{t.frame.index, t.frame.timestamp, t.frame.complete, std::move(t.job), {}, {}};
   try {
-    m.out = compute_frame(t.frame.cloud, o_, want_labels_, want_report_, {});
+    m.out = compute_frame(t.frame.cloud, o_, m.job, want_report_, {});
   } catch (...) {
     m.error = std::current_exception();
   }
@@ -526,7 +562,8 @@ std::vector<FrameJob> frame_jobs(const MeshOptions& o, bool& batch, OutputSet& o
   if (!batch) {
     jobs[0].input = inputs[0];
     jobs[0].mesh = o.output;
-    if (!o.supervoxels.empty()) jobs[0].labels = o.supervoxels;
+    jobs[0].labels = o.supervoxels;
+    jobs[0].classes = o.classes;
     return jobs;
   }
   const std::string ext = folder_mesh_extension(o.common);
@@ -543,9 +580,11 @@ std::vector<FrameJob> frame_jobs(const MeshOptions& o, bool& batch, OutputSet& o
     jobs[i].input = inputs[i];
     jobs[i].mesh = fs::path(o.output) / (stem + ext);
     if (!o.supervoxels.empty()) jobs[i].labels = fs::path(o.supervoxels) / (stem + ".txt");
+    if (!o.classes.empty()) jobs[i].classes = fs::path(o.classes) / (stem + ".txt");
   }
   outputs.make_folder(o.output);
   if (!o.supervoxels.empty()) outputs.make_folder(o.supervoxels);
+  if (!o.classes.empty()) outputs.make_folder(o.classes);
   return jobs;
 }
 
@@ -639,6 +678,16 @@ void add_mesh_command(CLI::App& app) {
   cmd->add_option("--supervoxels", o->supervoxels,
                   "Per point of the input file: 'supervoxel_id sharp' (-1 0 for points in no supervoxel); a "
                   "folder of <stem>.txt for several inputs");
+  cmd->add_option("--classes", o->classes,
+                  "Per point of the input file: 0 unknown, 1 ground, 2 obstacle; a folder of <stem>.txt for several "
+                  "inputs");
+  cmd->add_option("--max-slope", o->params.ground.max_slope_deg, "Steepest ground [deg], in [0, 90)")
+      ->capture_default_str();
+  cmd->add_option("--max-step", o->params.ground.max_step, "Largest step within the ground [m], >= 0")
+      ->capture_default_str();
+  cmd->add_option("--sensor-height", o->params.ground.sensor_height,
+                  "Sensor above the ground at its foot [m], >= 0; 0 = estimated")
+      ->capture_default_str();
   add_capture_options(*cmd, o->capture, true);
   add_input_format_option(*cmd, o->common);
   add_output_options(*cmd, o->common);

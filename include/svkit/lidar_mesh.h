@@ -4,13 +4,14 @@
 /// surface mesh with sharp (obstacle) supervoxels: the whole method of
 /// Zhang & Nakamura 2015 ("Surface Reconstruction with Sparse Point Clouds of
 /// Velodyne Sensor") as one library call, composed of the stages in
-/// voxel_grid.h, supervoxels.h, sharp.h and surface.h. `svkit mesh` runs
+/// voxel_grid.h, supervoxels.h, sharp.h and surface.h, plus the ground and
+/// obstacle classes of ground.h. `svkit mesh` runs
 /// exactly this. See doc/mesh.md for the method, the parameters and figures.
 ///
 /// \code
 ///   svkit::PointCloud frame = svkit::read_point_cloud("251370668.pcd");
 ///   svkit::LidarMeshResult r = svkit::reconstruct_lidar_frame(frame);
-///   svkit::write_mesh("frame.ply", r.mesh);  // red vertices = sharp supervoxels
+///   svkit::write_mesh("frame.ply", r.mesh);  // grey = ground, red = obstacle
 /// \endcode
 #include <cstddef>
 #include <cstdint>
@@ -20,6 +21,7 @@
 
 #include <Eigen/Core>
 
+#include "svkit/ground.h"
 #include "svkit/mesh.h"
 #include "svkit/point_cloud.h"
 #include "svkit/progress.h"
@@ -50,6 +52,7 @@ struct LidarMeshParams {
   AdjacencyParams adjacency;
   SurfaceParams surface;       ///< step 5
   SharpParams sharp;           ///< step 6
+  GroundParams ground;         ///< step 7: ground and obstacle classes
 
   void validate() const;  ///< throws svkit::InvalidArgument naming the field
   /// Every field as a JSON object (field name -> value; nested params as
@@ -61,17 +64,20 @@ struct LidarMeshParams {
 /// loaded cloud to the built mesh (no file reading or writing), as in
 /// SegmentTiming.
 struct LidarMeshTiming {
-  double voxel = 0, normals = 0, seeds = 0, clustering = 0, adjacency = 0, triangulation = 0, sharp = 0, total = 0;
+  double voxel = 0, normals = 0, seeds = 0, clustering = 0, adjacency = 0, triangulation = 0, sharp = 0, classes = 0,
+         total = 0;
 };
 
 struct LidarMeshResult {
   /// Vertices at the supervoxel centres (vertex i = supervoxel i; copies made
   /// when splitting bow ties follow), vertex normals = supervoxel normals,
-  /// colours red (sharp) / grey, vertex properties `supervoxel_id` (int32),
-  /// `width` (float32, metres) and `sharp` (int32, 1 = sharp).
+  /// colours grey (ground) / red (obstacle), vertex properties
+  /// `supervoxel_id` (int32), `width` (float32, metres), `class` (int32,
+  /// GroundClass: 1 ground, 2 obstacle) and `sharp` (int32, 1 = sharp).
   TriangleMesh mesh;
   Supervoxels supervoxels;
   SharpResult sharp;
+  GroundResult ground;  ///< per supervoxel and per point of the input cloud (Unknown for skipped points)
   DualTriangulation triangulation;  ///< figures of step 5 (faces also in mesh)
   /// Per point of the input cloud (its stored order): supervoxel id, or -1 for
   /// points in no supervoxel (unassigned voxel, non-finite position).

@@ -84,6 +84,7 @@ void LidarMeshParams::validate() const {
   adjacency.validate();
   surface.validate();
   sharp.validate();
+  ground.validate();
 }
 
 std::string LidarMeshParams::to_json() const {
@@ -93,7 +94,8 @@ std::string LidarMeshParams::to_json() const {
                             {"growth", detail::json_object(growth.to_json())},
                             {"adjacency", detail::json_object(adjacency.to_json())},
                             {"surface", detail::json_object(surface.to_json())},
-                            {"sharp", detail::json_object(sharp.to_json())}});
+                            {"sharp", detail::json_object(sharp.to_json())},
+                            {"ground", detail::json_object(ground.to_json())}});
 }
 
 namespace {
@@ -146,9 +148,10 @@ NeighborLists voxel_neighbours(const Voxels& voxels, const LidarMeshParams& para
 }
 
 // The mesh: vertex i at supervoxel i's centre (bow-tie copies after them),
-// with its normal, colour (red = sharp) and the supervoxel_id, width and
-// sharp properties.
-TriangleMesh supervoxel_mesh(const Supervoxels& sv, const DualTriangulation& tri, const SharpResult& sharp) {
+// with its normal, colour (grey = ground, red = obstacle) and the
+// supervoxel_id, width, class and sharp properties.
+TriangleMesh supervoxel_mesh(const Supervoxels& sv, const DualTriangulation& tri, const SharpResult& sharp,
+                             const GroundResult& ground) {
   const std::size_t ns = sv.size();
   const auto& split = tri.split_sources;
   TriangleMesh mesh;
@@ -158,19 +161,23 @@ TriangleMesh supervoxel_mesh(const Supervoxels& sv, const DualTriangulation& tri
   mesh.vertex_colors.resize(nv);
   VertexProperty id_prop{"supervoxel_id", VertexProperty::Type::Int32, std::vector<double>(nv)};
   VertexProperty width_prop{"width", VertexProperty::Type::Float32, std::vector<double>(nv)};
+  VertexProperty class_prop{"class", VertexProperty::Type::Int32, std::vector<double>(nv)};
   VertexProperty sharp_prop{"sharp", VertexProperty::Type::Int32, std::vector<double>(nv)};
-  constexpr Rgb kSharp{255, 0, 0}, kPlain{160, 160, 160};
+  constexpr Rgb kObstacle{255, 0, 0}, kGround{160, 160, 160};
   for (std::size_t v = 0; v < nv; ++v) {
     const std::size_t s = v < ns ? v : split[v - ns];
     mesh.vertices[v] = sv.centres[s];
     mesh.vertex_normals[v] = sv.normals[s];
-    mesh.vertex_colors[v] = sharp.sharp[s] ? kSharp : kPlain;
+    const GroundClass c = ground.supervoxel_class[s];
+    mesh.vertex_colors[v] = c == GroundClass::Ground ? kGround : kObstacle;
     id_prop.values[v] = double(s);
     width_prop.values[v] = double(sv.widths[s]);
-    sharp_prop.values[v] = sharp.sharp[s] ? 1.0 : 0.0;
+    class_prop.values[v] = double(static_cast<int>(c));
+    sharp_prop.values[v] = double(sharp.sharp[s]);
   }
   mesh.vertex_properties.push_back(std::move(id_prop));
   mesh.vertex_properties.push_back(std::move(width_prop));
+  mesh.vertex_properties.push_back(std::move(class_prop));
   mesh.vertex_properties.push_back(std::move(sharp_prop));
   mesh.faces = tri.faces;
   return mesh;
@@ -255,8 +262,14 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   Clock::time_point t7 = Clock::now();
   tm.sharp = ms_between(t6, t7);
 
-  out.mesh = supervoxel_mesh(sv, out.triangulation, out.sharp);
   label_points(cloud, usable, voxels, out);
+
+  // Step 7: ground and obstacle classes (points skipped above stay Unknown).
+  out.ground = classify_ground(sv, cloud.positions, out.point_supervoxel, params.sensor, params.ground);
+  Clock::time_point t8 = Clock::now();
+  tm.classes = ms_between(t7, t8);
+
+  out.mesh = supervoxel_mesh(sv, out.triangulation, out.sharp, out.ground);
   out.topology = mesh_topology(out.mesh);
   tm.total = ms_between(t0, Clock::now());
   report(1.0);
