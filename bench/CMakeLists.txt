@@ -56,6 +56,9 @@ target_link_libraries(bench_neighbors PRIVATE CGAL::CGAL)
 # -DSVKIT_BENCH_PCL=ON bench_pcl_mesh = the same benchmarks plus PCL's VCCS
 # and voxel grid + normals + GP3 (pcl_peer_mesh.cpp) in one binary.
 svkit_bench(bench_mesh bench_mesh.cpp)
+# The ground / obstacle table of doc/mesh.md against the plane rule on
+# synthetic frames: a plain program, not a timing benchmark.
+svkit_bench(ground_synth ground_synth.cpp PROGRAM)
 if(SVKIT_BENCH_PCL)
   svkit_pcl_bench(bench_pcl_mesh pcl_peer_mesh.cpp bench_mesh.cpp
                   LIBS pcl_segmentation pcl_surface pcl_features pcl_filters pcl_search pcl_kdtree pcl_octree)
