@@ -188,23 +188,29 @@ void expect_same_result(const LidarMeshResult& a, const LidarMeshResult& b, cons
   EXPECT_EQ(test::read_file(dir / "a.ply"), test::read_file(dir / "b.ply"));
 }
 
-TEST_F(RealFrames, VertexPropertiesAgreeWithTheSupervoxelsAndTheirSharpFlags) {
+TEST_F(RealFrames, VertexPropertiesAgreeWithTheSupervoxelsTheirClassesAndSharpFlags) {
   for (const Frame& f : frames()) {
     const TriangleMesh& m = f.result.mesh;
-    ASSERT_EQ(m.vertex_properties.size(), 3u) << f.name;
-    const VertexProperty &id = m.vertex_properties[0], &sharp = m.vertex_properties[2];
+    ASSERT_EQ(m.vertex_properties.size(), 4u) << f.name;
+    const VertexProperty &id = m.vertex_properties[0], &cls = m.vertex_properties[2], &sharp = m.vertex_properties[3];
     EXPECT_EQ(id.name, "supervoxel_id");
+    EXPECT_EQ(cls.name, "class");
     EXPECT_EQ(sharp.name, "sharp");
+    EXPECT_EQ(cls.type, VertexProperty::Type::Int32);
     EXPECT_EQ(sharp.type, VertexProperty::Type::Int32);
-    std::size_t sharp_vertices = 0;
+    std::size_t sharp_vertices = 0, ground_vertices = 0;
     for (std::size_t v = 0; v < m.num_vertices(); ++v) {
       const auto s = static_cast<std::size_t>(id.values[v]);
       ASSERT_LT(s, f.result.sharp.sharp.size());
       ASSERT_EQ(sharp.values[v], f.result.sharp.sharp[s] ? 1.0 : 0.0) << f.name << " vertex " << v;
-      EXPECT_EQ(m.vertex_colors[v] == (Rgb{255, 0, 0}), sharp.values[v] == 1.0) << "red = sharp";
+      const GroundClass c = f.result.ground.supervoxel_class[s];
+      ASSERT_EQ(cls.values[v], double(static_cast<int>(c))) << f.name << " vertex " << v;
+      EXPECT_EQ(m.vertex_colors[v] == (Rgb{255, 0, 0}), c == GroundClass::Obstacle) << "red = obstacle";
       sharp_vertices += sharp.values[v] == 1.0 ? 1 : 0;
+      ground_vertices += c == GroundClass::Ground ? 1 : 0;
     }
     EXPECT_GT(sharp_vertices, 0u) << f.name;  // both frames have obstacles
+    EXPECT_GT(ground_vertices, m.num_vertices() / 10) << f.name;  // and a road around the vehicle
   }
 }
 
