@@ -6,6 +6,7 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -141,4 +142,77 @@ TEST(EvalCli, Errors) {
 }
 
 }  // namespace
+// A synthetic frame meshed with --classes, its truth as SemanticKITTI ids in
+// a .label file (road 40, everything else car 10, the first 100 points
+// unlabeled 0): svkit eval's figures match a count made here.
+TEST(EvalCli, GroundClassesAgainstSemanticKittiLabels) {
+  const test::TempDir dir;
+  ASSERT_EQ(run_svkit("synth lidar -o " + q(dir / "f.pcd") + " --labels " + q(dir / "truth.txt") + " --seed 3 -q")
+                .exit_code,
+            0);
+  ASSERT_EQ(run_svkit("mesh " + q(dir / "f.pcd") + " -o " + q(dir / "m.ply") + " --classes " + q(dir / "c.txt") +
+                      " -q")
+                .exit_code,
+            0);
+  std::vector<std::int32_t> truth;
+  {
+    std::istringstream in(test::read_file(dir / "truth.txt"));
+    std::string cls;
+    int id = 0;
+    while (in >> id >> cls) truth.push_back(truth.size() < 100 ? 0 : cls == "ground" ? 40 : 10);
+  }
+  {
+    std::ofstream out(dir / "truth.label", std::ios::binary);
+    for (const std::int32_t t : truth) {
+      const std::uint32_t v = static_cast<std::uint32_t>(t) | (7u << 16);  // an instance id above the semantic one
+      out.write(reinterpret_cast<const char*>(&v), 4);
+    }
+  }
+  const auto r = run_svkit("eval --classes " + q(dir / "c.txt") + " --gt " + q(dir / "truth.label") + " --mapping " +
+                           q(test::data_path("eval/semantic_kitti_classes.txt")) + " --cloud " + q(dir / "f.pcd") +
+                           " --bands 2.5,15,30 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  // The same count here.
+  const PointCloud cloud = read_point_cloud(dir / "f.pcd");
+  std::istringstream cin_(test::read_file(dir / "c.txt"));
+  std::size_t tp = 0, fp = 0, fn = 0, scored = 0, ignored = 0;
+  int c = 0;
+  for (std::size_t i = 0; i < truth.size() && cin_ >> c; ++i) {
+    const double d = cloud.positions[i].norm();
+    if (!(d >= 2.5 && d < 30.0)) continue;
+    if (truth[i] == 0) {
+      ++ignored;
+      continue;
+    }
+    ++scored;
+    const bool obstacle = truth[i] == 10;
+    tp += obstacle && c == 2;
+    fp += !obstacle && c == 2;
+    fn += obstacle && c != 2;
+  }
+  EXPECT_EQ(j["all"]["points"].get<std::size_t>(), scored);
+  EXPECT_EQ(j["ignored"].get<std::size_t>(), ignored);
+  EXPECT_EQ(j["all"]["obstacle"]["true_positives"].get<std::size_t>(), tp);
+  EXPECT_EQ(j["all"]["obstacle"]["false_positives"].get<std::size_t>(), fp);
+  EXPECT_EQ(j["all"]["obstacle"]["false_negatives"].get<std::size_t>(), fn);
+  ASSERT_EQ(j["bands"].size(), 2u);
+  EXPECT_EQ(j["bands"][0]["points"].get<std::size_t>() + j["bands"][1]["points"].get<std::size_t>(), scored);
+  EXPECT_GT(j["all"]["obstacle"]["precision"].get<double>(), 0.95);
+  EXPECT_GT(j["all"]["ground"]["iou"].get<double>(), 0.9);
+  // Errors: no mapping; a class file of another length.
+  EXPECT_EQ(run_svkit("eval --classes " + q(dir / "c.txt") + " --gt " + q(dir / "truth.label") + " --cloud " +
+                      q(dir / "f.pcd"))
+                .exit_code,
+            1);
+  {
+    std::ofstream out(dir / "short.txt");
+    out << "1\n2\n";
+  }
+  EXPECT_NE(run_svkit("eval --classes " + q(dir / "short.txt") + " --gt " + q(dir / "truth.label") + " --mapping " +
+                      q(test::data_path("eval/semantic_kitti_classes.txt")) + " --cloud " + q(dir / "f.pcd"))
+                .exit_code,
+            0);
+}
+
 }  // namespace svkit

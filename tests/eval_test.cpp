@@ -292,4 +292,54 @@ TEST(Eval, MatchesBruteForceOnRandomLabelings) {
 }
 
 }  // namespace
+TEST(GroundClasses, MappingParsesCommentsAndRejectsBadLines) {
+  const ClassMapping m = parse_class_mapping("# comment\n40 ground  # road\n\n10 obstacle\n0 ignore\n");
+  EXPECT_EQ(m.class_of(40), kClassGround);
+  EXPECT_EQ(m.class_of(10), kClassObstacle);
+  EXPECT_EQ(m.class_of(0), kClassUnknown);
+  EXPECT_EQ(m.class_of(7), kClassUnknown) << "not listed: ignored";
+  EXPECT_THROW((void)parse_class_mapping("40 road\n"), FormatError);
+  EXPECT_THROW((void)parse_class_mapping("40\n"), FormatError);
+  EXPECT_THROW((void)parse_class_mapping("40 ground extra\n"), FormatError);
+  EXPECT_THROW((void)parse_class_mapping("ground 40\n"), FormatError);
+  EXPECT_THROW((void)parse_class_mapping("40 ground\n40 ignore\n"), FormatError) << "repeated id";
+}
+
+TEST(GroundClasses, FiguresPerBandCountedByHand) {
+  const ClassMapping m = parse_class_mapping("1 ground\n2 obstacle\n3 ignore\n");
+  // Truth, prediction, range: band [0, 10): G->G, G->O, O->O, O->unknown;
+  // band [10, 20): O->G, G->G, ignored; out of range: one.
+  const std::vector<std::int32_t> truth = {1, 1, 2, 2, 2, 1, 3, 1};
+  const std::vector<std::uint8_t> pred = {1, 2, 2, 0, 1, 1, 2, 1};
+  const std::vector<double> range = {1, 2, 3, 4, 11, 12, 13, 25};
+  const std::vector<double> edges = {0, 10, 20};
+  const GroundClassScore s = score_ground_classes(pred, truth, m, range, edges);
+  ASSERT_EQ(s.bands.size(), 2u);
+  EXPECT_EQ(s.ignored, 1u);
+  EXPECT_EQ(s.out_of_range, 1u);
+  const ClassBandScore& a = s.bands[0];
+  EXPECT_EQ(a.points, 4u);
+  EXPECT_EQ(a.unknown, 1u);
+  EXPECT_EQ(a.ground.true_positives, 1u);
+  EXPECT_EQ(a.ground.false_negatives, 1u);
+  EXPECT_EQ(a.ground.false_positives, 0u);
+  EXPECT_EQ(a.obstacle.true_positives, 1u);
+  EXPECT_EQ(a.obstacle.false_positives, 1u);
+  EXPECT_EQ(a.obstacle.false_negatives, 1u) << "unknown is a miss of its class";
+  EXPECT_DOUBLE_EQ(a.obstacle.precision(), 0.5);
+  EXPECT_DOUBLE_EQ(a.obstacle.recall(), 0.5);
+  EXPECT_DOUBLE_EQ(a.obstacle.iou(), 1.0 / 3.0);
+  const ClassBandScore& b = s.bands[1];
+  EXPECT_EQ(b.points, 2u);
+  EXPECT_DOUBLE_EQ(b.ground.precision(), 0.5);
+  EXPECT_DOUBLE_EQ(b.ground.recall(), 1.0);
+  EXPECT_EQ(s.all.points, 6u);
+  EXPECT_EQ(s.all.ground.true_positives, 2u);
+  EXPECT_THROW((void)score_ground_classes(pred, truth, m, range, std::vector<double>{10, 0}), InvalidArgument);
+  EXPECT_THROW((void)score_ground_classes(pred, truth, m, std::vector<double>{1}, edges), InvalidArgument);
+  std::vector<std::uint8_t> bad = pred;
+  bad[0] = 3;
+  EXPECT_THROW((void)score_ground_classes(bad, truth, m, range, edges), InvalidArgument);
+}
+
 }  // namespace svkit

@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <limits>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -28,6 +30,12 @@ struct EvalOptions {
   CommonOptions common;
   std::string gt;
   std::string pred;
+  // Ground / obstacle classes: --classes instead of --pred.
+  std::string classes;
+  std::string mapping;
+  std::string cloud;
+  ViewpointOption sensor;
+  std::vector<double> bands = {2.5, 10.0, 20.0, 30.0};
   std::string gt_field = "label";
   std::string pred_field = "label";
   bool json = false;
@@ -87,13 +95,115 @@ std::vector<std::int32_t> load_labels(const std::string& path, const std::string
                         "'scalar_label', or 'ring')");
 }
 
+/// The whole file as bytes; IoError when it cannot be read.
+std::string read_file_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("cannot open '" + path.string() + "'");
+  std::ostringstream buf;
+  buf << in.rdbuf();
+  if (in.bad()) throw IoError("cannot read '" + path.string() + "'");
+  return buf.str();
+}
+
+/// SemanticKITTI .label files: one little-endian uint32 per point, the
+/// semantic id in its lower 16 bits (the upper 16 are the instance).
+std::vector<std::int32_t> read_semantic_kitti_labels(const fs::path& path) {
+  const std::string bytes = read_file_bytes(path);
+  if (bytes.size() % 4 != 0)
+    throw FormatError("'" + path.string() + "': " + std::to_string(bytes.size()) +
+                      " bytes is no whole number of uint32 labels");
+  std::vector<std::int32_t> out(bytes.size() / 4);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const auto* b = reinterpret_cast<const unsigned char*>(bytes.data() + 4 * i);
+    out[i] = static_cast<std::int32_t>(b[0] | (b[1] << 8));
+  }
+  return out;
+}
+
 std::string fmt(double v, int digits = 4) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*f", digits, v);
   return buf;
 }
 
+void print_band(const ClassBandScore& b) {
+  std::printf("  %5.1f-%5.1f m %9zu %9zu   %.4f %.4f %.4f   %.4f %.4f %.4f\n", b.range_min, b.range_max, b.points,
+              b.unknown, b.ground.precision(), b.ground.recall(), b.ground.iou(), b.obstacle.precision(),
+              b.obstacle.recall(), b.obstacle.iou());
+}
+
+nlohmann::ordered_json band_json(const ClassBandScore& b) {
+  const auto figures = [](const ClassFigures& f) {
+    return nlohmann::ordered_json{{"true_positives", f.true_positives}, {"false_positives", f.false_positives},
+                                  {"false_negatives", f.false_negatives}, {"precision", f.precision()},
+                                  {"recall", f.recall()}, {"iou", f.iou()}};
+  };
+  return {{"range_min", b.range_min}, {"range_max", b.range_max}, {"points", b.points}, {"unknown", b.unknown},
+          {"ground", figures(b.ground)}, {"obstacle", figures(b.obstacle)}};
+}
+
+// svkit eval --classes C --gt LABELS --mapping M --cloud F: ground and
+// obstacle per range band.
+void run_class_eval(const EvalOptions& o) {
+  if (o.mapping.empty() || o.cloud.empty())
+    throw InvalidArgument("eval: --classes needs --mapping (truth id -> ground/obstacle/ignore) and --cloud (the "
+                          "scan, for the ranges)");
+  const ClassMapping mapping = parse_class_mapping(read_file_bytes(o.mapping));
+  const fs::path gt_path(o.gt);
+  if (!fs::exists(gt_path)) throw IoError("ground-truth file '" + o.gt + "' does not exist");
+  const std::vector<std::int32_t> truth = gt_path.extension() == ".label"
+                                              ? read_semantic_kitti_labels(gt_path)
+                                              : load_labels(o.gt, o.gt_field, -1, "ground-truth");
+  const std::vector<std::int32_t> pred_ids = load_labels(o.classes, "label", 0, "class");
+  const PointCloud cloud = read_point_cloud(o.cloud, read_options(o.common));
+  const Eigen::Vector3d sensor = o.sensor.resolve(cloud);
+  // Ranges in file order; points the file marks invalid are out of every band.
+  std::vector<double> range(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    range[i] = cloud.positions[i].allFinite() ? (cloud.positions[i] - sensor).norm() : -1.0;
+  const std::vector<double> ordered = to_file_order<double>(cloud, range, -1.0);
+  std::vector<std::uint8_t> pred(pred_ids.size());
+  for (std::size_t i = 0; i < pred.size(); ++i) {
+    if (pred_ids[i] < 0 || pred_ids[i] > 2)
+      throw FormatError("'" + o.classes + "' line " + std::to_string(i + 1) + ": class " +
+                        std::to_string(pred_ids[i]) + " (0 unknown, 1 ground, 2 obstacle)");
+    pred[i] = static_cast<std::uint8_t>(pred_ids[i]);
+  }
+  if (truth.size() != pred.size() || ordered.size() != pred.size())
+    throw InvalidArgument("eval: '" + o.gt + "' holds " + std::to_string(truth.size()) + " labels, '" + o.classes +
+                          "' " + std::to_string(pred.size()) + " classes and '" + o.cloud + "' " +
+                          std::to_string(ordered.size()) + " points; one each per point of the scan");
+  const GroundClassScore s = score_ground_classes(pred, truth, mapping, ordered, o.bands);
+  if (o.json) {
+    nlohmann::ordered_json j;
+    j["gt"] = o.gt;
+    j["classes"] = o.classes;
+    j["cloud"] = o.cloud;
+    j["sensor"] = {sensor.x(), sensor.y(), sensor.z()};
+    j["ignored"] = s.ignored;
+    j["out_of_range"] = s.out_of_range;
+    j["all"] = band_json(s.all);
+    nlohmann::ordered_json bands = nlohmann::ordered_json::array();
+    for (const ClassBandScore& b : s.bands) bands.push_back(band_json(b));
+    j["bands"] = bands;
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  if (o.common.quiet) return;
+  std::cout << s.all.points << " points scored, " << s.ignored << " ignored by the mapping, " << s.out_of_range
+            << " outside " << s.all.range_min << "-" << s.all.range_max << " m\n";
+  std::printf("  %13s %9s %9s   %-20s   %-20s\n", "range", "points", "unknown", "ground P / R / IoU",
+              "obstacle P / R / IoU");
+  for (const ClassBandScore& b : s.bands) print_band(b);
+  print_band(s.all);
+}
+
 void run_eval(const EvalOptions& o) {
+  if (!o.classes.empty()) {
+    run_class_eval(o);
+    return;
+  }
+  if (o.pred.empty()) throw InvalidArgument("eval: --pred (a segmentation) or --classes (ground/obstacle) is needed");
   o.params.validate();
   // Points a cloud file does not store (NaN) are background on both sides.
   const std::int32_t gt_missing = o.params.background_below == std::numeric_limits<std::int32_t>::min()
@@ -176,7 +286,17 @@ void add_eval_command(CLI::App& app) {
       "recognition rate = share with precision > 0.95 (S2 Eq. 23), and the stricter rate adds recall > 0.5. "
       "Prediction labels <= 0 are background.");
   cmd->add_option("--gt", o->gt, "Ground truth: label file or point cloud with a label field")->required();
-  cmd->add_option("--pred", o->pred, "Prediction: label file or point cloud with a label field")->required();
+  cmd->add_option("--pred", o->pred, "Prediction: label file or point cloud with a label field");
+  cmd->add_option("--classes", o->classes,
+                  "Instead of --pred: ground/obstacle classes per point (svkit mesh --classes), scored against --gt "
+                  "(a label file or a SemanticKITTI .label) through --mapping, per range band of --cloud");
+  cmd->add_option("--mapping", o->mapping,
+                  "With --classes: lines 'ID ground|obstacle|ignore' (data/eval/semantic_kitti_classes.txt)");
+  cmd->add_option("--cloud", o->cloud, "With --classes: the scan the classes belong to (for the ranges)");
+  add_viewpoint_option(*cmd, o->sensor, "--sensor", "With --classes: sensor position X,Y,Z [m] for the ranges");
+  cmd->add_option("--bands", o->bands, "With --classes: range band edges [m], ascending")
+      ->delimiter(',')
+      ->capture_default_str();
   cmd->add_option("--gt-field", o->gt_field, "Label field of a ground-truth cloud: label or ring")
       ->capture_default_str();
   cmd->add_option("--background-below", o->params.background_below,

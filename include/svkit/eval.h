@@ -27,6 +27,8 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 namespace svkit {
@@ -76,5 +78,58 @@ struct SegmentationScore {
 [[nodiscard]] SegmentationScore score_segmentation(std::span<const std::int32_t> ground_truth,
                                                    std::span<const std::int32_t> predicted,
                                                    const SegmentationScoreParams& params = {});
+
+// --------------------------------------------------------------------------
+// Ground / obstacle classes (svkit mesh --classes) against labelled scans.
+
+/// Class codes as `svkit mesh --classes` writes them (GroundClass of ground.h).
+inline constexpr std::uint8_t kClassUnknown = 0, kClassGround = 1, kClassObstacle = 2;
+
+/// Ground-truth label id -> kClassGround, kClassObstacle, or ignored (ids not
+/// listed are ignored too).
+struct ClassMapping {
+  std::vector<std::pair<std::int32_t, std::uint8_t>> ids;  ///< ascending id, class kClassGround / kClassObstacle
+  std::vector<std::int32_t> ignored;                      ///< ascending
+  /// kClassGround, kClassObstacle, or kClassUnknown for an ignored id.
+  [[nodiscard]] std::uint8_t class_of(std::int32_t id) const;
+};
+
+/// Parses a mapping text: one `ID CLASS` pair per line, CLASS one of ground,
+/// obstacle, ignore; `#` starts a comment; blank lines are skipped. Throws
+/// FormatError naming the line for anything else or a repeated id.
+[[nodiscard]] ClassMapping parse_class_mapping(std::string_view text);
+
+/// Precision, recall and IoU of one class over a set of points.
+struct ClassFigures {
+  std::size_t true_positives = 0, false_positives = 0, false_negatives = 0;
+  [[nodiscard]] double precision() const;  ///< 0 without predictions
+  [[nodiscard]] double recall() const;     ///< 0 without truth
+  [[nodiscard]] double iou() const;
+};
+
+struct ClassBandScore {
+  double range_min = 0.0, range_max = 0.0;  ///< [range_min, range_max) from the sensor [m]
+  std::size_t points = 0;                   ///< scored: truth ground or obstacle
+  std::size_t unknown = 0;                  ///< of them predicted unknown (a miss for their class)
+  ClassFigures ground, obstacle;
+};
+
+struct GroundClassScore {
+  std::vector<ClassBandScore> bands;  ///< one per band
+  ClassBandScore all;                 ///< over [first edge, last edge)
+  std::size_t ignored = 0;            ///< points whose truth id is ignored (in range)
+  std::size_t out_of_range = 0;
+};
+
+/// Scores per-point predicted classes (kClass*) against per-point truth ids
+/// mapped by `mapping`, in the bands between consecutive `band_edges`
+/// (ascending, >= 2 values) of `range` (one distance from the sensor per
+/// point). A point predicted unknown is a false negative of its true class
+/// and no false positive. Throws InvalidArgument when the lengths differ, the
+/// edges are not ascending or a predicted class is not 0, 1 or 2.
+[[nodiscard]] GroundClassScore score_ground_classes(std::span<const std::uint8_t> predicted,
+                                                    std::span<const std::int32_t> truth,
+                                                    const ClassMapping& mapping, std::span<const double> range,
+                                                    std::span<const double> band_edges);
 
 }  // namespace svkit

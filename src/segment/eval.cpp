@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <sstream>
 #include <string>
 #include <unordered_map>
 #include <utility>
@@ -123,6 +125,116 @@ SegmentationScore score_segmentation(std::span<const std::int32_t> ground_truth,
     s.undersegmentation_error_min = leak_min / static_cast<double>(foreground);
   }
   return s;
+}
+
+std::uint8_t ClassMapping::class_of(std::int32_t id) const {
+  const auto it = std::lower_bound(ids.begin(), ids.end(), id,
+                                   [](const std::pair<std::int32_t, std::uint8_t>& e, std::int32_t v) { return e.first < v; });
+  return it != ids.end() && it->first == id ? it->second : kClassUnknown;
+}
+
+ClassMapping parse_class_mapping(std::string_view text) {
+  ClassMapping m;
+  std::istringstream in{std::string(text)};
+  std::string line;
+  for (std::size_t n = 1; std::getline(in, line); ++n) {
+    if (const auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
+    std::istringstream fields(line);
+    long long id = 0;
+    std::string cls, extra;
+    if (!(fields >> id)) {
+      if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+      throw FormatError("class mapping line " + std::to_string(n) + ": expected 'ID CLASS', got '" + line + "'");
+    }
+    if (!(fields >> cls) || (fields >> extra) || id < INT32_MIN || id > INT32_MAX)
+      throw FormatError("class mapping line " + std::to_string(n) + ": expected 'ID CLASS', got '" + line + "'");
+    const auto i32 = static_cast<std::int32_t>(id);
+    if (cls == "ground" || cls == "obstacle")
+      m.ids.emplace_back(i32, cls == "ground" ? kClassGround : kClassObstacle);
+    else if (cls == "ignore")
+      m.ignored.push_back(i32);
+    else
+      throw FormatError("class mapping line " + std::to_string(n) + ": class '" + cls +
+                        "' is not ground, obstacle or ignore");
+  }
+  std::sort(m.ids.begin(), m.ids.end());
+  std::sort(m.ignored.begin(), m.ignored.end());
+  std::vector<std::int32_t> all;
+  for (const auto& [id, c] : m.ids) all.push_back(id);
+  all.insert(all.end(), m.ignored.begin(), m.ignored.end());
+  std::sort(all.begin(), all.end());
+  if (const auto d = std::adjacent_find(all.begin(), all.end()); d != all.end())
+    throw FormatError("class mapping: id " + std::to_string(*d) + " is listed twice");
+  return m;
+}
+
+double ClassFigures::precision() const {
+  const std::size_t d = true_positives + false_positives;
+  return d ? double(true_positives) / double(d) : 0.0;
+}
+double ClassFigures::recall() const {
+  const std::size_t d = true_positives + false_negatives;
+  return d ? double(true_positives) / double(d) : 0.0;
+}
+double ClassFigures::iou() const {
+  const std::size_t d = true_positives + false_positives + false_negatives;
+  return d ? double(true_positives) / double(d) : 0.0;
+}
+
+namespace {
+
+void add_point(ClassBandScore& b, std::uint8_t truth, std::uint8_t pred) {
+  ++b.points;
+  if (pred == kClassUnknown) ++b.unknown;
+  for (const std::uint8_t c : {kClassGround, kClassObstacle}) {
+    ClassFigures& f = c == kClassGround ? b.ground : b.obstacle;
+    if (truth == c && pred == c) ++f.true_positives;
+    else if (truth == c) ++f.false_negatives;
+    else if (pred == c) ++f.false_positives;
+  }
+}
+
+}  // namespace
+
+GroundClassScore score_ground_classes(std::span<const std::uint8_t> predicted, std::span<const std::int32_t> truth,
+                                      const ClassMapping& mapping, std::span<const double> range,
+                                      std::span<const double> band_edges) {
+  if (predicted.size() != truth.size() || range.size() != truth.size())
+    throw InvalidArgument("score_ground_classes: " + std::to_string(predicted.size()) + " predicted classes, " +
+                          std::to_string(truth.size()) + " truth labels and " + std::to_string(range.size()) +
+                          " ranges; one each per point");
+  if (band_edges.size() < 2 || !std::is_sorted(band_edges.begin(), band_edges.end()) ||
+      std::adjacent_find(band_edges.begin(), band_edges.end()) != band_edges.end())
+    throw InvalidArgument("score_ground_classes: the band edges must be at least two ascending values");
+  GroundClassScore out;
+  for (std::size_t b = 0; b + 1 < band_edges.size(); ++b) {
+    out.bands.emplace_back();
+    out.bands.back().range_min = band_edges[b];
+    out.bands.back().range_max = band_edges[b + 1];
+  }
+  out.all.range_min = band_edges.front();
+  out.all.range_max = band_edges.back();
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const std::uint8_t pred = predicted[i];
+    if (pred > kClassObstacle)
+      throw InvalidArgument("score_ground_classes: predicted class " + std::to_string(pred) + " at point " +
+                            std::to_string(i) + " (0 unknown, 1 ground, 2 obstacle)");
+    const double r = range[i];
+    if (!(r >= band_edges.front() && r < band_edges.back())) {
+      ++out.out_of_range;
+      continue;
+    }
+    const std::uint8_t t = mapping.class_of(truth[i]);
+    if (t == kClassUnknown) {
+      ++out.ignored;
+      continue;
+    }
+    const auto band = static_cast<std::size_t>(std::upper_bound(band_edges.begin(), band_edges.end(), r) -
+                                               band_edges.begin()) - 1;
+    add_point(out.bands[band], t, pred);
+    add_point(out.all, t, pred);
+  }
+  return out;
 }
 
 }  // namespace svkit
