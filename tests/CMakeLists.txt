@@ -45,6 +45,10 @@ add_test(NAME module_dependencies
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/module_dependencies.py ${PROJECT_SOURCE_DIR})
 
 # Files svkit writes, read back by a reader that is not ours (Debian's meshio).
+# Every example of README.md runs as written and writes only into out/.
+add_test(NAME readme_examples
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/readme_examples.py $<TARGET_FILE:svkit_cli>
+          ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/data)
 add_test(NAME meshio_reads_svkit_files
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/meshio_roundtrip.py $<TARGET_FILE:svkit_cli> ${PROJECT_SOURCE_DIR}/data)
 

@@ -105,6 +105,25 @@ TEST(EvalCli, LabelFileAndCloudGiveTheSameScores) {
   EXPECT_DOUBLE_EQ(ja["recognition_rate_with_recall"].get<double>(), 1.0);
 }
 
+TEST(EvalCli, ReportIsWrittenEvenWhenQuiet) {
+  const test::TempDir dir;
+  const auto r = run_svkit("eval --gt " + q(kTest16) + " --pred " + q(kTest16) + " --background-below 10 -q --report " +
+                           q(dir / "r.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  nlohmann::json rep = nlohmann::json::parse(test::read_file(dir / "r.json"));
+  EXPECT_TRUE(rep.contains("svkit_version"));
+  rep.erase("svkit_version");
+  const auto printed = run_svkit("eval --gt " + q(kTest16) + " --pred " + q(kTest16) + " --background-below 10 --json");
+  ASSERT_EQ(printed.exit_code, 0);
+  EXPECT_EQ(rep, nlohmann::json::parse(printed.out)) << "the report is the --json object";
+  EXPECT_DOUBLE_EQ(rep["mean_precision"].get<double>(), 1.0);
+  // A report into a missing folder fails the run.
+  EXPECT_EQ(run_svkit("eval --gt " + q(kTest16) + " --pred " + q(kTest16) + " -q --report " + q(dir / "no" / "r.json"))
+                .exit_code,
+            2);
+}
+
 TEST(EvalCli, ReadableSummary) {
   const auto r = run_svkit("eval --gt " + q(kTest16) + " --pred " + q(kTest16) + " --background-below 10");
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -39,6 +39,7 @@ struct EvalOptions {
   std::string gt_field = "label";
   std::string pred_field = "label";
   bool json = false;
+  std::string report;  // the --json object written to a file, whatever -q says
   SegmentationScoreParams params;
 };
 
@@ -126,6 +127,18 @@ std::string fmt(double v, int digits = 4) {
   return buf;
 }
 
+// Writes the result object to --report (whatever -q says) and prints it with
+// --json; true when the text summary is not wanted.
+bool emit_json(const EvalOptions& o, const nlohmann::ordered_json& j) {
+  if (!o.report.empty()) {
+    OutputSet outputs;
+    write_json(outputs.stage(o.report), j);
+    outputs.commit();
+  }
+  if (o.json) std::cout << j.dump(2) << "\n";
+  return o.json;
+}
+
 void print_band(const ClassBandScore& b) {
   std::printf("  %5.1f-%5.1f m %9zu %9zu   %.4f %.4f %.4f   %.4f %.4f %.4f\n", b.range_min, b.range_max, b.points,
               b.unknown, b.ground.precision(), b.ground.recall(), b.ground.iou(), b.obstacle.precision(),
@@ -174,7 +187,7 @@ void run_class_eval(const EvalOptions& o) {
                           "' " + std::to_string(pred.size()) + " classes and '" + o.cloud + "' " +
                           std::to_string(ordered.size()) + " points; one each per point of the scan");
   const GroundClassScore s = score_ground_classes(pred, truth, mapping, ordered, o.bands);
-  if (o.json) {
+  if (o.json || !o.report.empty()) {
     nlohmann::ordered_json j;
     j["gt"] = o.gt;
     j["classes"] = o.classes;
@@ -186,8 +199,7 @@ void run_class_eval(const EvalOptions& o) {
     nlohmann::ordered_json bands = nlohmann::ordered_json::array();
     for (const ClassBandScore& b : s.bands) bands.push_back(band_json(b));
     j["bands"] = bands;
-    std::cout << j.dump(2) << "\n";
-    return;
+    if (emit_json(o, j)) return;
   }
   if (o.common.quiet) return;
   std::cout << s.all.points << " points scored, " << s.ignored << " ignored by the mapping, " << s.out_of_range
@@ -217,7 +229,7 @@ void run_eval(const EvalOptions& o) {
                           "; both must have one label per point of the scene file, invalid points included");
   const SegmentationScore s = score_segmentation(gt, pred, o.params);
 
-  if (o.json) {
+  if (o.json || !o.report.empty()) {
     nlohmann::ordered_json j;
     j["gt"] = o.gt;
     j["pred"] = o.pred;
@@ -249,8 +261,7 @@ void run_eval(const EvalOptions& o) {
                        i.precision > o.params.precision_threshold && i.recall > o.params.recall_threshold}});
     }
     j["instances"] = rows;
-    std::cout << j.dump(2) << "\n";
-    return;
+    if (emit_json(o, j)) return;
   }
   if (o.common.quiet) return;
   std::cout << s.points << " points, " << s.gt_instances << " ground-truth instances (labels >= "
@@ -309,6 +320,7 @@ void add_eval_command(CLI::App& app) {
                   "The stricter rate also needs recall above this, [0, 1)")
       ->capture_default_str();
   cmd->add_flag("--json", o->json, "Print a JSON object with all figures and one row per instance");
+  cmd->add_option("--report", o->report, "Write that JSON object to this file (also with -q)");
   add_quiet_flag(*cmd, o->common);
   cmd->callback([o] { run_eval(*o); });
 }
