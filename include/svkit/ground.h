@@ -5,31 +5,37 @@
 /// (the sensor's spin axis), as every frame svkit reads or synthesises.
 ///
 /// Method
-/// 1. A supervoxel is *level* when its normal is within max_slope_deg of +z.
+/// 1. A supervoxel is *level* when the plane of its own points (centroid and
+///    PCA normal; a single scan line keeps the supervoxel's normal) is within
+///    max_slope_deg of +z and its points lie within max_step / 2 (rms) of it.
 /// 2. The ground plane at the sensor's foot is z = sensor.z - sensor_height,
 ///    or, with sensor_height 0, a RANSAC plane through the level supervoxels
 ///    within seed_radius and half a metre below the sensor (the road around
 ///    a vehicle is the largest level surface there; a plane, since the
 ///    sensor may be tilted against the road).
 /// 3. Ground grows from the level supervoxels within seed_radius on that
-///    plane (within obstacle_height) through the supervoxel adjacency: a level neighbour joins when
-///    the two tangent planes meet at the midpoint of the centres within
-///    max_step. Planes that meet are one continuous surface (a slope, a
-///    ramp); planes that do not are a step (a kerb) or a surface above
-///    another (a car roof, a canopy over the road).
-/// 4. Level supervoxels the growth did not reach (a pavement beyond a kerb,
-///    ground seen through a gap) join as ground when they lie within
-///    obstacle_height of the local ground: the tangent plane of the nearest
-///    grown ground supervoxel (horizontal distance, at most max_ground_gap),
-///    and grow from there in turn.
-/// 5. Per point: the height h above the local ground (as in 4; the plane
-///    through the ground supervoxels when no ground supervoxel is within
+///    plane (within obstacle_height) through the supervoxel adjacency: a
+///    level neighbour joins when the two tangent planes meet at the midpoint
+///    of the centres within max_step. Planes that meet are one continuous
+///    surface (a slope, a ramp); planes that do not are a step or a surface
+///    above another (a car roof, a canopy over the road).
+/// 4. Outwards, in passes while something joins: a supervoxel not yet ground
+///    joins when it lies on the local ground, the tangent plane of the
+///    horizontally nearest ground supervoxel within max_ground_gap (a level
+///    one with its centre within obstacle_height of it, any other with all
+///    its points within ground_band), and not above nearby ground (more than
+///    obstacle_height + d tan 5 degrees above a ground centre at horizontal
+///    distance d <= max_ground_gap: a roof, a box top, a canopy). Level
+///    joiners grow as in 3.
+/// 5. Per point: the height h above its reference plane (its own
+///    supervoxel's for level ground; the local ground's for the rest; the
+///    plane through all ground supervoxels when none is within
 ///    max_ground_gap). A point of a ground supervoxel is ground when h <=
 ///    obstacle_height, else an obstacle; a point of any other supervoxel is
 ///    an obstacle when h > ground_band, else ground. Points in no supervoxel
 ///    (no-returns, unassigned voxels) are unknown.
 ///
-/// O(S log S + N log G) for S supervoxels, G of them ground and N points;
+/// O(N + P S log S) for N points, S supervoxels and P passes of step 4;
 /// deterministic (sequential growth in id order).
 #include <cstddef>
 #include <cstdint>
