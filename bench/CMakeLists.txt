@@ -18,14 +18,14 @@ function(svkit_bench name)
   endif()
 endfunction()
 
-# svkit_pcl_bench(NAME SOURCE... LIBS pcl_x...): a benchmark with its PCL peer
+# svkit_pcl_bench(NAME SOURCE... [PROGRAM] LIBS pcl_x...): a benchmark with its PCL peer
 # in the same binary, so that both run in one process, interleaved
 # (--benchmark_enable_random_interleaving). Only with -DSVKIT_BENCH_PCL=ON.
 # PCL is found library by library: Debian's PCLConfig.cmake fails on its MPI
 # targets. PCL never becomes a dependency of the svkit library. OpenMP for
 # PCL's *OMP estimators, which are header templates.
 function(svkit_pcl_bench name)
-  cmake_parse_arguments(B "" "" "LIBS" ${ARGN})
+  cmake_parse_arguments(B "PROGRAM" "" "LIBS" ${ARGN})
   find_path(SVKIT_PCL_INCLUDE_DIR pcl/point_cloud.h PATH_SUFFIXES pcl-1.13 REQUIRED)
   find_package(OpenMP REQUIRED)
   set(libs)
@@ -33,7 +33,11 @@ function(svkit_pcl_bench name)
     find_library(SVKIT_PCLLIB_${lib} NAMES ${lib} REQUIRED)
     list(APPEND libs ${SVKIT_PCLLIB_${lib}})
   endforeach()
-  svkit_bench(${name} ${B_UNPARSED_ARGUMENTS})
+  if(B_PROGRAM)
+    svkit_bench(${name} ${B_UNPARSED_ARGUMENTS} PROGRAM)
+  else()
+    svkit_bench(${name} ${B_UNPARSED_ARGUMENTS})
+  endif()
   target_include_directories(${name} SYSTEM PRIVATE ${SVKIT_PCL_INCLUDE_DIR})
   target_link_libraries(${name} PRIVATE ${libs} OpenMP::OpenMP_CXX)
 endfunction()

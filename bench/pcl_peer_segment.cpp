@@ -15,16 +15,7 @@
 #include <string>
 #include <vector>
 
-#include <pcl/ModelCoefficients.h>
-#include <pcl/PointIndices.h>
-#include <pcl/filters/extract_indices.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/sample_consensus/method_types.h>
-#include <pcl/sample_consensus/model_types.h>
-#include <pcl/segmentation/lccp_segmentation.h>
-#include <pcl/segmentation/sac_segmentation.h>
-#include <pcl/segmentation/supervoxel_clustering.h>
+#include "pcl_lccp.h"
 
 #include "svkit/eval.h"
 #include "svkit/io.h"
@@ -42,72 +33,8 @@ const PclScene& pcl_scene(int id) {
   if (it != cache.end()) return it->second;
   PclScene s;
   s.svk = svkit::read_point_cloud(std::string(SVKIT_DATA_DIR) + "/tabletop/test" + std::to_string(id) + ".pcd");
-  s.cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  s.cloud->reserve(s.svk.size());
-  for (const auto& p : s.svk.positions)  // float32 in the file: exact
-    s.cloud->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
+  s.cloud = svkit_bench::to_pcl_xyz(s.svk);
   return cache.emplace(id, std::move(s)).first->second;
-}
-
-// PCL's pipeline; labels per point of `cloud` (0 = plane / none).
-std::vector<std::int32_t> pcl_segment_cloud(const pcl::PointCloud<pcl::PointXYZ>::Ptr& cloud, std::size_t& segments) {
-  const float voxel = 0.0075f, seed = 0.03f;
-  pcl::SACSegmentation<pcl::PointXYZ> sac;
-  sac.setOptimizeCoefficients(true);
-  sac.setModelType(pcl::SACMODEL_PLANE);
-  sac.setMethodType(pcl::SAC_RANSAC);
-  sac.setDistanceThreshold(voxel);
-  sac.setMaxIterations(1000);
-  sac.setInputCloud(cloud);
-  pcl::PointIndices::Ptr plane = pcl::make_shared<pcl::PointIndices>();
-  pcl::ModelCoefficients coefficients;
-  sac.segment(*plane, coefficients);
-
-  // Remaining points, and their index in `cloud`.
-  std::vector<char> is_plane(cloud->size(), 0);
-  for (const int i : plane->indices) is_plane[static_cast<std::size_t>(i)] = 1;
-  auto rest = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  pcl::ExtractIndices<pcl::PointXYZ> extract;
-  extract.setInputCloud(cloud);
-  extract.setIndices(plane);
-  extract.setNegative(true);
-  extract.filter(*rest);
-  std::vector<std::uint32_t> rest_index;
-  rest_index.reserve(rest->size());
-  for (std::size_t i = 0; i < cloud->size(); ++i)
-    if (!is_plane[i]) rest_index.push_back(static_cast<std::uint32_t>(i));
-
-  pcl::SupervoxelClustering<pcl::PointXYZ> vccs(voxel, seed);
-  vccs.setUseSingleCameraTransform(false);
-  vccs.setInputCloud(rest);
-  vccs.setColorImportance(0.0f);
-  vccs.setSpatialImportance(1.0f);
-  vccs.setNormalImportance(4.0f);
-  std::map<std::uint32_t, pcl::Supervoxel<pcl::PointXYZ>::Ptr> clusters;
-  vccs.extract(clusters);
-  std::multimap<std::uint32_t, std::uint32_t> adjacency;
-  vccs.getSupervoxelAdjacency(adjacency);
-
-  pcl::LCCPSegmentation<pcl::PointXYZ> lccp;
-  lccp.setConcavityToleranceThreshold(10.0f);
-  lccp.setSanityCheck(true);
-  lccp.setSmoothnessCheck(true, voxel, seed, 0.1f);
-  lccp.setKFactor(0);
-  lccp.setMinSegmentSize(0);
-  lccp.setInputSupervoxels(clusters, adjacency);
-  lccp.segment();
-  pcl::PointCloud<pcl::PointXYZL>::Ptr labelled = vccs.getLabeledCloud();
-  lccp.relabelCloud(*labelled);
-
-  std::vector<std::int32_t> labels(cloud->size(), 0);
-  std::map<std::uint32_t, int> seen;
-  for (std::size_t i = 0; i < labelled->size() && i < rest_index.size(); ++i) {
-    const std::uint32_t l = labelled->points[i].label;
-    labels[rest_index[i]] = static_cast<std::int32_t>(l);
-    if (l) seen[l] = 1;
-  }
-  segments = seen.size();
-  return labels;
 }
 
 void pcl_segment(benchmark::State& state) {
@@ -115,7 +42,7 @@ void pcl_segment(benchmark::State& state) {
   std::vector<std::int32_t> labels;
   std::size_t segments = 0;
   for (auto _ : state) {
-    labels = pcl_segment_cloud(s.cloud, segments);
+    labels = svkit_bench::pcl_segment_cloud(s.cloud, segments);
     benchmark::DoNotOptimize(labels.data());
   }
   svkit::SegmentationScoreParams sp;

@@ -616,7 +616,12 @@ TEST(Params, Segment) {
                           {"--merge-threshold", "1e-300", kOk},
                           {"--merge-threshold", "1e300", kOk},
                           {"--merge-threshold", "0", kUsage, "merge threshold"},
-                          {"--merge-threshold", "inf", kUsage, "merge threshold"}}));
+                          {"--merge-threshold", "inf", kUsage, "merge threshold"},
+                          {"--border-vote", "0", kOk},
+                          {"--border-vote", "1", kOk},
+                          {"--border-vote", "1.5", kUsage, "border vote"},
+                          {"--border-vote", "-0.1", kUsage, "border vote"},
+                          {"--border-vote", "nan", kUsage, "border vote"}}));
   run_table("segment " + in + " -o {out}/s.ply --voxel 4 -q",
             {{"--seed", "4", kOk}, {"--seed", "3.99", kUsage, "seed"}});
 }
@@ -821,6 +826,8 @@ TEST(ParamsJson, Segment) {
        SVKIT_FIELD(min_fit_points, ++p.min_fit_points), SVKIT_FIELD(member_floor, p.member_floor *= 2)});
   expect_json_fields<MergeParams>(
       {SVKIT_FIELD(method, p.method = MergeMethod::Lccp), SVKIT_FIELD(threshold, p.threshold *= 2),
+       SVKIT_FIELD(convex_passes, p.convex_passes = !p.convex_passes),
+       SVKIT_FIELD(border_vote, p.border_vote = 0.5),
        SVKIT_FIELD(concavity_tolerance_deg, p.concavity_tolerance_deg *= 2),
        SVKIT_FIELD(sanity_criterion, p.sanity_criterion = !p.sanity_criterion)});
   expect_json_fields<BridgeParams>(

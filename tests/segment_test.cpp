@@ -235,15 +235,24 @@ TEST(Segment, TwoSeparatedBoxesAreNeverMixed) {
   }
 }
 
-TEST(Segment, TwoTouchingCylindersAreSplitAtTheConcaveSeam) {
+// Two upright cylinders on the table, touching along a line.
+Scene touching_cylinders() {
   Scene s;
   add_table(s);
   add_cylinder(s, -0.08, 0.08, 0.3, 1);
   add_cylinder(s, 0.08, 0.08, 0.3, 2);
-  const SegmentResult r = segment_instances(s.cloud, scene_params());
+  return s;
+}
+
+// touching_cylinders() segmented with `p`: split at the concave seam, each
+// mostly whole. Returns the result.
+SegmentResult expect_touching_cylinders_split(const SegmentParams& p) {
+  const Scene s = touching_cylinders();
+  SegmentResult r = segment_instances(s.cloud, p);
   expect_renumbered(r);
   const auto m = match(s.truth, r.labels);
-  ASSERT_EQ(m.size(), 2u);
+  EXPECT_EQ(m.size(), 2u);
+  if (m.size() != 2u) return r;
   EXPECT_NE(m.at(1).label, m.at(2).label);
   // The voxels along the seam hold points of both cylinders (1 cm voxels
   // on a line contact), so a few percent leak across.
@@ -251,6 +260,44 @@ TEST(Segment, TwoTouchingCylindersAreSplitAtTheConcaveSeam) {
     EXPECT_GT(mm.precision, 0.85) << "object " << g;
     EXPECT_GT(mm.recall, 0.5) << "object " << g;
   }
+  return r;
+}
+
+TEST(Segment, TwoTouchingCylindersAreSplitAtTheConcaveSeam) { expect_touching_cylinders_split(scene_params()); }
+
+TEST(Segment, ConvexPassesJoinTheFacesOfEachBox) {
+  // MergeParams::convex_passes: the 90-degree convex edges of a box pass, so
+  // each box is one instance (top and sides), and the concave contact with
+  // the table (removed) or the other box never joins them.
+  Scene s;
+  add_table(s);
+  add_box(s, {-0.15, 0.05, 0}, {0.12, 0.14, 0.04}, 1);
+  add_box(s, {0.15, -0.05, 0}, {0.14, 0.12, 0.05}, 2);
+  SegmentParams p = scene_params();
+  p.merge.convex_passes = true;
+  const SegmentResult r = segment_instances(s.cloud, p);
+  expect_renumbered(r);
+  const auto m = match(s.truth, r.labels);
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_NE(m.at(1).label, m.at(2).label);
+  const auto faces = match(s.truth, segment_instances(s.cloud, scene_params()).labels);  // S2's test alone
+  for (const auto& [g, mm] : m) {
+    EXPECT_GT(mm.precision, 0.99) << "object " << g;
+    EXPECT_GT(mm.recall, faces.at(g).recall + 0.1) << "object " << g;  // the sides joined the top
+  }
+}
+
+TEST(Segment, BorderVoteKeepsTouchingCylindersApartAndEachWhole) {
+  // MergeParams::border_vote: regions join only when enough of the pairs
+  // between them pass; the seam between two touching cylinders stays a cut,
+  // and the patches of each cylinder still join.
+  SegmentParams p = scene_params();
+  p.merge.border_vote = 0.3;
+  const SegmentResult r = expect_touching_cylinders_split(p);
+  p.merge.border_vote = 1.0;  // every pair between two regions must pass: fewer joins, never more
+  const SegmentResult strict = segment_instances(touching_cylinders().cloud, p);
+  EXPECT_GE(strict.instances, r.instances);
+  EXPECT_LE(strict.merge.merged_pairs, r.merge.merged_pairs);
 }
 
 TEST(Segment, EmptyAndPlaneOnlyCloudsGiveZeroInstances) {

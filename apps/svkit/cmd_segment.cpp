@@ -177,6 +177,13 @@ void add_segment_command(CLI::App& app) {
   cmd->add_option("--merge-threshold", o->params.merge.threshold,
                   "Fused merging: merge adjacent patches with delta below this, > 0 (S2: 0.25-0.35)")
       ->capture_default_str();
+  cmd->add_option("--border-vote", o->params.merge.border_vote,
+                  "Fused merging: two regions join only when at least this share of the patch pairs between them "
+                  "pass, [0, 1]; 0 = any passing pair joins (S2)")
+      ->capture_default_str();
+  cmd->add_flag("--convex-pass", o->params.merge.convex_passes,
+               "Fused merging: every convex connection (LCCP) passes too, whatever its delta; by default only a "
+               "delta below the threshold does (S2)");
   cmd->add_option("--refine", o->refine, "Supervoxel refinement: mls (S2) or none (VCCS-style patches)")
       ->capture_default_str();
   cmd->add_option("--merge", o->merge,

@@ -211,7 +211,7 @@ struct Patches {
 // Merging (S2 Eq. 13-20) and the baselines.
 
 enum class MergeMethod : std::uint8_t {
-  Fused,  ///< S2: delta = (1 - lambda) delta_G + lambda delta_D < threshold, convex pairs halved
+  Fused,  ///< S2: delta = (1 - lambda) delta_G + lambda delta_D < threshold, convex pairs halved (+ MergeParams::convex_passes, border_vote)
   Lccp,   ///< LCCP: merge convex-connected patches (convexity + sanity criterion)
 };
 [[nodiscard]] std::string_view to_string(MergeMethod method);        ///< "fused", "lccp"
@@ -219,7 +219,21 @@ enum class MergeMethod : std::uint8_t {
 
 struct MergeParams {
   MergeMethod method = MergeMethod::Fused;
-  double threshold = 0.35;           ///< merge when delta < threshold (S2: 0.25-0.35; 0.35 measured), > 0
+  double threshold = 0.35;           ///< a pair passes when delta < threshold (S2: 0.25-0.35; 0.35 measured), > 0
+  /// Fused: a pair whose connection is convex (is_convex, LCCP) passes too,
+  /// whatever its delta: the faces of one convex object meet at convex
+  /// edges (a box's top and front face), where delta_G is large. Off by
+  /// default: on the mOSD learn split it lifts both halves, but it joins
+  /// objects seen one in front of another (test57 falls from P 0.99 / RR+
+  /// 1.00 to 0.90 / 0.81; doc/segment.md).
+  bool convex_passes = false;
+  /// Fused: passing pairs are taken in ascending delta and join their two
+  /// regions only when at least this share of all adjacent pairs between the
+  /// regions pass, [0, 1]: two objects touching along a contact have many
+  /// failing pairs there, and one or two passing ones (noise, a singular
+  /// connection) do not join them. 0 (default): every passing pair joins,
+  /// S2's union-find (doc/segment.md: measured both ways).
+  double border_vote = 0.0;
   /// LCCP: a concave pair still counts as convex when its normals differ by
   /// less than this [deg], [0, 90] (LCCP default 10).
   double concavity_tolerance_deg = 10.0;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numbers>
 #include <numeric>
 #include <optional>
@@ -301,6 +302,8 @@ void MergeParams::validate() const {
     throw InvalidArgument("segment: unknown merge method " + std::to_string(static_cast<int>(method)));
   if (!(threshold > 0.0) || !std::isfinite(threshold))
     throw InvalidArgument("segment: merge threshold must be finite and > 0, got " + format_number(threshold, 12));
+  if (!(border_vote >= 0.0 && border_vote <= 1.0))
+    throw InvalidArgument("segment: merge border vote must be in [0, 1], got " + format_number(border_vote, 12));
   if (!(concavity_tolerance_deg >= 0.0 && concavity_tolerance_deg <= 90.0))
     throw InvalidArgument("segment: concavity tolerance must be in [0, 90] degrees, got " +
                           format_number(concavity_tolerance_deg, 12));
@@ -309,6 +312,7 @@ void MergeParams::validate() const {
 std::string MergeParams::to_json() const {
   return detail::json_text({
       {"method", std::string(to_string(method))}, {"threshold", threshold},
+      {"convex_passes", convex_passes}, {"border_vote", border_vote},
       {"concavity_tolerance_deg", concavity_tolerance_deg}, {"sanity_criterion", sanity_criterion}});
 }
 
@@ -376,18 +380,64 @@ MergeResult merge_patches(const Patches& patches, double seed_size, const MergeP
     mu_d /= static_cast<double>(pairs.size());
   }
   out.lambda = mu_g + mu_d > 0.0 ? mu_g / (mu_d + mu_g) : 0.5;  // Eq. 20
-  UnionFind uf(k);
-  for (const Pair& p : pairs) {
-    bool merge = false;
+  // A pair passes when its fused distance is below the threshold (S2), or,
+  // with convex_passes, when its connection is convex (LCCP); LCCP: convex.
+  std::vector<char> pass(pairs.size(), 0);
+  std::vector<double> delta(pairs.size(), 0.0);
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const Pair& p = pairs[i];
     if (params.method == MergeMethod::Lccp) {
-      merge = p.convex;
+      pass[i] = p.convex;
     } else {
-      const double delta = (1.0 - out.lambda) * p.dg + out.lambda * p.dd;  // Eq. 17
-      merge = delta < params.threshold;
+      delta[i] = (1.0 - out.lambda) * p.dg + out.lambda * p.dd;  // Eq. 17
+      pass[i] = delta[i] < params.threshold || (params.convex_passes && p.convex);
     }
-    if (merge) {
-      uf.unite(p.s, p.t);
+  }
+  UnionFind uf(k);
+  const bool vote = params.method == MergeMethod::Fused && params.border_vote > 0.0;
+  if (!vote) {
+    for (std::size_t i = 0; i < pairs.size(); ++i)
+      if (pass[i]) {
+        uf.unite(pairs[i].s, pairs[i].t);
+        ++out.merged_pairs;
+      }
+  } else {
+    // Regions (union-find roots) and, per region, its neighbour regions with
+    // the adjacent pairs between them: passing and all. Passing pairs are
+    // taken in ascending fused distance (ties: pair order); each joins its
+    // two regions when at least border_vote of the pairs between them pass.
+    struct Counts {
+      std::uint32_t pass = 0, total = 0;
+    };
+    std::vector<std::map<std::uint32_t, Counts>> border(k);
+    for (std::size_t i = 0; i < pairs.size(); ++i)
+      for (const auto& [a, b] : {std::pair{pairs[i].s, pairs[i].t}, std::pair{pairs[i].t, pairs[i].s}}) {
+        Counts& c = border[a][b];
+        c.pass += pass[i] ? 1 : 0;
+        ++c.total;
+      }
+    std::vector<std::uint32_t> order;
+    for (std::size_t i = 0; i < pairs.size(); ++i)
+      if (pass[i]) order.push_back(static_cast<std::uint32_t>(i));
+    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t x, std::uint32_t y) { return delta[x] < delta[y]; });
+    for (const std::uint32_t i : order) {
+      const std::uint32_t a = uf.find(pairs[i].s), b = uf.find(pairs[i].t);
+      if (a == b) continue;
+      const Counts c = border[a][b];
+      if (static_cast<double>(c.pass) < params.border_vote * static_cast<double>(c.total)) continue;
+      uf.unite(a, b);
       ++out.merged_pairs;
+      const std::uint32_t r = uf.find(a), o = r == a ? b : a;  // r survives, o is absorbed
+      for (const auto& [n, cn] : border[o]) {
+        if (n == r || n == o) continue;
+        Counts& x = border[r][n];
+        x.pass += cn.pass;
+        x.total += cn.total;
+        border[n].erase(o);
+        border[n][r] = x;
+      }
+      border[r].erase(o);
+      border[o].clear();
     }
   }
   out.patch_instance.assign(k, -1);
