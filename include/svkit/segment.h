@@ -220,12 +220,15 @@ enum class MergeMethod : std::uint8_t {
 struct MergeParams {
   MergeMethod method = MergeMethod::Fused;
   double threshold = 0.35;           ///< a pair passes when delta < threshold (S2: 0.25-0.35; 0.35 measured), > 0
-  /// Fused: a pair whose connection is convex (is_convex, LCCP) passes too,
-  /// whatever its delta: the faces of one convex object meet at convex
-  /// edges (a box's top and front face), where delta_G is large. Off by
-  /// default: on the mOSD learn split it lifts both halves, but it joins
-  /// objects seen one in front of another (test57 falls from P 0.99 / RR+
-  /// 1.00 to 0.90 / 0.81; doc/segment.md).
+  /// Fused: a pair meeting at a convex crease passes too, whatever its
+  /// delta: normals at least concavity_tolerance_deg apart and opening away
+  /// from each other along the connection (is_convex without the
+  /// tolerance; a step between near-parallel surfaces is no crease). The
+  /// faces of one convex object meet at such edges (a box's top and front
+  /// face), where delta_G is large. Off by default: with border_vote it lifts
+  /// both halves of the mOSD learn split, but joins objects touching at a
+  /// convex crease in a cluttered scene (test57: P 0.99 / RR+ 1.00 -> 0.95 /
+  /// 0.90; doc/segment.md).
   bool convex_passes = false;
   /// Fused: passing pairs are taken in ascending delta and join their two
   /// regions only when at least this share of all adjacent pairs between the

@@ -348,6 +348,11 @@ MergeResult merge_patches(const Patches& patches, double seed_size, const MergeP
     std::uint32_t s, t;
     double dg, dd;
     bool convex;
+    // A convex crease: normals at least the concavity tolerance apart and
+    // opening away from each other (is_convex without its tolerance). Two
+    // near-parallel surfaces offset along their normals (a step between two
+    // boxes' tops) are "convex" to LCCP by the tolerance, but no crease.
+    bool crease = false;
   };
   std::vector<Pair> pairs;
   for (std::size_t s = 0; s < k; ++s) {
@@ -365,6 +370,8 @@ MergeResult merge_patches(const Patches& patches, double seed_size, const MergeP
                            params.sanity_criterion);
       p.dg = (ns.cross(nt).norm() + std::abs(ns.dot(cu)) + std::abs(nt.dot(cu))) / 3.0;  // Eq. 13-15
       if (p.convex) p.dg *= 0.5;                                                          // Eq. 16
+      p.crease = angle_deg(ns, nt) >= params.concavity_tolerance_deg &&
+                 is_convex(xs, patches.normals[s], xt, patches.normals[t], 0.0, params.sanity_criterion);
       pairs.push_back(p);
     }
   }
@@ -381,7 +388,7 @@ MergeResult merge_patches(const Patches& patches, double seed_size, const MergeP
   }
   out.lambda = mu_g + mu_d > 0.0 ? mu_g / (mu_d + mu_g) : 0.5;  // Eq. 20
   // A pair passes when its fused distance is below the threshold (S2), or,
-  // with convex_passes, when its connection is convex (LCCP); LCCP: convex.
+  // with convex_passes, when it is a convex crease; LCCP: when it is convex.
   std::vector<char> pass(pairs.size(), 0);
   std::vector<double> delta(pairs.size(), 0.0);
   for (std::size_t i = 0; i < pairs.size(); ++i) {
@@ -390,7 +397,7 @@ MergeResult merge_patches(const Patches& patches, double seed_size, const MergeP
       pass[i] = p.convex;
     } else {
       delta[i] = (1.0 - out.lambda) * p.dg + out.lambda * p.dd;  // Eq. 17
-      pass[i] = delta[i] < params.threshold || (params.convex_passes && p.convex);
+      pass[i] = delta[i] < params.threshold || (params.convex_passes && p.crease);
     }
   }
   UnionFind uf(k);
@@ -416,29 +423,35 @@ MergeResult merge_patches(const Patches& patches, double seed_size, const MergeP
         c.pass += pass[i] ? 1 : 0;
         ++c.total;
       }
-    std::vector<std::uint32_t> order;
-    for (std::size_t i = 0; i < pairs.size(); ++i)
-      if (pass[i]) order.push_back(static_cast<std::uint32_t>(i));
-    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t x, std::uint32_t y) { return delta[x] < delta[y]; });
-    for (const std::uint32_t i : order) {
-      const std::uint32_t a = uf.find(pairs[i].s), b = uf.find(pairs[i].t);
-      if (a == b) continue;
-      const Counts c = border[a][b];
-      if (static_cast<double>(c.pass) < params.border_vote * static_cast<double>(c.total)) continue;
-      uf.unite(a, b);
-      ++out.merged_pairs;
-      const std::uint32_t r = uf.find(a), o = r == a ? b : a;  // r survives, o is absorbed
-      for (const auto& [n, cn] : border[o]) {
-        if (n == r || n == o) continue;
-        Counts& x = border[r][n];
-        x.pass += cn.pass;
-        x.total += cn.total;
-        border[n].erase(o);
-        border[n][r] = x;
+    auto join = [&](const std::vector<std::uint32_t>& order, double fraction) {
+      for (const std::uint32_t i : order) {
+        const std::uint32_t a = uf.find(pairs[i].s), b = uf.find(pairs[i].t);
+        if (a == b) continue;
+        const Counts c = border[a][b];
+        if (static_cast<double>(c.pass) < fraction * static_cast<double>(c.total)) continue;
+        uf.unite(a, b);
+        ++out.merged_pairs;
+        const std::uint32_t r = uf.find(a), o = r == a ? b : a;  // r survives, o is absorbed
+        for (const auto& [n, cn] : border[o]) {
+          if (n == r || n == o) continue;
+          Counts& x = border[r][n];
+          x.pass += cn.pass;
+          x.total += cn.total;
+          border[n].erase(o);
+          border[n][r] = x;
+        }
+        border[r].erase(o);
+        border[o].clear();
       }
-      border[r].erase(o);
-      border[o].clear();
-    }
+    };
+    auto sorted = [&](auto keep) {
+      std::vector<std::uint32_t> order;
+      for (std::size_t i = 0; i < pairs.size(); ++i)
+        if (keep(i)) order.push_back(static_cast<std::uint32_t>(i));
+      std::stable_sort(order.begin(), order.end(), [&](std::uint32_t x, std::uint32_t y) { return delta[x] < delta[y]; });
+      return order;
+    };
+    join(sorted([&](std::size_t i) { return pass[i] != 0; }), params.border_vote);
   }
   out.patch_instance.assign(k, -1);
   std::vector<std::int32_t> root_id(k, -1);
