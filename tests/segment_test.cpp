@@ -300,6 +300,158 @@ TEST(Segment, BorderVoteKeepsTouchingCylindersApartAndEachWhole) {
   EXPECT_LE(strict.merge.merged_pairs, r.merge.merged_pairs);
 }
 
+// Drops the points of `s` for which hidden(position, truth) holds: the
+// surfaces a contact or a nearer object hides from the camera.
+template <class Hidden>
+void drop_points(Scene& s, Hidden hidden) {
+  Scene t;
+  for (std::size_t i = 0; i < s.cloud.positions.size(); ++i)
+    if (!hidden(s.cloud.positions[i], s.truth[i])) {
+      t.cloud.positions.push_back(s.cloud.positions[i]);
+      t.truth.push_back(s.truth[i]);
+    }
+  s = std::move(t);
+}
+
+// An upright cylinder standing on the table at (x0, y0): its top disk and
+// the side facing the camera (the origin).
+void add_upright_cylinder(Scene& s, double x0, double y0, double radius, double height, int label) {
+  drop_points(s, [&](const Eigen::Vector3d& p, int g) {
+    return g == 0 && std::hypot(p.x() - x0, p.y() - y0) < radius;  // the table under it
+  });
+  const double top = kTable + height;
+  for (double y = y0 - radius; y <= y0 + radius; y += kStep)
+    for (double x = x0 - radius; x <= x0 + radius; x += kStep)
+      if (std::hypot(x - x0, y - y0) < radius) s.add({x, y, top}, label);
+  const double dtheta = kStep / radius;
+  for (double th = 0.0; th < 2.0 * std::numbers::pi; th += dtheta) {
+    const Eigen::Vector2d n(std::cos(th), std::sin(th));
+    const Eigen::Vector2d q = Eigen::Vector2d(x0, y0) + radius * n;
+    if (n.dot(-q) <= 0.0) continue;  // faces away from the camera
+    for (double z = kTable + kStep; z < top; z += kStep) s.add({q.x(), q.y(), z}, label);
+  }
+}
+
+// A hemispherical bowl resting on the table at (x0, y0), rim up: its inside.
+void add_bowl(Scene& s, double x0, double y0, double radius, int label) {
+  drop_points(s, [&](const Eigen::Vector3d& p, int g) { return g == 0 && std::hypot(p.x() - x0, p.y() - y0) < radius; });
+  const double zc = kTable + radius;  // centre of the sphere = the rim's plane
+  for (double y = y0 - radius; y <= y0 + radius; y += kStep)
+    for (double x = x0 - radius; x <= x0 + radius; x += kStep) {
+      const double d2 = (x - x0) * (x - x0) + (y - y0) * (y - y0);
+      if (d2 < radius * radius) s.add({x, y, zc - std::sqrt(radius * radius - d2)}, label);
+    }
+}
+
+// Objects whose points fall mostly (> 5 %) in more than one segment, and
+// segments holding more than 5 % of the points of more than one object.
+struct Split {
+  int cut_objects = 0, joined_segments = 0;
+};
+Split splits(const Scene& s, const SegmentResult& r) {
+  std::map<int, std::map<std::int32_t, std::size_t>> by_object;
+  std::map<int, std::size_t> object_points;
+  for (std::size_t i = 0; i < s.truth.size(); ++i)
+    if (s.truth[i] > 0) {
+      ++object_points[s.truth[i]];
+      if (r.labels[i] > 0) ++by_object[s.truth[i]][r.labels[i]];
+    }
+  Split out;
+  std::map<std::int32_t, int> objects_in_segment;
+  for (const auto& [g, segs] : by_object) {
+    int big = 0;
+    for (const auto& [l, n] : segs)
+      if (n > object_points[g] / 20) {
+        ++big;
+        ++objects_in_segment[l];
+      }
+    out.cut_objects += big > 1 ? 1 : 0;
+  }
+  for (const auto& [l, n] : objects_in_segment) out.joined_segments += n > 1 ? 1 : 0;
+  return out;
+}
+
+// The four ways a segmentation of stacked objects goes wrong, as small exact
+// scenes: two boxes touching side by side (different heights), a box on a
+// box, an upright cylinder (top disk and side) and a hemispherical bowl.
+Scene touching_boxes() {
+  Scene s;
+  add_table(s);
+  add_box(s, {0.11, 0.05, 0}, {0.12, 0.14, 0.06}, 1);
+  add_box(s, {0.23, 0.05, 0}, {0.12, 0.14, 0.10}, 2);
+  // Where they touch, box 2's face towards the camera and box 1's far face are hidden.
+  drop_points(s, [](const Eigen::Vector3d& p, int g) { return g == 2 && p.x() < 0.171 && p.z() < kTable + 0.06; });
+  drop_points(s, [](const Eigen::Vector3d& p, int g) { return g == 1 && p.x() > 0.169; });
+  return s;
+}
+
+Scene box_on_box() {
+  Scene s;
+  add_table(s);
+  add_box(s, {0.15, 0.05, 0}, {0.20, 0.20, 0.06}, 1);
+  // Box 1's top under box 2 is hidden; box 2 is a box on the table lifted by box 1's height.
+  drop_points(s, [](const Eigen::Vector3d& p, int g) {
+    return g == 1 && std::abs(p.x() - 0.15) < 0.05 && std::abs(p.y() - 0.05) < 0.05 && p.z() > kTable + 0.059;
+  });
+  Scene top;
+  add_box(top, {0.15, 0.05, 0}, {0.10, 0.10, 0.06}, 2);
+  for (std::size_t i = 0; i < top.cloud.positions.size(); ++i)
+    if (top.truth[i] == 2) s.add(top.cloud.positions[i] + Eigen::Vector3d(0, 0, 0.06), 2);
+  return s;
+}
+
+Scene upright_cylinder() {
+  Scene s;
+  add_table(s);
+  add_upright_cylinder(s, 0.15, 0.05, 0.04, 0.15, 1);
+  return s;
+}
+
+Scene bowl() {
+  Scene s;
+  add_table(s);
+  add_bowl(s, 0.12, 0.05, 0.08, 1);
+  return s;
+}
+
+TEST(Segment, FailureModeScenesNeverJoinTwoObjects) {
+  // The default merging (S2's fused distance) keeps every object apart from
+  // every other in all four scenes, but cuts the 90-degree convex edges
+  // (box faces, the cylinder's top from its side) and the bowl's concave
+  // inside into pieces: doc/segment.md, known limits.
+  for (const auto& [name, scene] : {std::pair{"touching boxes", touching_boxes()}, std::pair{"box on box", box_on_box()},
+                                    std::pair{"upright cylinder", upright_cylinder()}, std::pair{"bowl", bowl()}}) {
+    const SegmentResult r = segment_instances(scene.cloud, scene_params());
+    expect_renumbered(r);
+    const Split sp = splits(scene, r);
+    EXPECT_EQ(sp.joined_segments, 0) << name;
+    EXPECT_GE(r.instances, 1u) << name;
+  }
+}
+
+TEST(Segment, ConvexCreasesAndBorderVoteGiveOneSegmentPerObject) {
+  // With MergeParams::convex_passes and border_vote 0.3 the faces of each
+  // box and the cylinder's top and side join across their convex edges,
+  // while the concave contact between the boxes still separates them.
+  SegmentParams p = scene_params();
+  p.merge.convex_passes = true;
+  p.merge.border_vote = 0.3;
+  for (const auto& [name, scene, objects] :
+       {std::tuple{"touching boxes", touching_boxes(), 2u}, std::tuple{"upright cylinder", upright_cylinder(), 1u}}) {
+    const SegmentResult r = segment_instances(scene.cloud, p);
+    const Split sp = splits(scene, r);
+    EXPECT_EQ(r.instances, objects) << name;
+    EXPECT_EQ(sp.cut_objects, 0) << name;
+    EXPECT_EQ(sp.joined_segments, 0) << name;
+    const auto m = match(scene.truth, r.labels);
+    // (The refinement drops points along the sharp edges: recall 0.78-0.89.)
+    for (const auto& [g, mm] : m) EXPECT_GT(mm.recall, 0.7) << name << " object " << g;
+  }
+  // The default cuts both (their faces are separate segments).
+  for (const Scene& scene : {touching_boxes(), upright_cylinder()})
+    EXPECT_GT(splits(scene, segment_instances(scene.cloud, scene_params())).cut_objects, 0);
+}
+
 TEST(Segment, EmptyAndPlaneOnlyCloudsGiveZeroInstances) {
   const SegmentResult empty = segment_instances(PointCloud{}, scene_params());
   EXPECT_EQ(empty.instances, 0u);
