@@ -5,6 +5,7 @@
 // --seed 0.03) and with the automatic ones (voxel and seed derived from the
 // point spacing), and, in the PCL build (segment_mosd_pcl), with PCL's
 // RANSAC + VCCS + LCCP (pcl_lccp.h) in the same run, 1 thread against 1.
+// The first scene is run once by each method, untimed, before the table.
 // The scenes are split into the even-numbered ones (rules and parameters are
 // chosen on these) and the odd-numbered ones (only reported).
 //
@@ -179,10 +180,20 @@ int main(int argc, char** argv) {
 #endif
 
   std::vector<Row> rows;
+  bool warm = false;  // one untimed run of each method first (thread pool, allocator, caches)
   for (int id = 0; id < 100; ++id) {
     const std::filesystem::path file = dir / (prefix + std::to_string(id) + ".pcd");
     if (!std::filesystem::exists(file)) continue;
     const svkit::PointCloud cloud = svkit::read_point_cloud(file.string());
+    if (!warm) {
+      warm = true;
+      svkit::SegmentParams w = variant_params(variant);
+      (void)run_svkit(cloud, w);
+#ifdef SVKIT_SEGMENT_MOSD_PCL
+      std::size_t n = 0;
+      (void)svkit_bench::pcl_segment_cloud(svkit_bench::to_pcl_xyz(cloud), n);
+#endif
+    }
     Row row;
     row.id = id;
     row.category = category(prefix, id);
