@@ -141,6 +141,55 @@ TEST(Icp, FarFromTheOrigin) { icp_from_offset(IcpMethod::PointToPlane, 1.0, {4.5
 TEST(Icp, MillimetreScaleOfAMetreObjectAt1e3) { icp_from_offset(IcpMethod::PointToPlane, 1e-3, {0, 0, 0}); }
 TEST(Icp, KilometreScale) { icp_from_offset(IcpMethod::PointToPoint, 1e3, {0, 0, 0}); }
 
+// From 0.3 degrees and ~1 mm, a quarter of the source points are clutter:
+// copies of source points 12 mm off along +x, within the 20 mm
+// correspondence distance. Plain least
+// squares is pulled towards them; the redescending kernels (Tukey,
+// Geman-McClure at c = 3 mm) are not, point-to-plane and point-to-point.
+double clutter_error(IcpMethod method, RobustKernel kernel) {
+  const Chef c = chef();
+  const NeighborIndex target(c.points);
+  const Eigen::Matrix4d m = motion(0.3, {0.3, 1.0, 0.2}, {0.001, -0.0005, 0.0005});
+  std::vector<Eigen::Vector3d> src = c.points;
+  for (std::size_t i = 0; i < c.points.size(); i += 3) src.push_back(c.points[i] + Eigen::Vector3d(0.012, 0.0, 0.0));
+  const std::vector<Eigen::Vector3d> moved = transform_points(src, m);
+  IcpParams p;
+  p.method = method;
+  p.max_iterations = 100;
+  p.kernel = kernel;
+  p.kernel_scale = 0.003;
+  const IcpResult r = icp(moved, target, method == IcpMethod::PointToPlane ? std::span<const Eigen::Vector3f>(c.normals)
+                                                                            : std::span<const Eigen::Vector3f>(),
+                          Eigen::Matrix4d::Identity(), 0.02, p);
+  expect_rigid(r.pose);
+  // Error at the points: the largest displacement of a chef point.
+  const Eigen::Matrix4d e = r.pose * m;
+  double worst = 0.0;
+  for (const auto& q : c.points)
+    worst = std::max(worst, (e.topLeftCorner<3, 3>() * q + e.topRightCorner<3, 1>() - q).norm());
+  return worst;
+}
+
+TEST(Icp, RobustKernelsIgnoreClutter) {
+  for (const IcpMethod method : {IcpMethod::PointToPlane, IcpMethod::PointToPoint}) {
+    const double plain = clutter_error(method, RobustKernel::None);
+    const double huber = clutter_error(method, RobustKernel::Huber);
+    const double tukey = clutter_error(method, RobustKernel::Tukey);
+    const double gm = clutter_error(method, RobustKernel::GemanMcClure);
+    SCOPED_TRACE(method == IcpMethod::PointToPlane ? "point-to-plane" : "point-to-point");
+    EXPECT_GT(plain, 5e-4);   // pulled by the clutter by more than 0.5 mm
+    EXPECT_LT(tukey, 2e-4);   // the redescending kernels: within 0.2 mm, several times closer
+    EXPECT_LT(gm, 2e-4);
+    EXPECT_LT(4.0 * std::max(tukey, gm), plain);
+    EXPECT_LT(huber, plain);  // Huber only damps the pull
+  }
+  IcpParams p;
+  p.kernel_scale = -1.0;
+  const Chef c = chef();
+  const NeighborIndex target(c.points);
+  EXPECT_THROW((void)icp(c.points, target, c.normals, Eigen::Matrix4d::Identity(), 0.01, p), InvalidArgument);
+}
+
 TEST(Icp, IdenticalCloudsGiveTheIdentity) {
   const Chef c = chef();
   const NeighborIndex target(c.points);
@@ -203,10 +252,10 @@ TEST(Icp, BadParametersThrow) {
 // NearestWithin against the kd-tree: the same nearest point (index and
 // squared distance up to rounding) whenever one is within the distance, none
 // otherwise; near the origin and at 5e6; ICP on either gives the same pose.
-void nearest_within_matches_the_kd_tree(const Eigen::Vector3d& offset) {
+void nearest_within_matches_the_kd_tree(const Eigen::Vector3d& offset, double cell_fraction = 0.5) {
   const Chef c = chef(1.0, offset);
   const double dist = 0.012;
-  const NearestWithin grid(c.points, dist);
+  const NearestWithin grid(c.points, dist, cell_fraction);
   const NeighborIndex tree(c.points);
   ASSERT_EQ(grid.size(), c.points.size());
   std::mt19937_64 rng(3);
@@ -252,6 +301,8 @@ void nearest_within_matches_the_kd_tree(const Eigen::Vector3d& offset) {
 }
 TEST(NearestWithin, MatchesTheKdTree) { nearest_within_matches_the_kd_tree({0, 0, 0}); }
 TEST(NearestWithin, MatchesTheKdTreeFarFromTheOrigin) { nearest_within_matches_the_kd_tree({4.5e5, 5.4e6, 120.0}); }
+TEST(NearestWithin, MatchesTheKdTreeWithLargeCells) { nearest_within_matches_the_kd_tree({0, 0, 0}, 1.0); }
+TEST(NearestWithin, MatchesTheKdTreeWithSmallCells) { nearest_within_matches_the_kd_tree({4.5e5, 5.4e6, 120.0}, 0.25); }
 
 TEST(NearestWithin, EmptyAndBadDistance) {
   const NearestWithin empty(std::vector<Eigen::Vector3d>{}, 1.0);

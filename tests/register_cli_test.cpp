@@ -1,7 +1,7 @@
 // `svkit register` and `svkit localize` end to end on the real files of
-// data/: the LiDAR pair against its ground truth (5 cm, 0.5 degrees), the
+// data/: the LiDAR pair against its ground truth (3 cm, 0.2 degrees), the
 // chef template found in the cluttered rs1 scene (inlier fraction of the
-// right pose; checked visually once), the pose file format, the localize
+// right pose at 5 mm voxels / 12.5 mm; checked visually once), the pose file format, the localize
 // JSON, bad input and the unit warning.
 #include <cmath>
 #include <filesystem>
@@ -18,6 +18,7 @@
 #include "svkit/io.h"
 #include "svkit/registration.h"
 #include "svkit/synth_bin.h"
+#include "svkit/voxel_grid.h"
 #include "test_support.h"
 
 namespace svkit {
@@ -62,8 +63,8 @@ TEST(RegisterCli, LidarPairMatchesTheGroundTruth) {
   // data/README.md: the ground truth maps points of 251371071 into the frame of 251370668.
   const Eigen::Matrix4d truth = read_pose_file(test::data_path("lidar/T_251370668_from_251371071.txt"));
   const PoseDifference d = pose_difference(est, truth);
-  EXPECT_LT(d.translation, 0.05);   // target: 5 cm
-  EXPECT_LT(d.rotation_deg, 0.5);   // ... and 0.5 degrees
+  EXPECT_LT(d.translation, 0.03);   // target: 3 cm
+  EXPECT_LT(d.rotation_deg, 0.2);   // ... and 0.2 degrees
 }
 
 TEST(RegisterCli, ChefFoundInTheClutteredScene) {
@@ -80,10 +81,20 @@ TEST(RegisterCli, ChefFoundInTheClutteredScene) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json rep = nlohmann::json::parse(test::read_file(dir / "r.json"));
   EXPECT_TRUE(rep["success"].get<bool>());
-  EXPECT_GT(rep["inlier_fraction"].get<double>(), 0.40);
+  // The share of the template's 5 mm voxels within 12.5 mm of the scene's.
+  const Eigen::Matrix4d pose = read_pose_file(dir / "T.txt");
+  const auto voxels = [](const char* file) {
+    const PointCloud c = read_point_cloud(test::data_path(file));
+    return downsample(c, voxel_grid(c.positions, VoxelGridParams{0.005})).positions;
+  };
+  const std::vector<Eigen::Vector3d> scene = voxels("registration/rs1.pcd");
+  EXPECT_GT(evaluate_fitness(voxels("registration/chef.pcd"), NeighborIndex(scene), pose, 0.0125).inlier_fraction, 0.40);
   EXPECT_GT(rep["fitness_mse"].get<double>(), 0.0);
   EXPECT_LT(rep["fitness_mse"].get<double>(), 0.0125 * 0.0125);
-  for (const char* key : {"pose", "inlier_rmse", "sac_ia", "icp", "params", "timing_ms", "source_voxels"})
+  EXPECT_GT(rep["overlap"].get<double>(), 0.0);
+  EXPECT_LT(rep["overlap"].get<double>(), 1.0);
+  EXPECT_GT(rep["params"]["fine_voxel"].get<double>(), 0.0);
+  for (const char* key : {"pose", "inlier_rmse", "fitness", "overlap", "sac_ia", "icp", "params", "timing_ms", "source_voxels"})
     EXPECT_TRUE(rep.contains(key)) << key;
   // Every RegistrationParams field, the distances as used.
   const nlohmann::json fields = nlohmann::json::parse(RegistrationParams{}.to_json());

@@ -205,6 +205,83 @@ TEST(Registration, IcpOnlyFromTheInitialPose) {
   EXPECT_LT(d.translation, 1e-3);
 }
 
+// The full chef moved into a target holding only half of it: the fine
+// stage runs at a voxel finer than the feature voxel; about half of the
+// source points find a target point (inlier_fraction) while nearly every
+// target point is covered by the moved source (overlap). Without the fine
+// stage the same figures come from the ICP at the voxel.
+TEST(Registration, FitnessAndOverlapOfAPartialTarget) {
+  const PointCloud c = chef();
+  const Eigen::Vector3d centre = centroid(c.positions);
+  std::vector<std::uint32_t> half;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (c.positions[i].x() < centre.x()) half.push_back(static_cast<std::uint32_t>(i));
+  const PointCloud target = select(c, half);
+  std::mt19937_64 rng(11);
+  const Eigen::Matrix4d m = random_motion(rng, diag(c.positions), centre);
+  const PointCloud src = moved(c, m);
+  const double size = diag(c.positions);
+  for (const int stages : {1, 0}) {
+    RegistrationParams p;
+    p.fine_scales = stages;
+    const RegistrationResult r = register_clouds(src, target, p);
+    ASSERT_TRUE(r.success) << r.message;
+    const Eigen::Vector3d moved_centre = m.topLeftCorner<3, 3>() * centre + m.topRightCorner<3, 1>();
+    const PoseDifference d = object_error(r.pose, m.inverse(), moved_centre);
+    EXPECT_LT(d.rotation_deg, kMaxDeg) << stages;
+    EXPECT_LT(d.translation, kSizeShare * size) << stages;
+    if (stages > 0) {
+      EXPECT_GT(r.fine_voxel_size, 0.0);
+      EXPECT_LT(r.fine_voxel_size, r.voxel_size);
+      EXPECT_GT(r.timing_ms.fine, 0.0);
+    } else {
+      EXPECT_EQ(r.fine_voxel_size, 0.0);
+    }
+    EXPECT_GT(r.inlier_fraction, 0.3) << stages;
+    EXPECT_LT(r.inlier_fraction, 0.7) << stages;
+    EXPECT_GT(r.overlap, 0.9) << stages;
+  }
+}
+
+// Points within min_range of each cloud's viewpoint (a cluster that moves
+// with the sensor) are dropped before anything else and counted.
+TEST(Registration, MinRangeDropsThePointsNearTheSensor) {
+  const PointCloud c = chef();
+  const Eigen::Vector3d centre = centroid(c.positions);
+  const double size = diag(c.positions);
+  std::mt19937_64 rng(12);
+  const Eigen::Matrix4d m = random_motion(rng, 0.5 * size, centre);
+  PointCloud src = moved(c, m);
+  PointCloud tgt = c;
+  const Eigen::Vector3d sv = centre + Eigen::Vector3d(2.0 * size, 0, 0);
+  const Eigen::Vector3d tv = centre + Eigen::Vector3d(0, 2.0 * size, 0);
+  std::normal_distribution<double> g(0.0, 0.05 * size);
+  for (int i = 0; i < 300; ++i) {
+    src.positions.push_back(sv + Eigen::Vector3d(g(rng), g(rng), g(rng)));
+    tgt.positions.push_back(tv + Eigen::Vector3d(g(rng), g(rng), g(rng)));
+  }
+  src.normals.clear();
+  tgt.normals.clear();
+  RegistrationParams p;
+  p.min_range = 0.3 * size;
+  p.source_viewpoint = sv;
+  p.target_viewpoint = tv;
+  std::size_t near = 0;
+  for (const auto& q : src.positions) near += (q - sv).norm() < p.min_range ? 1 : 0;
+  for (const auto& q : tgt.positions) near += (q - tv).norm() < p.min_range ? 1 : 0;
+  ASSERT_GT(near, 500u);
+  const RegistrationResult r = register_clouds(src, tgt, p);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_EQ(r.dropped_near_points, near);
+  const PoseDifference d =
+      object_error(r.pose, m.inverse(), m.topLeftCorner<3, 3>() * centre + m.topRightCorner<3, 1>());
+  EXPECT_LT(d.rotation_deg, kMaxDeg);
+  EXPECT_LT(d.translation, kSizeShare * size);
+  EXPECT_EQ(register_clouds(src, tgt, RegistrationParams{}).dropped_near_points, 0u);
+  p.min_range = -1.0;
+  EXPECT_THROW((void)register_clouds(src, tgt, p), InvalidArgument);
+}
+
 // A scene of two moved copies of the chef (labels 1 and 2, one cropped), a
 // 3-point segment (3), background (0): poses recovered, the small segment
 // reported, the template's normals not needed.

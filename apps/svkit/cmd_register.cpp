@@ -34,6 +34,7 @@ struct RegisterOptions {
   ViewpointOption target_viewpoint;
   std::string method = "plane";
   std::string loss = "truncated";
+  std::string kernel = "tukey";
   std::size_t mesh_samples = 50000;
   RegistrationParams params;
 };
@@ -76,9 +77,11 @@ Json params_report(const RegisterOptions& o, const RegistrationResult& r) {
   used.keypoint_spacing = r.keypoint_spacing;
   used.max_correspondence_distance = r.max_correspondence_distance;
   used.icp_voxel_size = r.icp_voxel_size;
+  used.fine_voxel_size = r.fine_voxel_size;
   Json j = Json::parse(used.to_json());
   j["voxel"] = r.voxel_size;
   j["icp_voxel"] = r.icp_voxel_size;
+  j["fine_voxel"] = r.fine_voxel_size;
   j["seed"] = o.params.sac_ia.seed;
   j["iterations"] = o.params.sac_ia.max_iterations;
   j["loss"] = o.loss;
@@ -95,6 +98,13 @@ void run_register(RegisterOptions& o) {
   if (o.loss == "huber") o.params.sac_ia.loss = RobustLoss::Huber;
   else if (o.loss == "truncated") o.params.sac_ia.loss = RobustLoss::Truncated;
   else throw InvalidArgument("register: --loss must be 'huber' or 'truncated', got '" + o.loss + "'");
+  if (o.kernel == "tukey") o.params.fine_kernel = RobustKernel::Tukey;
+  else if (o.kernel == "huber") o.params.fine_kernel = RobustKernel::Huber;
+  else if (o.kernel == "geman-mcclure") o.params.fine_kernel = RobustKernel::GemanMcClure;
+  else if (o.kernel == "none") o.params.fine_kernel = RobustKernel::None;
+  else
+    throw InvalidArgument("register: --fine-kernel must be 'tukey', 'huber', 'geman-mcclure' or 'none', got '" +
+                          o.kernel + "'");
   if (o.mesh_samples < 1 || o.mesh_samples > 10'000'000)
     throw InvalidArgument("register: --mesh-samples must be in [1, 10000000], got " + std::to_string(o.mesh_samples));
   if (!o.initial.empty()) o.params.initial = read_pose(o.initial, "initial pose");
@@ -126,12 +136,15 @@ void run_register(RegisterOptions& o) {
     rep["fitness_mse"] = r.fitness_mse;
     rep["inlier_rmse"] = r.fine.inlier_rmse;
     rep["inlier_fraction"] = r.inlier_fraction;
+    rep["fitness"] = r.inlier_fraction;
+    rep["overlap"] = r.overlap;
     rep["converged"] = r.fine.converged;
     if (!r.message.empty()) rep["message"] = r.message;
     rep["source_points"] = source.size();
     rep["target_points"] = target.size();
     rep["source_viewpoint"] = to_json(o.params.source_viewpoint);
     rep["target_viewpoint"] = to_json(o.params.target_viewpoint);
+    rep["dropped_near_points"] = r.dropped_near_points;
     rep["source_voxels"] = r.source_points;
     rep["target_voxels"] = r.target_points;
     rep["source_keypoints"] = r.source_keypoints;
@@ -156,6 +169,7 @@ void run_register(RegisterOptions& o) {
     rep["timing_ms"] = Json{{"prepare", r.timing_ms.prepare},
                             {"sac_ia", r.timing_ms.sac_ia},
                             {"icp", r.timing_ms.icp},
+                            {"fine", r.timing_ms.fine},
                             {"registration", r.timing_ms.total}};
     rep["threads"] = o.common.threads > 0 ? o.common.threads : hardware_threads();
     rep["wall_ms"] = ms_since(start);
@@ -165,7 +179,7 @@ void run_register(RegisterOptions& o) {
   if (!r.success) throw AlgorithmError("register: no pose found: " + r.message);
   if (!o.common.quiet)
     std::cout << "wrote " << o.output << " (fitness_mse " << r.fitness_mse << ", inlier fraction "
-              << r.inlier_fraction << ")\n";
+              << r.inlier_fraction << ", overlap " << r.overlap << ")\n";
 }
 
 }  // namespace
@@ -192,6 +206,21 @@ void add_register_command(CLI::App& app) {
                   "SAC-IA inlier / ICP pair distance [units]; 0 = 2 x voxel")
       ->capture_default_str();
   cmd->add_option("--icp-voxel", o->params.icp_voxel_size, "ICP on clouds at this voxel [units]; 0 = the voxel")
+      ->capture_default_str();
+  cmd->add_option("--fine-scales", o->params.fine_scales,
+                  "Robust point-to-plane ICP stages after the ICP at the voxel, down to --fine-voxel, 0..8; 0 = none")
+      ->capture_default_str();
+  cmd->add_option("--fine-voxel", o->params.fine_voxel_size,
+                  "Voxel of the last fine stage [units]; 0 = automatic (at most --fine-voxel-points source voxels)")
+      ->capture_default_str();
+  cmd->add_option("--fine-voxel-points", o->params.fine_voxel_points, "Source voxels of the automatic fine voxel, >= 100")
+      ->capture_default_str();
+  cmd->add_option("--fine-kernel", o->kernel, "Fine-stage pair weights: tukey, huber, geman-mcclure or none")
+      ->capture_default_str();
+  cmd->add_option("--fine-kernel-scale", o->params.fine_kernel_scale, "Fine kernel scale as a share of the stage's voxel")
+      ->capture_default_str();
+  cmd->add_option("--min-range", o->params.min_range,
+                  "Drop points within this distance of each cloud's viewpoint (the sensor's own vehicle) [units]; 0 = none")
       ->capture_default_str();
   cmd->add_option("--seed", o->params.sac_ia.seed, "SAC-IA seed")->capture_default_str();
   cmd->add_option("--iterations", o->params.sac_ia.max_iterations, "SAC-IA samples drawn, >= 1")->capture_default_str();

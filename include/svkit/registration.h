@@ -82,9 +82,12 @@ struct PoseDifference {
 class NearestWithin {
  public:
   NearestWithin() = default;
-  /// Throws InvalidArgument for a non-positive or non-finite distance, or a
-  /// grid wider than 2^21 cells along an axis.
-  NearestWithin(std::span<const Eigen::Vector3d> points, double max_distance);
+  /// Throws InvalidArgument for a non-positive or non-finite distance, a
+  /// cell_fraction outside [0.25, 1], or a grid wider than 2^21 cells along
+  /// an axis. `cell_fraction`: the cell edge as a share of max_distance
+  /// (0.5: ~100 cells a point; 1: ~27 cells a point, a 4x cheaper build
+  /// for longer lists, for grids queried only a few times per point).
+  NearestWithin(std::span<const Eigen::Vector3d> points, double max_distance, double cell_fraction = 0.5);
   [[nodiscard]] std::size_t size() const { return points_.size(); }
   [[nodiscard]] bool empty() const { return points_.empty(); }
   [[nodiscard]] double max_distance() const { return max_distance_; }
@@ -212,9 +215,22 @@ struct SacIaResult {
 
 enum class IcpMethod { PointToPoint, PointToPlane };
 
+/// The weight of a pair in ICP as a function of its residual r (the
+/// point-to-plane distance, or the point distance for point-to-point) and
+/// the kernel scale c (iteratively reweighted least squares):
+enum class RobustKernel {
+  None,          ///< w = 1 (plain least squares)
+  Huber,         ///< w = 1 for |r| <= c, c / |r| beyond
+  Tukey,         ///< w = (1 - (r/c)^2)^2 for |r| < c, 0 beyond
+  GemanMcClure,  ///< w = (c^2 / (c^2 + r^2))^2
+};
+
 struct IcpParams {
   IcpMethod method = IcpMethod::PointToPlane;  ///< point-to-plane needs target normals
   int max_iterations = 50;                     ///< >= 1
+  RobustKernel kernel = RobustKernel::None;    ///< pair weights (see RobustKernel)
+  /// Kernel scale c [units], >= 0; 0 = a third of the correspondence distance.
+  double kernel_scale = 0.0;
   /// Converged when the fitness MSE changes by less than this share between
   /// two iterations, or the increment moves no point of the source's extent
   /// by more than this share of that extent; in (0, 1).
@@ -279,6 +295,27 @@ struct RegistrationParams {
   double keypoint_spacing = 0.0;  ///< source keypoints [units], >= 0; 0 = 2 x voxel
   double max_correspondence_distance = 0.0;  ///< SAC-IA inliers and ICP pairs [units], >= 0; 0 = 2 x voxel
   double icp_voxel_size = 0.0;    ///< ICP on clouds downsampled at this edge [units], >= 0; 0 = the voxel
+  /// Fine alignment after the ICP at the voxel: `fine_scales` robust
+  /// point-to-plane ICP stages on both clouds downsampled at voxels going
+  /// geometrically from the voxel down to `fine_voxel_size` (the last
+  /// stage at it), target normals estimated on each fine cloud (radius 3 x
+  /// the stage's voxel), pairs within 2 x the stage's voxel, weights by
+  /// `fine_kernel` with c = fine_kernel_scale x the stage's voxel. 0 stages = off (the pose is
+  /// the ICP at the voxel, as before). >= 0, <= 8.
+  int fine_scales = 1;
+  /// [units], >= 0; 0 = automatic: auto_voxel_size with at most
+  /// `fine_voxel_points` source voxels (so never below twice the median
+  /// point spacing), and at most half the ICP voxel.
+  double fine_voxel_size = 0.0;
+  std::size_t fine_voxel_points = 12000;  ///< >= 100
+  RobustKernel fine_kernel = RobustKernel::Tukey;
+  double fine_kernel_scale = 0.5;  ///< the kernel's scale c as a share of the stage's voxel, > 0
+  int fine_iterations = 30;       ///< ICP iterations per fine stage, >= 1
+  /// Points within this distance of the cloud's own viewpoint (the sensor:
+  /// source_viewpoint, target_viewpoint) are dropped before everything
+  /// (returns from the vehicle carrying the sensor move with it and pull
+  /// the pose to the identity), >= 0; 0 = keep all.
+  double min_range = 0.0;
   Eigen::Vector3d source_viewpoint = Eigen::Vector3d::Zero();  ///< computed source normals face it
   Eigen::Vector3d target_viewpoint = Eigen::Vector3d::Zero();  ///< computed target normals face it
   bool icp_only = false;          ///< skip FPFH and SAC-IA: ICP from `initial`
@@ -294,7 +331,7 @@ struct RegistrationParams {
 };
 
 struct RegistrationTiming {
-  double prepare = 0.0, sac_ia = 0.0, icp = 0.0, total = 0.0;  ///< [ms]
+  double prepare = 0.0, sac_ia = 0.0, icp = 0.0, fine = 0.0, total = 0.0;  ///< [ms]
 };
 
 struct RegistrationResult {
@@ -302,8 +339,14 @@ struct RegistrationResult {
   Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();  ///< source -> target
   SacIaResult coarse;
   IcpResult fine;
-  double fitness_mse = 0.0;        ///< = fine.fitness_mse (ICP clouds)
-  double inlier_fraction = 0.0;    ///< = fine.inlier_fraction
+  double fitness_mse = 0.0;        ///< = fine.fitness_mse (ICP clouds; the finest stage's clouds with fine_scales > 0)
+  double inlier_fraction = 0.0;    ///< = fine.inlier_fraction (the fitness: share of source points paired)
+  /// Share of the target's points (the same clouds as inlier_fraction) with
+  /// a moved source point within the correspondence distance: with
+  /// inlier_fraction, how much of each cloud the other one covers.
+  double overlap = 0.0;
+  double fine_voxel_size = 0.0;    ///< the last fine stage's voxel (0: no fine stage)
+  std::size_t dropped_near_points = 0;  ///< source + target points within min_range
   // The settings the pipeline used (automatic ones resolved).
   double voxel_size = 0.0, normal_radius = 0.0, feature_radius = 0.0, keypoint_spacing = 0.0,
          max_correspondence_distance = 0.0, icp_voxel_size = 0.0;

@@ -139,6 +139,20 @@ void RegistrationParams::validate() const {
   check_length(keypoint_spacing, "keypoint_spacing", true);
   check_length(max_correspondence_distance, "max_correspondence_distance", true);
   check_length(icp_voxel_size, "icp_voxel_size", true);
+  if (fine_scales < 0 || fine_scales > 8)
+    throw InvalidArgument("registration: fine_scales must be in [0, 8], got " + std::to_string(fine_scales));
+  check_length(fine_voxel_size, "fine_voxel_size", true);
+  if (fine_voxel_points < 100)
+    throw InvalidArgument("registration: fine_voxel_points must be >= 100, got " + std::to_string(fine_voxel_points));
+  check_length(fine_kernel_scale, "fine_kernel_scale", false);
+  if (fine_iterations < 1)
+    throw InvalidArgument("registration: fine_iterations must be >= 1, got " + std::to_string(fine_iterations));
+  check_length(min_range, "min_range", true);
+  {
+    IcpParams k = icp;
+    k.kernel = fine_kernel;
+    k.validate();
+  }
   if (!source_viewpoint.allFinite() || !target_viewpoint.allFinite())
     throw InvalidArgument("registration: a viewpoint is not finite");
   if (!initial.allFinite()) throw InvalidArgument("registration: the initial pose is not finite");
@@ -151,6 +165,9 @@ std::string RegistrationParams::to_json() const {
       {"voxel_size", voxel_size}, {"auto_voxel_points", auto_voxel_points}, {"normal_radius", normal_radius},
       {"feature_radius", feature_radius}, {"keypoint_spacing", keypoint_spacing},
       {"max_correspondence_distance", max_correspondence_distance}, {"icp_voxel_size", icp_voxel_size},
+      {"fine_scales", fine_scales}, {"fine_voxel_size", fine_voxel_size}, {"fine_voxel_points", fine_voxel_points},
+      {"fine_kernel", detail::kernel_name(fine_kernel)},
+      {"fine_kernel_scale", fine_kernel_scale}, {"fine_iterations", fine_iterations}, {"min_range", min_range},
       {"source_viewpoint", detail::json_value(source_viewpoint)},
       {"target_viewpoint", detail::json_value(target_viewpoint)}, {"icp_only", icp_only},
       {"initial", detail::json_value(initial)}, {"sac_ia", detail::json_object(sac_ia.to_json())},
@@ -330,6 +347,68 @@ void icp_clouds(const PointCloud& source, const PointCloud& target, const Prepar
   out.normals = out.own_normals;
 }
 
+// The points of `cloud` at least `min_range` from `viewpoint` (all of them
+// for min_range 0).
+PointCloud beyond_range(const PointCloud& cloud, const Eigen::Vector3d& viewpoint, double min_range,
+                        std::size_t& dropped) {
+  std::vector<std::uint32_t> keep;
+  keep.reserve(cloud.size());
+  const double r2 = min_range * min_range;
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (!((cloud.positions[i] - viewpoint).squaredNorm() < r2)) keep.push_back(static_cast<std::uint32_t>(i));
+  dropped += cloud.size() - keep.size();
+  return select(cloud, keep);
+}
+
+// Share of the target points with a source point moved by `pose` within `dist`.
+double overlap_of(std::span<const Eigen::Vector3d> source, std::span<const Eigen::Vector3d> target,
+                  const Eigen::Matrix4d& pose, double dist) {
+  if (source.empty() || target.empty()) return 0.0;
+  const std::vector<Eigen::Vector3d> moved = transform_points(source, pose);
+  return evaluate_fitness(target, NeighborIndex(moved), Eigen::Matrix4d::Identity(), dist).inlier_fraction;
+}
+
+// The fine stages of RegistrationParams::fine_scales from `pose`: robust
+// point-to-plane ICP on both clouds downsampled at voxels from the coarse
+// voxel down to `fine`, target normals estimated per stage. A stage that
+// fails (too few pairs) keeps the pose it started from.
+void fine_stages(const PointCloud& source, const PointCloud& target, const RegistrationParams& params,
+                 double voxel, double fine, int normal_k, RegistrationResult& res) {
+  const int stages = params.fine_scales;
+  Eigen::Matrix4d pose = res.pose;
+  std::vector<Eigen::Vector3d> src, tgt;
+  double dist = 0.0;
+  for (int k = 1; k <= stages; ++k) {
+    const double s = fine >= voxel ? fine : voxel * std::pow(fine / voxel, static_cast<double>(k) / stages);
+    src = downsample(source, voxel_grid(source.positions, VoxelGridParams{s})).positions;
+    tgt = downsample(target, voxel_grid(target.positions, VoxelGridParams{s})).positions;
+    dist = 2.0 * s;
+    const NeighborIndex tree(tgt);
+    NormalParams np;
+    np.k = normal_k;
+    np.radius = 3.0 * s;
+    np.viewpoint = params.target_viewpoint;
+    const std::vector<Eigen::Vector3f> normals = estimate_normals(tree, np);
+    const NearestWithin grid(tgt, dist, 1.0);  // queried ~fine_iterations times a point: the cheaper build
+    IcpParams ip = params.icp;
+    ip.method = IcpMethod::PointToPlane;
+    ip.kernel = params.fine_kernel;
+    ip.kernel_scale = params.fine_kernel_scale * s;
+    ip.max_iterations = params.fine_iterations;
+    IcpResult r = icp(src, grid, normals, pose, dist, ip);
+    if (r.inliers >= 6) {
+      pose = r.pose;
+      res.fine = std::move(r);
+    }
+    res.fine_voxel_size = s;
+    if (fine >= voxel) break;
+  }
+  res.pose = pose;
+  res.fitness_mse = res.fine.fitness_mse;
+  res.inlier_fraction = res.fine.inlier_fraction;
+  res.overlap = overlap_of(src, tgt, pose, dist);
+}
+
 void record_sizes(const detail::RegistrationSizes& s, RegistrationResult& res) {
   res.voxel_size = s.voxel;
   res.normal_radius = s.normal_radius;
@@ -341,14 +420,23 @@ void record_sizes(const detail::RegistrationSizes& s, RegistrationResult& res) {
 
 }  // namespace
 
-RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target, const RegistrationParams& params,
-                                   const ProgressCallback& progress) {
+RegistrationResult register_clouds(const PointCloud& source_in, const PointCloud& target_in,
+                                   const RegistrationParams& params, const ProgressCallback& progress) {
   params.validate();
+  std::size_t dropped = 0;
+  std::optional<PointCloud> near_src, near_tgt;
+  if (params.min_range > 0.0) {
+    near_src = beyond_range(source_in, params.source_viewpoint, params.min_range, dropped);
+    near_tgt = beyond_range(target_in, params.target_viewpoint, params.min_range, dropped);
+  }
+  const PointCloud& source = near_src ? *near_src : source_in;
+  const PointCloud& target = near_tgt ? *near_tgt : target_in;
   const auto report = [&](double f) {
     if (progress && !progress(f)) throw Cancelled();
   };
   const auto start = Clock::now();
   RegistrationResult res;
+  res.dropped_near_points = dropped;
   if (source.size() < 3 || target.size() < 3) {
     res.message = "registration: the source has " + std::to_string(source.size()) + " and the target " +
                   std::to_string(target.size()) + " points; at least 3 each are needed";
@@ -406,6 +494,17 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
   res.inlier_fraction = res.fine.inlier_fraction;
   res.success = res.fine.inliers >= 3;
   if (!res.success) res.message = res.fine.message;
+  if (res.success && params.fine_scales > 0) {
+    t0 = Clock::now();
+    double fine = params.fine_voxel_size;
+    if (!(fine > 0.0))
+      fine = std::min(0.5 * sizes.icp_voxel_size, auto_voxel_size(source.positions, params.fine_voxel_points));
+    fine_stages(source, target, params, sizes.icp_voxel_size, fine, pp.normal_k, res);
+    res.timing_ms.fine = ms_since(t0);
+  } else if (res.success) {
+    const auto tpts = ic.grid ? ic.grid->points() : ic.tree->points();
+    res.overlap = overlap_of(ic.source, tpts, res.pose, dist);
+  }
   res.timing_ms.total = ms_since(start);
   report(1.0);
   return res;

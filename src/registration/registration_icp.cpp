@@ -27,6 +27,7 @@
 #include "core/parallel_internal.h"
 #include "core/text_internal.h"
 #include "svkit/error.h"
+#include "registration/registration_internal.h"
 #include "svkit/registration.h"
 
 namespace svkit {
@@ -45,6 +46,20 @@ Eigen::Matrix3d proper_rotation(const Eigen::Matrix3d& m) {
 double diagonal(std::span<const Eigen::Vector3d> pts) {
   const BoundingBox b = bounding_box(pts);
   return b.empty ? 0.0 : (b.max - b.min).norm();
+}
+
+// The rotation of the cross-covariance h (source x target) about the
+// centroids pc, qc (SVD, reflection fixed) and the translation.
+Eigen::Matrix4d kabsch_pose(const Eigen::Matrix3d& h, const Eigen::Vector3d& pc, const Eigen::Vector3d& qc) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Matrix3d u = svd.matrixU();
+  Eigen::Matrix3d v = svd.matrixV();
+  if ((v * u.transpose()).determinant() < 0.0) v.col(2) = -v.col(2);  // reflection fix
+  const Eigen::Matrix3d r = v * u.transpose();
+  Eigen::Matrix4d out = Eigen::Matrix4d::Identity();
+  out.topLeftCorner<3, 3>() = r;
+  out.topRightCorner<3, 1>() = qc - r * pc;
+  return out;
 }
 
 }  // namespace
@@ -67,14 +82,7 @@ Eigen::Matrix4d rigid_transform(std::span<const Eigen::Vector3d> p, std::span<co
   qc = q0 + qc * inv;
   Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
   for (std::size_t i = 0; i < p.size(); ++i) h.noalias() += (p[i] - pc) * (q[i] - qc).transpose();
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Matrix3d u = svd.matrixU();
-  Eigen::Matrix3d v = svd.matrixV();
-  if ((v * u.transpose()).determinant() < 0.0) v.col(2) = -v.col(2);  // reflection fix
-  const Eigen::Matrix3d r = v * u.transpose();
-  out.topLeftCorner<3, 3>() = r;
-  out.topRightCorner<3, 1>() = qc - r * pc;
-  return out;
+  return kabsch_pose(h, pc, qc);
 }
 
 Eigen::Matrix4d orthonormalize(const Eigen::Matrix4d& pose) {
@@ -118,11 +126,13 @@ inline std::uint64_t cell_hash(std::uint64_t key) {
 }
 }  // namespace
 
-NearestWithin::NearestWithin(std::span<const Eigen::Vector3d> points, double max_distance)
+NearestWithin::NearestWithin(std::span<const Eigen::Vector3d> points, double max_distance, double cell_fraction)
     : max_distance_(max_distance), points_(points.begin(), points.end()) {
   if (!(max_distance > 0.0) || !std::isfinite(max_distance))
     throw InvalidArgument("NearestWithin: max_distance must be finite and > 0, got " + format_number(max_distance));
-  cell_ = 0.5 * max_distance;
+  if (!(cell_fraction >= 0.25 && cell_fraction <= 1.0))
+    throw InvalidArgument("NearestWithin: cell_fraction must be in [0.25, 1], got " + format_number(cell_fraction));
+  cell_ = cell_fraction * max_distance;
   inv_cell_ = 1.0 / cell_;
   if (points_.empty()) return;
   const BoundingBox box = bounding_box(points_);
@@ -169,6 +179,7 @@ NearestWithin::NearestWithin(std::span<const Eigen::Vector3d> points, double max
   reset(cap);
   for (bool fits = false; !fits;) {
     fits = true;
+    std::size_t done = 0;
     for (std::size_t i = 0; i < points_.size() && fits; ++i) {
       for_cells(i, [&](std::uint64_t key) {
         const std::uint64_t slot = slot_of(key);
@@ -179,9 +190,13 @@ NearestWithin::NearestWithin(std::span<const Eigen::Vector3d> points, double max
         ++count[slot];
       });
       fits = 2 * used <= cap;  // at most half full (one point adds < 200 cells)
+      done = i + 1;
     }
-    if (!fits) {  // a larger table, again
-      cap <<= 2;
+    if (!fits) {  // a larger table, sized from the cells per point so far (sparse clouds share few cells)
+      const double projected = static_cast<double>(used) / static_cast<double>(done) * static_cast<double>(points_.size());
+      std::size_t want = cap << 2;
+      while (static_cast<double>(want) < 2.5 * projected) want <<= 1;
+      cap = want;
       reset(cap);
     }
   }
@@ -258,16 +273,73 @@ void IcpParams::validate() const {
   if (max_iterations < 1) throw InvalidArgument("icp: max_iterations must be >= 1, got " + std::to_string(max_iterations));
   if (!(relative_tolerance > 0.0 && relative_tolerance < 1.0))
     throw InvalidArgument("icp: relative_tolerance must be in (0, 1), got " + format_number(relative_tolerance));
+  if (kernel != RobustKernel::None && kernel != RobustKernel::Huber && kernel != RobustKernel::Tukey &&
+      kernel != RobustKernel::GemanMcClure)
+    throw InvalidArgument("icp: unknown kernel " + std::to_string(static_cast<int>(kernel)));
+  if (!std::isfinite(kernel_scale) || kernel_scale < 0.0)
+    throw InvalidArgument("icp: kernel_scale must be finite and >= 0, got " + format_number(kernel_scale));
 }
+
+const char* detail::kernel_name(RobustKernel k) {
+  switch (k) {
+    case RobustKernel::Huber: return "huber";
+    case RobustKernel::Tukey: return "tukey";
+    case RobustKernel::GemanMcClure: return "geman-mcclure";
+    default: return "none";
+  }
+}
+
+namespace {
+
+double kernel_weight(RobustKernel k, double r, double c) {
+  const double a = std::abs(r);
+  switch (k) {
+    case RobustKernel::Huber: return a <= c ? 1.0 : c / a;
+    case RobustKernel::Tukey: {
+      if (a >= c) return 0.0;
+      const double u = 1.0 - (r / c) * (r / c);
+      return u * u;
+    }
+    case RobustKernel::GemanMcClure: {
+      const double u = c * c / (c * c + r * r);
+      return u * u;
+    }
+    default: return 1.0;
+  }
+}
+
+}  // namespace
 
 std::string IcpParams::to_json() const {
   return detail::json_text({
       {"method", method == IcpMethod::PointToPoint ? "point" : "plane"},
       {"max_iterations", max_iterations},
-      {"relative_tolerance", relative_tolerance}});
+      {"relative_tolerance", relative_tolerance},
+      {"kernel", detail::kernel_name(kernel)},
+      {"kernel_scale", kernel_scale}});
 }
 
 namespace {
+
+// Kabsch with the pairs weighted by the kernel of their distance.
+Eigen::Matrix4d weighted_rigid_transform(const std::vector<Eigen::Vector3d>& p, const std::vector<Eigen::Vector3d>& q,
+                                         RobustKernel kernel, double c) {
+  std::vector<double> w(p.size());
+  double wsum = 0.0;
+  Eigen::Vector3d pc = Eigen::Vector3d::Zero(), qc = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    w[i] = kernel_weight(kernel, (p[i] - q[i]).norm(), c);
+    wsum += w[i];
+    pc += w[i] * (p[i] - p[0]);
+    qc += w[i] * (q[i] - q[0]);
+  }
+  if (!(wsum > 0.0)) return Eigen::Matrix4d::Identity();
+  pc = p[0] + pc / wsum;
+  qc = q[0] + qc / wsum;
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < p.size(); ++i) h.noalias() += w[i] * (p[i] - pc) * (q[i] - qc).transpose();
+  return kabsch_pose(h, pc, qc);
+}
 
 // The nearest target point within max_d2 (kd-tree or grid).
 inline bool nearest_of(const NeighborIndex& target, const Eigen::Vector3d& q, double max_d2, std::vector<std::uint32_t>& idx,
@@ -353,6 +425,8 @@ IcpResult icp_with(std::span<const Eigen::Vector3d> source, const Target& target
   const auto tpts = target.points();
   const double extent = std::max(diagonal(source), std::numeric_limits<double>::min());
   const double max_d2 = max_correspondence_distance * max_correspondence_distance;
+  const bool robust = params.kernel != RobustKernel::None;
+  const double kscale = params.kernel_scale > 0.0 ? params.kernel_scale : max_correspondence_distance / 3.0;
   std::vector<std::int64_t> match;
   std::vector<double> d2;
   std::vector<Eigen::Vector3d> moved, pp, qq;
@@ -377,7 +451,9 @@ IcpResult icp_with(std::span<const Eigen::Vector3d> source, const Target& target
     }
     const double mse = sum / static_cast<double>(pp.size());
     Eigen::Matrix4d inc = Eigen::Matrix4d::Identity();
-    if (!plane) {
+    if (!plane && robust) {
+      inc = weighted_rigid_transform(pp, qq, params.kernel, kscale);
+    } else if (!plane) {
       inc = rigid_transform(pp, qq);
     } else {
       Eigen::Vector3d c = Eigen::Vector3d::Zero();
@@ -392,8 +468,10 @@ IcpResult icp_with(std::span<const Eigen::Vector3d> source, const Target& target
         j.head<3>() = p.cross(n);
         j.tail<3>() = n;
         const double r = (pp[k] - qq[k]).dot(n);
-        a.noalias() += j * j.transpose();
-        b.noalias() += j * r;
+        const double w = robust ? kernel_weight(params.kernel, r, kscale) : 1.0;
+        if (w == 0.0) continue;
+        a.noalias() += w * (j * j.transpose());
+        b.noalias() += (w * r) * j;
       }
       // Tiny damping: planar scenes leave directions unconstrained.
       const double damp = 1e-12 * a.trace() + std::numeric_limits<double>::min();

@@ -17,6 +17,10 @@ struct RegistrationSizes {
 };
 [[nodiscard]] RegistrationSizes resolve_sizes(const RegistrationParams& params, double voxel);
 
+/// The kernel's name as the reports print it ("none", "huber", "tukey",
+/// "geman-mcclure").
+[[nodiscard]] const char* kernel_name(RobustKernel kernel);
+
 /// params.sac_ia with min_sample_distance 0 resolved to the feature radius.
 [[nodiscard]] SacIaParams resolved_sac_ia(const RegistrationParams& params, const RegistrationSizes& sizes);
 
