@@ -10,7 +10,11 @@
 // pose, modulo the part's symmetries (pose_error). Not a timing benchmark: the
 // milliseconds are one run's wall time.
 //
-//   localize_piles [first_seed last_seed]    (default 1 3)
+//   localize_piles [first_seed last_seed [outward]]    (default 1 3)
+//
+// With `outward`, the segment normals point away from each segment's
+// centroid instead of facing the camera (SegmentNormals::Outward, what
+// `svkit localize` does for a file that stores no viewpoint).
 //
 // Per pile and labels source: found / parts with > 30 % seen, all parts
 // found, instances, high registration rate (share of the instances with
@@ -68,6 +72,7 @@ int main(int argc, char** argv) {
   lp.registration.normal_radius = 6.0;
   lp.registration.feature_radius = 12.0;
   lp.viewpoint = Eigen::Vector3d(0.0, 0.0, 700.0);
+  if (argc > 3 && std::string(argv[3]) == "outward") lp.segment_normals = SegmentNormals::Outward;
   SegmentParams sp;
   sp.voxel_size = 2.0;
   sp.seed_size = 8.0;

@@ -211,6 +211,47 @@ TEST(LocalizeCli, WritesPosesAsJson) {
 }
 
 
+// The README's example as written: a PLY stores no viewpoint and none is
+// given, so the segment normals point away from each segment's centroid
+// ("segment_normals": "outward"); every part with more than 30 % seen is
+// then a high match within 2 mm / 5 degrees (modulo the tee's symmetry).
+TEST(LocalizeCli, ReadmeExampleWithoutAViewpoint) {
+  const test::TempDir dir;
+  ASSERT_EQ(run_svkit("synth bin --part tee --seed 1 -o " + q(dir / "pile.ply") + " --poses " + q(dir / "poses.json") +
+                      " --template " + q(dir / "tee.ply") + " --quiet").exit_code, 0);
+  ASSERT_EQ(run_svkit("segment " + q(dir / "pile.ply") + " -o " + q(dir / "inst.ply") + " --labels " +
+                      q(dir / "pile.txt") + " --voxel 2 --seed 8 --quiet").exit_code, 0);
+  const auto r = run_svkit("localize " + q(dir / "pile.ply") + " --labels " + q(dir / "pile.txt") + " --template " +
+                           q(dir / "tee.ply") + " -o " + q(dir / "found.json") + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(test::read_file(dir / "found.json"));
+  EXPECT_EQ(j["segment_normals"], "outward");
+  EXPECT_EQ(j["viewpoint_from"], "default");
+  const BinPoses truth = read_bin_poses(dir / "poses.json");
+  const auto symmetries = synth_bin_template(BinPart::Tee).symmetries;
+  std::size_t visible = 0, matched = 0;
+  for (std::size_t k = 0; k < truth.poses.size(); ++k) {
+    if (truth.visible_fraction[k] <= 0.3) continue;
+    ++visible;
+    for (const auto& in : j["instances"]) {
+      if (!in["success"].get<bool>() || !in["high_match"].get<bool>()) continue;
+      Eigen::Matrix4d est;
+      for (int row = 0; row < 4; ++row)
+        for (int c = 0; c < 4; ++c)
+          est(row, c) = in["pose"][static_cast<std::size_t>(row)][static_cast<std::size_t>(c)].get<double>();
+      const PoseError e = pose_error(est, truth.poses[k], symmetries);
+      if (e.translation <= 2.0 && e.rotation_deg <= 5.0) {
+        ++matched;
+        break;
+      }
+    }
+  }
+  ASSERT_GE(visible, 3u);
+  EXPECT_EQ(matched, visible);
+  EXPECT_EQ(run_svkit("localize " + q(dir / "pile.ply") + " --labels " + q(dir / "pile.txt") + " --template " +
+                      q(dir / "tee.ply") + " -o " + q(dir / "x.json") + " --normals sideways").exit_code, 1);
+}
+
 TEST(LocalizeCli, SegmentInsideThenLocalize) {
   // svkit localize --segment: the scene is segmented by segment_instances
   // (as svkit segment would) and every instance registered to the template.

@@ -390,5 +390,59 @@ TEST(Localize, SyntheticPilesWithGroundTruthLabels) {
   EXPECT_GE(static_cast<double>(good), 0.9 * static_cast<double>(seen)) << failures;
 }
 
+// A pile seen from below: synth_bin's scene (camera above) turned upside
+// down about the x axis, so every part shows the camera the side that faces
+// away from the default viewpoint and the origin. No viewpoint is given:
+// outward segment normals (away from each segment's centroid) still
+// localise the parts with more than 30 % seen, and the poses are the same
+// for 1, 2 and 8 threads.
+TEST(Localize, PileSeenFromBehindWithoutAViewpoint) {
+  SynthBinParams sp;
+  sp.seed = 1;
+  sp.parts = 10;
+  const SynthBinScene s = synth_bin(sp);
+  Eigen::Matrix4d flip = Eigen::Matrix4d::Identity();
+  flip.topLeftCorner<3, 3>() = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  PointCloud scene = s.cloud;
+  scene.positions = transform_points(s.cloud.positions, flip);
+  scene.normals.clear();
+  LocalizeParams p;
+  p.segment_normals = SegmentNormals::Outward;
+  p.registration.voxel_size = 2.0;
+  p.registration.normal_radius = 6.0;
+  p.registration.feature_radius = 12.0;
+  LocalizeResult runs[3];
+  const int threads[3] = {1, 2, 8};
+  for (int t = 0; t < 3; ++t) {
+    const ThreadLimit limit(threads[t]);
+    runs[t] = localize_instances(scene, scene.labels, s.part_template.cloud, p);
+  }
+  std::size_t seen = 0, good = 0;
+  std::string failures;
+  for (const auto& in : runs[0].instances) {
+    const auto k = static_cast<std::size_t>(in.label - 1);
+    if (s.visible_fraction[k] <= 0.3) continue;
+    ++seen;
+    const PoseError e = pose_error(in.pose, flip * s.poses[k], s.part_template.symmetries);
+    const bool ok = in.success && in.high_match && e.translation <= 2.0 && e.rotation_deg <= 5.0;
+    good += ok ? 1 : 0;
+    if (!ok)
+      failures += "part " + std::to_string(in.label) + ": " + std::to_string(e.translation) + " mm, " +
+                  std::to_string(e.rotation_deg) + " deg, mse " + std::to_string(in.fitness_mse) + "\n";
+  }
+  ASSERT_GE(seen, 3u);
+  EXPECT_EQ(good, seen) << failures;
+  for (int t = 1; t < 3; ++t) {
+    ASSERT_EQ(runs[t].instances.size(), runs[0].instances.size());
+    for (std::size_t i = 0; i < runs[0].instances.size(); ++i) {
+      EXPECT_EQ(runs[t].instances[i].pose, runs[0].instances[i].pose) << threads[t] << " threads, instance " << i;
+      EXPECT_EQ(runs[t].instances[i].fitness_mse, runs[0].instances[i].fitness_mse);
+    }
+  }
+  LocalizeParams bad = p;
+  bad.segment_normals = static_cast<SegmentNormals>(7);
+  EXPECT_THROW(bad.validate(), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace svkit

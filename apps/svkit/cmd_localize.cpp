@@ -33,6 +33,7 @@ struct LocalizeOptions {
   std::string scene, labels, part, output;
   ViewpointOption viewpoint;
   std::size_t mesh_samples = 50000;
+  std::string normals = "auto";  ///< --normals: viewpoint, outward or auto
   LocalizeParams params;
   bool segment = false;        ///< --segment: labels from segment_instances instead of --labels
   SegmentParams segment_params;
@@ -43,6 +44,8 @@ void run_localize(LocalizeOptions& o) {
     throw InvalidArgument("localize: give --labels L.txt (per-point instance labels) or --segment");
   if (o.segment) o.segment_params.validate();
   o.viewpoint.check("--viewpoint");
+  if (o.normals != "auto" && o.normals != "viewpoint" && o.normals != "outward")
+    throw InvalidArgument("localize: --normals must be 'auto', 'viewpoint' or 'outward', got '" + o.normals + "'");
   if (o.mesh_samples < 1 || o.mesh_samples > 10'000'000)
     throw InvalidArgument("localize: --mesh-samples must be in [1, 10000000], got " + std::to_string(o.mesh_samples));
   o.params.validate();
@@ -51,6 +54,11 @@ void run_localize(LocalizeOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   const PointCloud scene = read_point_cloud(o.scene, ropt);
   o.params.viewpoint = o.viewpoint.resolve(scene);
+  // auto: towards the sensor when one is known (--viewpoint, or stored in
+  // the file), else away from each segment's centroid.
+  const bool known = std::string(o.viewpoint.source(scene)) != "default";
+  o.params.segment_normals = o.normals == "outward" || (o.normals == "auto" && !known) ? SegmentNormals::Outward
+                                                                                         : SegmentNormals::Viewpoint;
   o.segment_params.viewpoint = o.params.viewpoint;  // --segment looks from the same camera
   // One label per stored point (invalid points of the file are not stored).
   std::vector<std::int32_t> labels(scene.size());
@@ -108,6 +116,7 @@ void run_localize(LocalizeOptions& o) {
   rep["voxel"] = r.voxel_size;
   rep["viewpoint"] = to_json(o.params.viewpoint);
   rep["viewpoint_from"] = o.viewpoint.source(scene);
+  rep["segment_normals"] = o.params.segment_normals == SegmentNormals::Outward ? "outward" : "viewpoint";
   if (o.segment) {
     rep["segment_ms"] = segment_ms;
     rep["segment_instances"] = segment_instances_found;
@@ -163,6 +172,10 @@ void add_localize_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--icp-iterations", rp.icp.max_iterations, "ICP iterations, >= 1")->capture_default_str();
   add_viewpoint_option(*cmd, o->viewpoint, "--viewpoint", "Sensor position X,Y,Z: segment normals face it");
+  cmd->add_option("--normals", o->normals,
+                  "Segment normals: viewpoint (face the sensor), outward (away from the segment's centroid) or auto "
+                  "(viewpoint when --viewpoint is given or the file stores one, else outward)")
+      ->capture_default_str();
   cmd->add_option("--high-match-mse", o->params.high_match_mse,
                   "fitness_mse below this is a high match [units^2] (S2: 1.2 mm^2)")
       ->capture_default_str();

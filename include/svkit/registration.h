@@ -392,6 +392,15 @@ struct RegistrationResult {
 /// mesh). Throws InvalidArgument for samples = 0 or a mesh without area.
 [[nodiscard]] PointCloud sample_mesh_points(const TriangleMesh& mesh, std::size_t samples, std::uint64_t seed = 1);
 
+/// How localize_instances orients the normals it estimates on a segment.
+enum class SegmentNormals {
+  Viewpoint,  ///< towards LocalizeParams::viewpoint (the sensor)
+  /// Away from the segment's centroid: no viewpoint needed. Right for the
+  /// convex outside of a part seen from any side (the centroid of the seen
+  /// surface lies behind it), e.g. a PLY that stores no sensor position.
+  Outward,
+};
+
 struct LocalizeParams {
   /// Voxel size etc. as in register_clouds, the automatic voxel (0) taken
   /// from the template (auto_voxel_size over its points). Each segment is
@@ -399,7 +408,8 @@ struct LocalizeParams {
   /// is the inverse (template -> scene). Not used here: source_viewpoint
   /// and target_viewpoint (see viewpoint), icp_voxel_size, icp_only, initial.
   RegistrationParams registration;
-  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();  ///< the scene's sensor: segment normals face it
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();  ///< the scene's sensor: segment normals face it (Viewpoint)
+  SegmentNormals segment_normals = SegmentNormals::Viewpoint;
   double high_match_mse = 1.2;        ///< fitness below this is a high match [units^2] (S2: 1.2 mm^2), > 0
   std::size_t min_points = 30;        ///< segments with fewer points are not registered, >= 3
   void validate() const;              ///< throws svkit::InvalidArgument

@@ -48,9 +48,15 @@ Eigen::Matrix4d rigid_inverse(const Eigen::Matrix4d& m) {
   return out;
 }
 
+const char* params_segment_normals_name(SegmentNormals n) {
+  return n == SegmentNormals::Outward ? "outward" : "viewpoint";
+}
+
 }  // namespace
 
 void LocalizeParams::validate() const {
+  if (segment_normals != SegmentNormals::Viewpoint && segment_normals != SegmentNormals::Outward)
+    throw InvalidArgument("localize: unknown segment_normals " + std::to_string(static_cast<int>(segment_normals)));
   registration.validate();
   if (!viewpoint.allFinite()) throw InvalidArgument("localize: the viewpoint is not finite");
   if (!(high_match_mse > 0.0) || !std::isfinite(high_match_mse))
@@ -61,6 +67,7 @@ void LocalizeParams::validate() const {
 std::string LocalizeParams::to_json() const {
   return detail::json_text({
       {"registration", detail::json_object(registration.to_json())}, {"viewpoint", detail::json_value(viewpoint)},
+      {"segment_normals", params_segment_normals_name(segment_normals)},
       {"high_match_mse", high_match_mse}, {"min_points", min_points}});
 }
 
@@ -127,7 +134,7 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
   //    job 0, the template, is the largest and itself parallel).
   PrepareParams sp_prep = tp;
   sp_prep.keypoint_spacing = sizes.keypoint_spacing;
-  sp_prep.outward_normals = false;
+  sp_prep.outward_normals = params.segment_normals == SegmentNormals::Outward;
   sp_prep.viewpoint = params.viewpoint;
   sp_prep.build_feature_index = false;
   sp_prep.nearest_distance = 0.0;
