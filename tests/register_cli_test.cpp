@@ -211,6 +211,31 @@ TEST(LocalizeCli, WritesPosesAsJson) {
 }
 
 
+// Parts with more than 30 % seen, and how many of them some registered
+// instance of poses.json `j` (a high match, when asked) puts within 2 mm /
+// 5 degrees of the truth, modulo the symmetries.
+std::pair<std::size_t, std::size_t> parts_found(const nlohmann::json& j, const BinPoses& truth,
+                                                const std::vector<Eigen::Matrix4d>& symmetries, bool high_only) {
+  std::size_t visible = 0, matched = 0;
+  for (std::size_t k = 0; k < truth.poses.size(); ++k) {
+    if (truth.visible_fraction[k] <= 0.3) continue;
+    ++visible;
+    for (const auto& in : j["instances"]) {
+      if (!in["success"].get<bool>() || (high_only && !in["high_match"].get<bool>())) continue;
+      Eigen::Matrix4d est;
+      for (int row = 0; row < 4; ++row)
+        for (int c = 0; c < 4; ++c)
+          est(row, c) = in["pose"][static_cast<std::size_t>(row)][static_cast<std::size_t>(c)].get<double>();
+      const PoseError e = pose_error(est, truth.poses[k], symmetries);
+      if (e.translation <= 2.0 && e.rotation_deg <= 5.0) {
+        ++matched;
+        break;
+      }
+    }
+  }
+  return {visible, matched};
+}
+
 // The README's example as written: a PLY stores no viewpoint and none is
 // given, so the segment normals point away from each segment's centroid
 // ("segment_normals": "outward"); every part with more than 30 % seen is
@@ -229,23 +254,7 @@ TEST(LocalizeCli, ReadmeExampleWithoutAViewpoint) {
   EXPECT_EQ(j["viewpoint_from"], "default");
   const BinPoses truth = read_bin_poses(dir / "poses.json");
   const auto symmetries = synth_bin_template(BinPart::Tee).symmetries;
-  std::size_t visible = 0, matched = 0;
-  for (std::size_t k = 0; k < truth.poses.size(); ++k) {
-    if (truth.visible_fraction[k] <= 0.3) continue;
-    ++visible;
-    for (const auto& in : j["instances"]) {
-      if (!in["success"].get<bool>() || !in["high_match"].get<bool>()) continue;
-      Eigen::Matrix4d est;
-      for (int row = 0; row < 4; ++row)
-        for (int c = 0; c < 4; ++c)
-          est(row, c) = in["pose"][static_cast<std::size_t>(row)][static_cast<std::size_t>(c)].get<double>();
-      const PoseError e = pose_error(est, truth.poses[k], symmetries);
-      if (e.translation <= 2.0 && e.rotation_deg <= 5.0) {
-        ++matched;
-        break;
-      }
-    }
-  }
+  const auto [visible, matched] = parts_found(j, truth, symmetries, true);
   ASSERT_GE(visible, 3u);
   EXPECT_EQ(matched, visible);
   EXPECT_EQ(run_svkit("localize " + q(dir / "pile.ply") + " --labels " + q(dir / "pile.txt") + " --template " +
@@ -272,23 +281,7 @@ TEST(LocalizeCli, SegmentInsideThenLocalize) {
   // within 2 mm / 5 degrees, modulo the tee's symmetry.
   const BinPoses truth = read_bin_poses(dir / "poses.json");
   const auto symmetries = synth_bin_template(BinPart::Tee).symmetries;
-  std::size_t visible = 0, matched = 0;
-  for (std::size_t k = 0; k < truth.poses.size(); ++k) {
-    if (truth.visible_fraction[k] <= 0.3) continue;
-    ++visible;
-    for (const auto& in : j["instances"]) {
-      if (!in["success"].get<bool>()) continue;
-      Eigen::Matrix4d est;
-      for (int row = 0; row < 4; ++row)
-        for (int c = 0; c < 4; ++c)
-          est(row, c) = in["pose"][static_cast<std::size_t>(row)][static_cast<std::size_t>(c)].get<double>();
-      const PoseError e = pose_error(est, truth.poses[k], symmetries);
-      if (e.translation <= 2.0 && e.rotation_deg <= 5.0) {
-        ++matched;
-        break;
-      }
-    }
-  }
+  const auto [visible, matched] = parts_found(j, truth, symmetries, false);
   ASSERT_GT(visible, 0u);
   EXPECT_GE(2 * matched, visible) << matched << " of " << visible << " parts with > 30 % seen";
   // --labels and --segment exclude each other; one of them is needed.
