@@ -867,18 +867,25 @@ TEST(ParamsJson, Registration) {
        SVKIT_FIELD(max_score_points, ++p.max_score_points), SVKIT_FIELD(candidates, ++p.candidates)});
   expect_json_fields<IcpParams>({SVKIT_FIELD(method, p.method = IcpMethod::PointToPoint),
                                  SVKIT_FIELD(max_iterations, ++p.max_iterations),
-                                 SVKIT_FIELD(relative_tolerance, p.relative_tolerance *= 2)});
+                                 SVKIT_FIELD(relative_tolerance, p.relative_tolerance *= 2),
+                                 SVKIT_FIELD(kernel, p.kernel = RobustKernel::Tukey),
+                                 SVKIT_FIELD(kernel_scale, p.kernel_scale += 1)});
   expect_json_fields<RegistrationParams>(
       {SVKIT_FIELD(voxel_size, p.voxel_size += 1), SVKIT_FIELD(auto_voxel_points, ++p.auto_voxel_points),
        SVKIT_FIELD(normal_radius, p.normal_radius += 1), SVKIT_FIELD(feature_radius, p.feature_radius += 1),
        SVKIT_FIELD(keypoint_spacing, p.keypoint_spacing += 1),
        SVKIT_FIELD(max_correspondence_distance, p.max_correspondence_distance += 1),
-       SVKIT_FIELD(icp_voxel_size, p.icp_voxel_size += 1), SVKIT_FIELD(source_viewpoint, p.source_viewpoint.x() = 1),
+       SVKIT_FIELD(icp_voxel_size, p.icp_voxel_size += 1), SVKIT_FIELD(fine_scales, ++p.fine_scales),
+       SVKIT_FIELD(fine_voxel_size, p.fine_voxel_size += 1), SVKIT_FIELD(fine_voxel_points, ++p.fine_voxel_points),
+       SVKIT_FIELD(fine_kernel, p.fine_kernel = RobustKernel::Huber),
+       SVKIT_FIELD(fine_kernel_scale, p.fine_kernel_scale *= 2), SVKIT_FIELD(fine_iterations, ++p.fine_iterations),
+       SVKIT_FIELD(min_range, p.min_range += 1), SVKIT_FIELD(source_viewpoint, p.source_viewpoint.x() = 1),
        SVKIT_FIELD(target_viewpoint, p.target_viewpoint.x() = 1), SVKIT_FIELD(icp_only, p.icp_only = !p.icp_only),
        SVKIT_FIELD(initial, p.initial(0, 3) = 1), SVKIT_FIELD(sac_ia, ++p.sac_ia.seed),
        SVKIT_FIELD(icp, ++p.icp.max_iterations)});
   expect_json_fields<LocalizeParams>(
       {SVKIT_FIELD(registration, p.registration.icp_only = true), SVKIT_FIELD(viewpoint, p.viewpoint.x() = 1),
+       SVKIT_FIELD(segment_normals, p.segment_normals = SegmentNormals::Outward),
        SVKIT_FIELD(high_match_mse, p.high_match_mse *= 2), SVKIT_FIELD(min_points, ++p.min_points)});
 }
 
