@@ -444,5 +444,46 @@ TEST(Localize, PileSeenFromBehindWithoutAViewpoint) {
   EXPECT_THROW(bad.validate(), InvalidArgument);
 }
 
+// The verification of localize_instances on the best-seen part of a pile:
+// the true pose is a high match; the template turned half a turn about its
+// x axis (no symmetry of the tee: that is the half turn about y) leaves the
+// segment's points off the template and is rejected with the reason; the
+// same for the half turn about z; the symmetric pose (about y) is accepted.
+TEST(Localize, VerificationRejectsAFlippedPose) {
+  SynthBinParams sp;
+  sp.seed = 1;
+  sp.parts = 10;
+  const SynthBinScene s = synth_bin(sp);
+  std::size_t k = 0;
+  for (std::size_t i = 1; i < s.poses.size(); ++i)
+    if (s.visible_fraction[i] > s.visible_fraction[k]) k = i;
+  ASSERT_GT(s.visible_fraction[k], 0.3);
+  std::vector<Eigen::Vector3d> segment;
+  for (std::size_t i = 0; i < s.cloud.size(); ++i)
+    if (s.cloud.labels[i] == static_cast<std::int32_t>(k + 1)) segment.push_back(s.cloud.positions[i]);
+  const NeighborIndex part(s.part_template.cloud.positions);
+  const LocalizeParams p;
+  const double corr = 4.0;  // 2 x the 2 mm voxel, as the pipeline uses
+  const PoseVerification right = verify_instance_pose(segment, part, s.poses[k], corr, p);
+  EXPECT_TRUE(right.high_match) << right.reason;
+  EXPECT_TRUE(right.reason.empty());
+  EXPECT_GT(right.inlier_fraction, 0.9);
+  const auto half_turn = [&](const Eigen::Vector3d& axis) {
+    Eigen::Matrix4d r = Eigen::Matrix4d::Identity();
+    r.topLeftCorner<3, 3>() = Eigen::AngleAxisd(std::numbers::pi, axis).toRotationMatrix();
+    return Eigen::Matrix4d(s.poses[k] * r);
+  };
+  for (const Eigen::Vector3d axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()}) {
+    const Eigen::Matrix4d wrong = half_turn(axis);
+    ASSERT_GT(pose_error(wrong, s.poses[k], s.part_template.symmetries).rotation_deg, 90.0);
+    const PoseVerification v = verify_instance_pose(segment, part, wrong, corr, p);
+    EXPECT_FALSE(v.high_match) << axis.transpose();
+    EXPECT_NE(v.reason.find("fitness_mse"), std::string::npos) << v.reason;
+    EXPECT_GT(v.fitness_mse, p.high_match_mse);
+  }
+  const PoseVerification sym = verify_instance_pose(segment, part, half_turn(Eigen::Vector3d::UnitY()), corr, p);
+  EXPECT_TRUE(sym.high_match) << sym.reason;
+}
+
 }  // namespace
 }  // namespace svkit

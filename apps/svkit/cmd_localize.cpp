@@ -107,6 +107,7 @@ void run_localize(LocalizeOptions& o) {
     j["points"] = in.points;
     j["success"] = in.success;
     if (!in.success) j["message"] = in.message;
+    if (!in.rejection.empty()) j["rejection"] = in.rejection;
     instances.push_back(std::move(j));
   }
   Json rep;

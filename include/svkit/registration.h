@@ -429,6 +429,7 @@ struct InstancePose {
   bool converged = false;              ///< ICP converged
   double ms = 0.0;                     ///< time for this instance
   std::string message;
+  std::string rejection;               ///< why a registered pose is not a high match (verify_instance_pose); empty if it is
 };
 
 struct LocalizeResult {
@@ -439,6 +440,23 @@ struct LocalizeResult {
   double voxel_size = 0.0;
   std::vector<std::string> warnings;
 };
+
+/// The verification of one instance's pose, as localize_instances scores
+/// it: the segment's points moved by the inverse of `pose` (template ->
+/// scene) against the template's points; a high match when some point
+/// pairs and fitness_mse < params.high_match_mse. A wrong pose (e.g. the
+/// template turned half a turn about an axis that is no symmetry of it)
+/// leaves the segment's points off the template surface and is rejected
+/// with the reason.
+struct PoseVerification {
+  double fitness_mse = 0.0;      ///< over the segment points with a template point within the distance
+  double inlier_fraction = 0.0;  ///< share of the segment points with one
+  bool high_match = false;
+  std::string reason;            ///< why not a high match; empty when it is
+};
+[[nodiscard]] PoseVerification verify_instance_pose(std::span<const Eigen::Vector3d> segment, const NeighborIndex& part,
+                                                    const Eigen::Matrix4d& pose, double max_correspondence_distance,
+                                                    const LocalizeParams& params);
 
 /// Registers every labelled segment of `scene` (labels[i] per point; labels
 /// <= 0 are background) to `part`, in parallel across instances. A template

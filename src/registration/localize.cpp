@@ -71,6 +71,23 @@ std::string LocalizeParams::to_json() const {
       {"high_match_mse", high_match_mse}, {"min_points", min_points}});
 }
 
+PoseVerification verify_instance_pose(std::span<const Eigen::Vector3d> segment, const NeighborIndex& part,
+                                      const Eigen::Matrix4d& pose, double max_correspondence_distance,
+                                      const LocalizeParams& params) {
+  const Fitness f = evaluate_fitness(segment, part, rigid_inverse(pose), max_correspondence_distance);
+  PoseVerification v;
+  v.fitness_mse = f.fitness_mse;
+  v.inlier_fraction = f.inlier_fraction;
+  if (f.inliers == 0)
+    v.reason = "no segment point within " + format_number(max_correspondence_distance, 6) + " of the template";
+  else if (!(f.fitness_mse < params.high_match_mse))
+    v.reason = "fitness_mse " + format_number(f.fitness_mse, 4) + " >= high_match_mse " +
+               format_number(params.high_match_mse, 4) + " (" + format_number(100.0 * f.inlier_fraction, 3) +
+               " % of the segment points within " + format_number(max_correspondence_distance, 6) + ")";
+  v.high_match = v.reason.empty();
+  return v;
+}
+
 LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::int32_t> labels, const PointCloud& part,
                                   const LocalizeParams& params, const ProgressCallback& progress) {
   params.validate();
@@ -191,13 +208,14 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
           out.message = "segment " + std::to_string(out.label) + ": " + coarse.message;
         } else {
           const IcpResult fine = refine_candidates(src, src.points, tmpl.nearest, tmpl.normals, coarse, corr, rp.icp);
-          const Fitness f = evaluate_fitness(seg.positions, full_template, fine.pose, corr);
           out.success = fine.inliers >= 3;
           out.pose = rigid_inverse(fine.pose);
-          out.fitness_mse = f.fitness_mse;
-          out.inlier_fraction = f.inlier_fraction;
+          const PoseVerification v = verify_instance_pose(seg.positions, full_template, out.pose, corr, params);
+          out.fitness_mse = v.fitness_mse;
+          out.inlier_fraction = v.inlier_fraction;
           out.converged = fine.converged;
-          out.high_match = out.success && f.inliers > 0 && f.fitness_mse < params.high_match_mse;
+          out.high_match = out.success && v.high_match;
+          if (out.success) out.rejection = v.reason;
           if (!out.success) out.message = "segment " + std::to_string(out.label) + ": " + fine.message;
         }
       }
