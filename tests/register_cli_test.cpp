@@ -1,7 +1,7 @@
 // `svkit register` and `svkit localize` end to end on the real files of
-// data/: the LiDAR pair against its ground truth (5 cm, 0.5 degrees), the
+// data/: the LiDAR pair against its ground truth (3 cm, 0.2 degrees), the
 // chef template found in the cluttered rs1 scene (inlier fraction of the
-// right pose; checked visually once), the pose file format, the localize
+// right pose at 5 mm voxels / 12.5 mm; checked visually once), the pose file format, the localize
 // JSON, bad input and the unit warning.
 #include <cmath>
 #include <filesystem>
@@ -18,6 +18,7 @@
 #include "svkit/io.h"
 #include "svkit/registration.h"
 #include "svkit/synth_bin.h"
+#include "svkit/voxel_grid.h"
 #include "test_support.h"
 
 namespace svkit {
@@ -62,8 +63,8 @@ TEST(RegisterCli, LidarPairMatchesTheGroundTruth) {
   // data/README.md: the ground truth maps points of 251371071 into the frame of 251370668.
   const Eigen::Matrix4d truth = read_pose_file(test::data_path("lidar/T_251370668_from_251371071.txt"));
   const PoseDifference d = pose_difference(est, truth);
-  EXPECT_LT(d.translation, 0.05);   // target: 5 cm
-  EXPECT_LT(d.rotation_deg, 0.5);   // ... and 0.5 degrees
+  EXPECT_LT(d.translation, 0.03);   // target: 3 cm
+  EXPECT_LT(d.rotation_deg, 0.2);   // ... and 0.2 degrees
 }
 
 TEST(RegisterCli, ChefFoundInTheClutteredScene) {
@@ -80,10 +81,20 @@ TEST(RegisterCli, ChefFoundInTheClutteredScene) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json rep = nlohmann::json::parse(test::read_file(dir / "r.json"));
   EXPECT_TRUE(rep["success"].get<bool>());
-  EXPECT_GT(rep["inlier_fraction"].get<double>(), 0.40);
+  // The share of the template's 5 mm voxels within 12.5 mm of the scene's.
+  const Eigen::Matrix4d pose = read_pose_file(dir / "T.txt");
+  const auto voxels = [](const char* file) {
+    const PointCloud c = read_point_cloud(test::data_path(file));
+    return downsample(c, voxel_grid(c.positions, VoxelGridParams{0.005})).positions;
+  };
+  const std::vector<Eigen::Vector3d> scene = voxels("registration/rs1.pcd");
+  EXPECT_GT(evaluate_fitness(voxels("registration/chef.pcd"), NeighborIndex(scene), pose, 0.0125).inlier_fraction, 0.40);
   EXPECT_GT(rep["fitness_mse"].get<double>(), 0.0);
   EXPECT_LT(rep["fitness_mse"].get<double>(), 0.0125 * 0.0125);
-  for (const char* key : {"pose", "inlier_rmse", "sac_ia", "icp", "params", "timing_ms", "source_voxels"})
+  EXPECT_GT(rep["overlap"].get<double>(), 0.0);
+  EXPECT_LT(rep["overlap"].get<double>(), 1.0);
+  EXPECT_GT(rep["params"]["fine_voxel"].get<double>(), 0.0);
+  for (const char* key : {"pose", "inlier_rmse", "fitness", "overlap", "sac_ia", "icp", "params", "timing_ms", "source_voxels"})
     EXPECT_TRUE(rep.contains(key)) << key;
   // Every RegistrationParams field, the distances as used.
   const nlohmann::json fields = nlohmann::json::parse(RegistrationParams{}.to_json());
@@ -200,6 +211,56 @@ TEST(LocalizeCli, WritesPosesAsJson) {
 }
 
 
+// Parts with more than 30 % seen, and how many of them some registered
+// instance of poses.json `j` (a high match, when asked) puts within 2 mm /
+// 5 degrees of the truth, modulo the symmetries.
+std::pair<std::size_t, std::size_t> parts_found(const nlohmann::json& j, const BinPoses& truth,
+                                                const std::vector<Eigen::Matrix4d>& symmetries, bool high_only) {
+  std::size_t visible = 0, matched = 0;
+  for (std::size_t k = 0; k < truth.poses.size(); ++k) {
+    if (truth.visible_fraction[k] <= 0.3) continue;
+    ++visible;
+    for (const auto& in : j["instances"]) {
+      if (!in["success"].get<bool>() || (high_only && !in["high_match"].get<bool>())) continue;
+      Eigen::Matrix4d est;
+      for (int row = 0; row < 4; ++row)
+        for (int c = 0; c < 4; ++c)
+          est(row, c) = in["pose"][static_cast<std::size_t>(row)][static_cast<std::size_t>(c)].get<double>();
+      const PoseError e = pose_error(est, truth.poses[k], symmetries);
+      if (e.translation <= 2.0 && e.rotation_deg <= 5.0) {
+        ++matched;
+        break;
+      }
+    }
+  }
+  return {visible, matched};
+}
+
+// The README's example as written: a PLY stores no viewpoint and none is
+// given, so the segment normals point away from each segment's centroid
+// ("segment_normals": "outward"); every part with more than 30 % seen is
+// then a high match within 2 mm / 5 degrees (modulo the tee's symmetry).
+TEST(LocalizeCli, ReadmeExampleWithoutAViewpoint) {
+  const test::TempDir dir;
+  ASSERT_EQ(run_svkit("synth bin --part tee --seed 1 -o " + q(dir / "pile.ply") + " --poses " + q(dir / "poses.json") +
+                      " --template " + q(dir / "tee.ply") + " --quiet").exit_code, 0);
+  ASSERT_EQ(run_svkit("segment " + q(dir / "pile.ply") + " -o " + q(dir / "inst.ply") + " --labels " +
+                      q(dir / "pile.txt") + " --voxel 2 --seed 8 --quiet").exit_code, 0);
+  const auto r = run_svkit("localize " + q(dir / "pile.ply") + " --labels " + q(dir / "pile.txt") + " --template " +
+                           q(dir / "tee.ply") + " -o " + q(dir / "found.json") + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(test::read_file(dir / "found.json"));
+  EXPECT_EQ(j["segment_normals"], "outward");
+  EXPECT_EQ(j["viewpoint_from"], "default");
+  const BinPoses truth = read_bin_poses(dir / "poses.json");
+  const auto symmetries = synth_bin_template(BinPart::Tee).symmetries;
+  const auto [visible, matched] = parts_found(j, truth, symmetries, true);
+  ASSERT_GE(visible, 3u);
+  EXPECT_EQ(matched, visible);
+  EXPECT_EQ(run_svkit("localize " + q(dir / "pile.ply") + " --labels " + q(dir / "pile.txt") + " --template " +
+                      q(dir / "tee.ply") + " -o " + q(dir / "x.json") + " --normals sideways").exit_code, 1);
+}
+
 TEST(LocalizeCli, SegmentInsideThenLocalize) {
   // svkit localize --segment: the scene is segmented by segment_instances
   // (as svkit segment would) and every instance registered to the template.
@@ -220,23 +281,7 @@ TEST(LocalizeCli, SegmentInsideThenLocalize) {
   // within 2 mm / 5 degrees, modulo the tee's symmetry.
   const BinPoses truth = read_bin_poses(dir / "poses.json");
   const auto symmetries = synth_bin_template(BinPart::Tee).symmetries;
-  std::size_t visible = 0, matched = 0;
-  for (std::size_t k = 0; k < truth.poses.size(); ++k) {
-    if (truth.visible_fraction[k] <= 0.3) continue;
-    ++visible;
-    for (const auto& in : j["instances"]) {
-      if (!in["success"].get<bool>()) continue;
-      Eigen::Matrix4d est;
-      for (int row = 0; row < 4; ++row)
-        for (int c = 0; c < 4; ++c)
-          est(row, c) = in["pose"][static_cast<std::size_t>(row)][static_cast<std::size_t>(c)].get<double>();
-      const PoseError e = pose_error(est, truth.poses[k], symmetries);
-      if (e.translation <= 2.0 && e.rotation_deg <= 5.0) {
-        ++matched;
-        break;
-      }
-    }
-  }
+  const auto [visible, matched] = parts_found(j, truth, symmetries, false);
   ASSERT_GT(visible, 0u);
   EXPECT_GE(2 * matched, visible) << matched << " of " << visible << " parts with > 30 % seen";
   // --labels and --segment exclude each other; one of them is needed.

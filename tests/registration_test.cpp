@@ -205,6 +205,83 @@ TEST(Registration, IcpOnlyFromTheInitialPose) {
   EXPECT_LT(d.translation, 1e-3);
 }
 
+// The full chef moved into a target holding only half of it: the fine
+// stage runs at a voxel finer than the feature voxel; about half of the
+// source points find a target point (inlier_fraction) while nearly every
+// target point is covered by the moved source (overlap). Without the fine
+// stage the same figures come from the ICP at the voxel.
+TEST(Registration, FitnessAndOverlapOfAPartialTarget) {
+  const PointCloud c = chef();
+  const Eigen::Vector3d centre = centroid(c.positions);
+  std::vector<std::uint32_t> half;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (c.positions[i].x() < centre.x()) half.push_back(static_cast<std::uint32_t>(i));
+  const PointCloud target = select(c, half);
+  std::mt19937_64 rng(11);
+  const Eigen::Matrix4d m = random_motion(rng, diag(c.positions), centre);
+  const PointCloud src = moved(c, m);
+  const double size = diag(c.positions);
+  for (const int stages : {1, 0}) {
+    RegistrationParams p;
+    p.fine_scales = stages;
+    const RegistrationResult r = register_clouds(src, target, p);
+    ASSERT_TRUE(r.success) << r.message;
+    const Eigen::Vector3d moved_centre = m.topLeftCorner<3, 3>() * centre + m.topRightCorner<3, 1>();
+    const PoseDifference d = object_error(r.pose, m.inverse(), moved_centre);
+    EXPECT_LT(d.rotation_deg, kMaxDeg) << stages;
+    EXPECT_LT(d.translation, kSizeShare * size) << stages;
+    if (stages > 0) {
+      EXPECT_GT(r.fine_voxel_size, 0.0);
+      EXPECT_LT(r.fine_voxel_size, r.voxel_size);
+      EXPECT_GT(r.timing_ms.fine, 0.0);
+    } else {
+      EXPECT_EQ(r.fine_voxel_size, 0.0);
+    }
+    EXPECT_GT(r.inlier_fraction, 0.3) << stages;
+    EXPECT_LT(r.inlier_fraction, 0.7) << stages;
+    EXPECT_GT(r.overlap, 0.9) << stages;
+  }
+}
+
+// Points within min_range of each cloud's viewpoint (a cluster that moves
+// with the sensor) are dropped before anything else and counted.
+TEST(Registration, MinRangeDropsThePointsNearTheSensor) {
+  const PointCloud c = chef();
+  const Eigen::Vector3d centre = centroid(c.positions);
+  const double size = diag(c.positions);
+  std::mt19937_64 rng(12);
+  const Eigen::Matrix4d m = random_motion(rng, 0.5 * size, centre);
+  PointCloud src = moved(c, m);
+  PointCloud tgt = c;
+  const Eigen::Vector3d sv = centre + Eigen::Vector3d(2.0 * size, 0, 0);
+  const Eigen::Vector3d tv = centre + Eigen::Vector3d(0, 2.0 * size, 0);
+  std::normal_distribution<double> g(0.0, 0.05 * size);
+  for (int i = 0; i < 300; ++i) {
+    src.positions.push_back(sv + Eigen::Vector3d(g(rng), g(rng), g(rng)));
+    tgt.positions.push_back(tv + Eigen::Vector3d(g(rng), g(rng), g(rng)));
+  }
+  src.normals.clear();
+  tgt.normals.clear();
+  RegistrationParams p;
+  p.min_range = 0.3 * size;
+  p.source_viewpoint = sv;
+  p.target_viewpoint = tv;
+  std::size_t near = 0;
+  for (const auto& q : src.positions) near += (q - sv).norm() < p.min_range ? 1 : 0;
+  for (const auto& q : tgt.positions) near += (q - tv).norm() < p.min_range ? 1 : 0;
+  ASSERT_GT(near, 500u);
+  const RegistrationResult r = register_clouds(src, tgt, p);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_EQ(r.dropped_near_points, near);
+  const PoseDifference d =
+      object_error(r.pose, m.inverse(), m.topLeftCorner<3, 3>() * centre + m.topRightCorner<3, 1>());
+  EXPECT_LT(d.rotation_deg, kMaxDeg);
+  EXPECT_LT(d.translation, kSizeShare * size);
+  EXPECT_EQ(register_clouds(src, tgt, RegistrationParams{}).dropped_near_points, 0u);
+  p.min_range = -1.0;
+  EXPECT_THROW((void)register_clouds(src, tgt, p), InvalidArgument);
+}
+
 // A scene of two moved copies of the chef (labels 1 and 2, one cropped), a
 // 3-point segment (3), background (0): poses recovered, the small segment
 // reported, the template's normals not needed.
@@ -311,6 +388,101 @@ TEST(Localize, SyntheticPilesWithGroundTruthLabels) {
   }
   ASSERT_GT(seen, 5u);
   EXPECT_GE(static_cast<double>(good), 0.9 * static_cast<double>(seen)) << failures;
+}
+
+// A pile seen from below: synth_bin's scene (camera above) turned upside
+// down about the x axis, so every part shows the camera the side that faces
+// away from the default viewpoint and the origin. No viewpoint is given:
+// outward segment normals (away from each segment's centroid) still
+// localise the parts with more than 30 % seen, and the poses are the same
+// for 1, 2 and 8 threads.
+TEST(Localize, PileSeenFromBehindWithoutAViewpoint) {
+  SynthBinParams sp;
+  sp.seed = 1;
+  sp.parts = 10;
+  const SynthBinScene s = synth_bin(sp);
+  Eigen::Matrix4d flip = Eigen::Matrix4d::Identity();
+  flip.topLeftCorner<3, 3>() = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  PointCloud scene = s.cloud;
+  scene.positions = transform_points(s.cloud.positions, flip);
+  scene.normals.clear();
+  LocalizeParams p;
+  p.segment_normals = SegmentNormals::Outward;
+  p.registration.voxel_size = 2.0;
+  p.registration.normal_radius = 6.0;
+  p.registration.feature_radius = 12.0;
+  LocalizeResult runs[3];
+  const int threads[3] = {1, 2, 8};
+  for (int t = 0; t < 3; ++t) {
+    const ThreadLimit limit(threads[t]);
+    runs[t] = localize_instances(scene, scene.labels, s.part_template.cloud, p);
+  }
+  std::size_t seen = 0, good = 0;
+  std::string failures;
+  for (const auto& in : runs[0].instances) {
+    const auto k = static_cast<std::size_t>(in.label - 1);
+    if (s.visible_fraction[k] <= 0.3) continue;
+    ++seen;
+    const PoseError e = pose_error(in.pose, flip * s.poses[k], s.part_template.symmetries);
+    const bool ok = in.success && in.high_match && e.translation <= 2.0 && e.rotation_deg <= 5.0;
+    good += ok ? 1 : 0;
+    if (!ok)
+      failures += "part " + std::to_string(in.label) + ": " + std::to_string(e.translation) + " mm, " +
+                  std::to_string(e.rotation_deg) + " deg, mse " + std::to_string(in.fitness_mse) + "\n";
+  }
+  ASSERT_GE(seen, 3u);
+  EXPECT_EQ(good, seen) << failures;
+  for (int t = 1; t < 3; ++t) {
+    ASSERT_EQ(runs[t].instances.size(), runs[0].instances.size());
+    for (std::size_t i = 0; i < runs[0].instances.size(); ++i) {
+      EXPECT_EQ(runs[t].instances[i].pose, runs[0].instances[i].pose) << threads[t] << " threads, instance " << i;
+      EXPECT_EQ(runs[t].instances[i].fitness_mse, runs[0].instances[i].fitness_mse);
+    }
+  }
+  LocalizeParams bad = p;
+  bad.segment_normals = static_cast<SegmentNormals>(7);
+  EXPECT_THROW(bad.validate(), InvalidArgument);
+}
+
+// The verification of localize_instances on the best-seen part of a pile:
+// the true pose is a high match; the template turned half a turn about its
+// x axis (no symmetry of the tee: that is the half turn about y) leaves the
+// segment's points off the template and is rejected with the reason; the
+// same for the half turn about z; the symmetric pose (about y) is accepted.
+TEST(Localize, VerificationRejectsAFlippedPose) {
+  SynthBinParams sp;
+  sp.seed = 1;
+  sp.parts = 10;
+  const SynthBinScene s = synth_bin(sp);
+  std::size_t k = 0;
+  for (std::size_t i = 1; i < s.poses.size(); ++i)
+    if (s.visible_fraction[i] > s.visible_fraction[k]) k = i;
+  ASSERT_GT(s.visible_fraction[k], 0.3);
+  std::vector<Eigen::Vector3d> segment;
+  for (std::size_t i = 0; i < s.cloud.size(); ++i)
+    if (s.cloud.labels[i] == static_cast<std::int32_t>(k + 1)) segment.push_back(s.cloud.positions[i]);
+  const NeighborIndex part(s.part_template.cloud.positions);
+  const LocalizeParams p;
+  const double corr = 4.0;  // 2 x the 2 mm voxel, as the pipeline uses
+  const PoseVerification right = verify_instance_pose(segment, part, s.poses[k], corr, p);
+  EXPECT_TRUE(right.high_match) << right.reason;
+  EXPECT_TRUE(right.reason.empty());
+  EXPECT_GT(right.inlier_fraction, 0.9);
+  const auto half_turn = [&](const Eigen::Vector3d& axis) {
+    Eigen::Matrix4d r = Eigen::Matrix4d::Identity();
+    r.topLeftCorner<3, 3>() = Eigen::AngleAxisd(std::numbers::pi, axis).toRotationMatrix();
+    return Eigen::Matrix4d(s.poses[k] * r);
+  };
+  for (const Eigen::Vector3d axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()}) {
+    const Eigen::Matrix4d wrong = half_turn(axis);
+    ASSERT_GT(pose_error(wrong, s.poses[k], s.part_template.symmetries).rotation_deg, 90.0);
+    const PoseVerification v = verify_instance_pose(segment, part, wrong, corr, p);
+    EXPECT_FALSE(v.high_match) << axis.transpose();
+    EXPECT_NE(v.reason.find("fitness_mse"), std::string::npos) << v.reason;
+    EXPECT_GT(v.fitness_mse, p.high_match_mse);
+  }
+  const PoseVerification sym = verify_instance_pose(segment, part, half_turn(Eigen::Vector3d::UnitY()), corr, p);
+  EXPECT_TRUE(sym.high_match) << sym.reason;
 }
 
 }  // namespace

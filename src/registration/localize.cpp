@@ -48,9 +48,15 @@ Eigen::Matrix4d rigid_inverse(const Eigen::Matrix4d& m) {
   return out;
 }
 
+const char* params_segment_normals_name(SegmentNormals n) {
+  return n == SegmentNormals::Outward ? "outward" : "viewpoint";
+}
+
 }  // namespace
 
 void LocalizeParams::validate() const {
+  if (segment_normals != SegmentNormals::Viewpoint && segment_normals != SegmentNormals::Outward)
+    throw InvalidArgument("localize: unknown segment_normals " + std::to_string(static_cast<int>(segment_normals)));
   registration.validate();
   if (!viewpoint.allFinite()) throw InvalidArgument("localize: the viewpoint is not finite");
   if (!(high_match_mse > 0.0) || !std::isfinite(high_match_mse))
@@ -61,7 +67,25 @@ void LocalizeParams::validate() const {
 std::string LocalizeParams::to_json() const {
   return detail::json_text({
       {"registration", detail::json_object(registration.to_json())}, {"viewpoint", detail::json_value(viewpoint)},
+      {"segment_normals", params_segment_normals_name(segment_normals)},
       {"high_match_mse", high_match_mse}, {"min_points", min_points}});
+}
+
+PoseVerification verify_instance_pose(std::span<const Eigen::Vector3d> segment, const NeighborIndex& part,
+                                      const Eigen::Matrix4d& pose, double max_correspondence_distance,
+                                      const LocalizeParams& params) {
+  const Fitness f = evaluate_fitness(segment, part, rigid_inverse(pose), max_correspondence_distance);
+  PoseVerification v;
+  v.fitness_mse = f.fitness_mse;
+  v.inlier_fraction = f.inlier_fraction;
+  if (f.inliers == 0)
+    v.reason = "no segment point within " + format_number(max_correspondence_distance, 6) + " of the template";
+  else if (!(f.fitness_mse < params.high_match_mse))
+    v.reason = "fitness_mse " + format_number(f.fitness_mse, 4) + " >= high_match_mse " +
+               format_number(params.high_match_mse, 4) + " (" + format_number(100.0 * f.inlier_fraction, 3) +
+               " % of the segment points within " + format_number(max_correspondence_distance, 6) + ")";
+  v.high_match = v.reason.empty();
+  return v;
 }
 
 LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::int32_t> labels, const PointCloud& part,
@@ -127,7 +151,7 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
   //    job 0, the template, is the largest and itself parallel).
   PrepareParams sp_prep = tp;
   sp_prep.keypoint_spacing = sizes.keypoint_spacing;
-  sp_prep.outward_normals = false;
+  sp_prep.outward_normals = params.segment_normals == SegmentNormals::Outward;
   sp_prep.viewpoint = params.viewpoint;
   sp_prep.build_feature_index = false;
   sp_prep.nearest_distance = 0.0;
@@ -184,13 +208,14 @@ LocalizeResult localize_instances(const PointCloud& scene, std::span<const std::
           out.message = "segment " + std::to_string(out.label) + ": " + coarse.message;
         } else {
           const IcpResult fine = refine_candidates(src, src.points, tmpl.nearest, tmpl.normals, coarse, corr, rp.icp);
-          const Fitness f = evaluate_fitness(seg.positions, full_template, fine.pose, corr);
           out.success = fine.inliers >= 3;
           out.pose = rigid_inverse(fine.pose);
-          out.fitness_mse = f.fitness_mse;
-          out.inlier_fraction = f.inlier_fraction;
+          const PoseVerification v = verify_instance_pose(seg.positions, full_template, out.pose, corr, params);
+          out.fitness_mse = v.fitness_mse;
+          out.inlier_fraction = v.inlier_fraction;
           out.converged = fine.converged;
-          out.high_match = out.success && f.inliers > 0 && f.fitness_mse < params.high_match_mse;
+          out.high_match = out.success && v.high_match;
+          if (out.success) out.rejection = v.reason;
           if (!out.success) out.message = "segment " + std::to_string(out.label) + ": " + fine.message;
         }
       }
