@@ -14,7 +14,13 @@ PACKAGES=(
   python3 python3-meshio python3-numpy
   pcl-tools libpng-tools   # readers that are not ours, for the tests (PCL is never linked by svkit)
   clang libclang-rt-14-dev # libFuzzer and its sanitizer runtimes for fuzz/ (scripts/fuzz.sh)
+  chromium                 # headless browser of the svkit view tests (software WebGL)
 )
+# node + npm build the svkit view page (three.js from viewer/package-lock.json);
+# Debian's nodejs and npm unless a node with its npm is installed already.
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  PACKAGES+=(nodejs npm)
+fi
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 missing=()
@@ -26,6 +32,12 @@ if [ ${#missing[@]} -gt 0 ]; then
   $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
+# three.js and esbuild at the versions viewer/package-lock.json pins (the
+# only network use of the build; svkit view itself needs no node at run time).
+if [ ! -f viewer/node_modules/.package-lock.json ] || [ viewer/package-lock.json -nt viewer/node_modules/.package-lock.json ]; then
+  (cd viewer && npm ci --no-audit --no-fund)
+fi
+
 JOBS="${SVKIT_JOBS:-$(nproc)}"
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release "$@"
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DSVKIT_VIEWER=ON "$@"
 cmake --build build -j "$JOBS"

@@ -68,3 +68,20 @@ add_test(NAME pcl_reads_svkit_pcd
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/pcl_reads_svkit_pcd.py $<TARGET_FILE:svkit_cli>
           ${PROJECT_SOURCE_DIR}/data ${SVKIT_PCL_PCD2PLY} ${SVKIT_PCL_CONVERT_PCD} ${SVKIT_PCL_PLY2OBJ}
           ${SVKIT_PCL_NORMALS})
+
+# svkit view in a real browser (Debian's chromium, headless, software WebGL):
+# the page of a LiDAR mesh and of a segmented tabletop scene draws what it was
+# given, and the same checks fail on a page whose script is broken.
+if(SVKIT_VIEWER_ENABLED)
+  find_program(SVKIT_CHROMIUM NAMES chromium chromium-browser REQUIRED)
+  set(_view_cases lidar_mesh tabletop)
+  if(NOT SVKIT_SANITIZE)  # the broken page runs no svkit code that the other two do not
+    list(APPEND _view_cases broken)
+  endif()
+  foreach(_case IN LISTS _view_cases)
+    add_test(NAME view_${_case}
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/view_test.py $<TARGET_FILE:svkit_cli>
+              ${PROJECT_SOURCE_DIR}/data ${_case} ${SVKIT_CHROMIUM})
+    set_tests_properties(view_${_case} PROPERTIES TIMEOUT 300)
+  endforeach()
+endif()

@@ -16,6 +16,7 @@
 
 #include "svkit/error.h"
 #include "svkit/registration.h"
+#include "svkit/render.h"
 
 namespace svkit::cli {
 namespace {
@@ -445,6 +446,28 @@ svkit::VelodyneFrameParams capture_params(const CaptureOptions& o) {
   p.cut_angle_deg = o.cut_angle;
   p.validate();
   return p;
+}
+
+void add_lidar_camera_options(CLI::App& cmd, ViewpointOption& sensor, svkit::RenderParams& params) {
+  add_viewpoint_option(cmd, sensor, "--sensor", "Sensor position for the LiDAR-frame camera rule");
+  cmd.add_option("--lidar-min-extent", params.lidar_min_extent,
+                  "LiDAR-frame rule: minimum larger horizontal side of the box [input units], > 0")
+      ->capture_default_str();
+  cmd.add_option("--lidar-view", params.lidar_view,
+                  "LiDAR frames: diameter of the disc around the sensor in view [input units], > 0")
+      ->capture_default_str();
+}
+
+InputLayer read_layer(const std::string& path, const ReadOptions& ropt) {
+  const FileFormat f = ropt.format == FileFormat::Auto ? format_from_path(path) : ropt.format;
+  InputLayer layer;
+  if (f == FileFormat::Ply || f == FileFormat::Off || f == FileFormat::Obj) {
+    layer.mesh = read_mesh(path, ropt);
+  } else {
+    layer.cloud = read_point_cloud(path, ropt);
+    layer.mesh = point_mesh(layer.cloud);
+  }
+  return layer;
 }
 
 }  // namespace svkit::cli

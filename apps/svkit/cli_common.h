@@ -16,7 +16,9 @@
 #include <nlohmann/json.hpp>
 
 #include "svkit/io.h"
+#include "svkit/mesh.h"
 #include "svkit/point_cloud.h"
+#include "svkit/render.h"
 #include "svkit/progress.h"
 #include "svkit/velodyne.h"
 
@@ -47,6 +49,10 @@ struct ViewpointOption {
 /// Adds `name` (e.g. "--viewpoint") with `what` as its help text, followed by
 /// the default rule above.
 void add_viewpoint_option(CLI::App& cmd, ViewpointOption& o, const std::string& name, const std::string& what);
+
+/// The options of the LiDAR-frame rule of svkit render's default camera
+/// (render, view): --sensor, --lidar-min-extent, --lidar-view.
+void add_lidar_camera_options(CLI::App& cmd, ViewpointOption& sensor, svkit::RenderParams& params);
 
 /// "A,B" -> (integer, number), e.g. "--sor 6,1.0"; throws svkit::InvalidArgument
 /// naming `option` and the offending text.
@@ -181,6 +187,18 @@ class OutputSet {
 /// ordered_json, so keys stay in the order they were added.
 void write_json(const std::filesystem::path& path, const nlohmann::json& report);
 void write_json(const std::filesystem::path& path, const nlohmann::ordered_json& report);
+
+/// One input of render or view as vertices with attributes (a point cloud is
+/// a mesh without faces, see point_mesh), with the cloud read for a point file
+/// (file_index, sensor origin) to map file points to vertices.
+struct InputLayer {
+  TriangleMesh mesh;
+  PointCloud cloud;  ///< positions empty for mesh files (PLY, OFF, OBJ)
+  [[nodiscard]] std::size_t file_points() const { return cloud.empty() ? mesh.num_vertices() : cloud.file_points(); }
+};
+/// PLY, OFF and OBJ files through read_mesh (a PLY without faces gives a mesh
+/// without faces), every other format through read_point_cloud + point_mesh.
+[[nodiscard]] InputLayer read_layer(const std::string& path, const ReadOptions& ropt);
 
 /// Milliseconds since `start`.
 double ms_since(std::chrono::steady_clock::time_point start);

@@ -41,25 +41,7 @@ Rgb parse_rgb(const std::string& text, const std::string& option) {
   return Rgb{std::uint8_t(v.x()), std::uint8_t(v.y()), std::uint8_t(v.z())};
 }
 
-/// One input as vertices with attributes (a cloud is a mesh without faces),
-/// with the map from file points to vertices for --labels.
-struct Layer {
-  TriangleMesh mesh;
-  PointCloud cloud;  // positions empty for mesh files; else the cloud read (file_index, sensor origin)
-  [[nodiscard]] std::size_t file_points() const { return cloud.empty() ? mesh.num_vertices() : cloud.file_points(); }
-};
-
-Layer read_layer(const std::string& path, const ReadOptions& ropt) {
-  const FileFormat f = ropt.format == FileFormat::Auto ? format_from_path(path) : ropt.format;
-  Layer layer;
-  if (f == FileFormat::Ply || f == FileFormat::Off || f == FileFormat::Obj) {
-    layer.mesh = read_mesh(path, ropt);
-  } else {
-    layer.cloud = read_point_cloud(path, ropt);
-    layer.mesh = point_mesh(layer.cloud);
-  }
-  return layer;
-}
+using Layer = InputLayer;
 
 /// --labels: the file's ids (column 0; for sharp the flag in column 1, as
 /// svkit mesh --supervoxels writes "supervoxel_id sharp") as the vertex
@@ -206,13 +188,7 @@ void add_render_command(CLI::App& app) {
                   "in file order (svkit segment --labels, svkit mesh --supervoxels: 'supervoxel_id sharp')");
   cmd->add_flag("--no-legend", o->no_legend, "Draw no legend or colour bar");
   cmd->add_option("--legend-entries", o->color.legend_entries, "Ids listed in the legend, 0..256")->capture_default_str();
-  add_viewpoint_option(*cmd, o->sensor, "--sensor", "Sensor position for the LiDAR-frame camera rule");
-  cmd->add_option("--lidar-min-extent", o->params.lidar_min_extent,
-                  "LiDAR-frame rule: minimum larger horizontal side of the box [input units], > 0")
-      ->capture_default_str();
-  cmd->add_option("--lidar-view", o->params.lidar_view,
-                  "LiDAR frames: diameter of the disc around the sensor in view [input units], > 0")
-      ->capture_default_str();
+  add_lidar_camera_options(*cmd, o->sensor, o->params);
   cmd->add_option("--width", o->params.width, "Image width [px], 1..16384")->capture_default_str();
   cmd->add_option("--height", o->params.height, "Image height [px], 1..16384")->capture_default_str();
   cmd->add_option("--eye", o->eye, "Camera position X,Y,Z (default: above the box, from the south-west)");

@@ -19,5 +19,6 @@ void add_segment_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
 void add_register_command(CLI::App& app);
 void add_localize_command(CLI::App& app);
+void add_view_command(CLI::App& app);
 
 }  // namespace svkit::cli

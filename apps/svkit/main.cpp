@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   svkit::cli::add_eval_command(app);
   svkit::cli::add_register_command(app);
   svkit::cli::add_localize_command(app);
+  svkit::cli::add_view_command(app);
   svkit::cli::require_plain_unsigned(app);
   app.set_version_flag("--version", std::string("svkit ") + SVKIT_VERSION);
   // A first word that is no option and no command is named, with the list.
