@@ -210,7 +210,7 @@ function buildPanel() {
 
   const c = scene.camera;
   document.getElementById('svkit-camera').textContent =
-    `${c.lidar_frame ? 'LiDAR frame view' : 'box view'}, --eye ${c.eye_world.map(short).join(',')} --target ${c.target_world.map(short).join(',')}`;
+    `${c.given ? 'as given' : c.lidar_frame ? 'LiDAR frame view' : 'box view'}, --eye ${c.eye_world.map(short).join(',')} --target ${c.target_world.map(short).join(',')}`;
   if (scene.report) {
     const rows = [];
     const walk = (v, key) => {
