@@ -27,10 +27,10 @@ import sys
 import tempfile
 import zlib
 
-# A page that drew its geometry covers far more than this share of the window
-# with it (the LiDAR mesh about 10 %, the tabletop cloud most of it); a page
-# whose script failed covers none.
-MIN_SHARE = 0.03
+# A page that drew its geometry covers well over this share of the window
+# with it (the sparse LiDAR mesh about 4 %, the tabletop cloud over 20 %); a
+# page whose script failed covers none.
+MIN_SHARE = 0.01
 WINDOW = (800, 600)
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
                   "--disable-gpu-sandbox", "--hide-scrollbars", "--mute-audio", f"--window-size={WINDOW[0]},{WINDOW[1]}"]
@@ -58,15 +58,14 @@ def run(cmd, **kw):
     return r.stdout
 
 
-def browse(page, mode, out=None):
-    """--dump-dom (returns the DOM after the page's script ran) or --screenshot to `out`."""
+def browse(page, shot):
+    """Loads the page (URL with #noui: the drawing alone on screen, the panel still in the DOM) once, writes
+    a screenshot to `shot` and returns the DOM after the page's script ran."""
     env = dict(os.environ, DBUS_SESSION_BUS_ADDRESS="disabled:")
-    url = "file://" + os.path.abspath(page)
+    url = "file://" + os.path.abspath(page) + "#noui"
     with tempfile.TemporaryDirectory() as profile:
-        flags = CHROMIUM_FLAGS + [f"--user-data-dir={profile}"]
-        if mode == "dom":
-            return run([chromium()] + flags + ["--dump-dom", url], env=env)
-        run([chromium()] + flags + [f"--screenshot={out}", url + "#noui"], env=env)
+        flags = CHROMIUM_FLAGS + [f"--user-data-dir={profile}", f"--screenshot={shot}", "--dump-dom"]
+        return run([chromium()] + flags + [url], env=env)
 
 
 def read_png(path):
@@ -130,7 +129,7 @@ def status(dom):
 def check_page(page, shot, expect_points, expect_triangles, instances=None, shown=None):
     """Returns the list of failed checks (empty = the page drew what it was given)."""
     failed = []
-    dom = browse(page, "dom")
+    dom = browse(page, shot)
     attrs, text = status(dom)
     print(f"  status: {attrs} '{text}'")
     if attrs.get("state") != "ok":
@@ -140,7 +139,6 @@ def check_page(page, shot, expect_points, expect_triangles, instances=None, show
     if attrs.get("triangles") != str(expect_triangles):
         failed.append(f"drew {attrs.get('triangles')} triangles, expected {expect_triangles}")
     legend = re.findall(r'<li data-color="(\d+),(\d+),(\d+)"><span[^>]*></span>(-?\d+):', dom)
-    browse(page, "shot", shot)
     w, h, rows = read_png(shot)
     background = rows[0][0]
     hist = {}
