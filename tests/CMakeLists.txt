@@ -72,8 +72,16 @@ add_test(NAME pcl_reads_svkit_pcd
 # svkit view in a real browser (Debian's chromium, headless, software WebGL):
 # the page of a LiDAR mesh and of a segmented tabletop scene draws what it was
 # given, and the same checks fail on a page whose script is broken.
-if(SVKIT_VIEWER_ENABLED)
-  find_program(SVKIT_CHROMIUM NAMES chromium chromium-browser REQUIRED)
+# SVKIT_VIEWER=ON (setup.sh, CI) requires chromium; AUTO without it builds the
+# viewer and says that its browser test is left out.
+find_program(SVKIT_CHROMIUM NAMES chromium chromium-browser)
+if(SVKIT_VIEWER_ENABLED AND NOT SVKIT_CHROMIUM)
+  if(SVKIT_VIEWER STREQUAL "ON")
+    message(FATAL_ERROR "SVKIT_VIEWER=ON but no chromium for the svkit view browser test (Debian package chromium)")
+  endif()
+  message(WARNING "svkit view: no chromium found, the browser test view_* is not registered")
+endif()
+if(SVKIT_VIEWER_ENABLED AND SVKIT_CHROMIUM)
   set(_view_cases lidar_mesh tabletop)
   if(NOT SVKIT_SANITIZE)  # the broken page runs no svkit code that the other two do not
     list(APPEND _view_cases broken)
