@@ -68,3 +68,35 @@ add_test(NAME pcl_reads_svkit_pcd
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/pcl_reads_svkit_pcd.py $<TARGET_FILE:svkit_cli>
           ${PROJECT_SOURCE_DIR}/data ${SVKIT_PCL_PCD2PLY} ${SVKIT_PCL_CONVERT_PCD} ${SVKIT_PCL_PLY2OBJ}
           ${SVKIT_PCL_NORMALS})
+
+# svkit view in a real browser (Debian's chromium, headless, software WebGL):
+# the page of a LiDAR mesh and of a segmented tabletop scene draws what it was
+# given, and the same checks fail on a page whose script is broken.
+# SVKIT_VIEWER=ON (setup.sh, CI) requires chromium; AUTO without it builds the
+# viewer and says that its browser test is left out.
+find_program(SVKIT_CHROMIUM NAMES chromium chromium-browser)
+if(SVKIT_VIEWER_ENABLED AND NOT SVKIT_CHROMIUM)
+  if(SVKIT_VIEWER STREQUAL "ON")
+    message(FATAL_ERROR "SVKIT_VIEWER=ON but no chromium for the svkit view browser test (Debian package chromium)")
+  endif()
+  message(WARNING "svkit view: no chromium found, the browser test view_* is not registered")
+endif()
+if(SVKIT_VIEWER_ENABLED AND SVKIT_CHROMIUM)
+  set(_view_cases lidar_mesh tabletop)
+  if(NOT SVKIT_SANITIZE)  # the broken page runs no svkit code that the other two do not
+    list(APPEND _view_cases broken)
+  endif()
+  foreach(_case IN LISTS _view_cases)
+    add_test(NAME view_${_case}
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/view_test.py $<TARGET_FILE:svkit_cli>
+              ${PROJECT_SOURCE_DIR}/data ${_case} ${SVKIT_CHROMIUM})
+    set_tests_properties(view_${_case} PROPERTIES TIMEOUT 300)
+  endforeach()
+endif()
+# The page's embedded scene read back without a browser, and the errors of svkit view.
+add_executable(view_cli_test view_cli_test.cpp)
+target_compile_options(view_cli_test PRIVATE ${SVKIT_WARNINGS})
+target_compile_definitions(view_cli_test PRIVATE SVKIT_TEST_VIEWER=$<BOOL:${SVKIT_VIEWER_ENABLED}>)
+target_link_libraries(view_cli_test PRIVATE svkit_test_support GTest::gtest_main)
+add_dependencies(view_cli_test svkit_cli)
+gtest_discover_tests(view_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
