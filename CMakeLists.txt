@@ -25,6 +25,14 @@ if(SVKIT_TSAN)
   set(SVKIT_STD_THREADS ON CACHE BOOL "Run svkit's parallel loops on std::thread instead of TBB" FORCE)
 endif()
 option(SVKIT_FUZZ "Build the libFuzzer targets in fuzz/ (needs CMAKE_CXX_COMPILER=clang++)" OFF)
+option(SVKIT_PYTHON "Build the Python package svkit (pybind11, for /usr/bin/python3) in python/" ON)
+# A sanitized extension cannot be loaded by the plain interpreter (the
+# sanitizer runtime must come first in the process), so the sanitizer and
+# fuzzing builds leave the Python package out.
+if(SVKIT_PYTHON AND (SVKIT_SANITIZE OR SVKIT_TSAN OR SVKIT_FUZZ))
+  message(STATUS "svkit: SVKIT_PYTHON is off in a sanitizer / fuzzing build")
+  set(SVKIT_PYTHON OFF CACHE BOOL "Build the Python package svkit (pybind11, for /usr/bin/python3) in python/" FORCE)
+endif()
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -51,6 +59,9 @@ endif()
 
 add_subdirectory(src)
 add_subdirectory(apps/svkit)
+if(SVKIT_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(SVKIT_BUILD_TESTS)
   enable_testing()
