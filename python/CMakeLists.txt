@@ -58,3 +58,6 @@ set(SVKIT_PYTHON_INSTALL_DIR ${SVKIT_PLATLIB_REL} CACHE STRING
   "Where cmake --install puts the svkit Python package (relative: under CMAKE_INSTALL_PREFIX)")
 install(TARGETS svkit_python LIBRARY DESTINATION ${SVKIT_PYTHON_INSTALL_DIR}/svkit)
 install(FILES svkit/__init__.py svkit/dask.py DESTINATION ${SVKIT_PYTHON_INSTALL_DIR}/svkit)
+
+# The interpreter the tests (tests/CMakeLists.txt) run the package with.
+set(SVKIT_PYTHON_INTERPRETER ${Python3_EXECUTABLE} CACHE INTERNAL "Interpreter of the svkit Python package")

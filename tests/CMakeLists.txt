@@ -68,3 +68,16 @@ add_test(NAME pcl_reads_svkit_pcd
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/pcl_reads_svkit_pcd.py $<TARGET_FILE:svkit_cli>
           ${PROJECT_SOURCE_DIR}/data ${SVKIT_PCL_PCD2PLY} ${SVKIT_PCL_CONVERT_PCD} ${SVKIT_PCL_PLY2OBJ}
           ${SVKIT_PCL_NORMALS})
+
+# The Python package (python/, not in sanitizer builds): pytest, one test per
+# file of tests/python/, on the package in the build tree.
+if(SVKIT_PYTHON)
+  foreach(name cli_parity arrays errors concurrency dask examples)
+    add_test(NAME python_${name}
+      COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python PYTHONDONTWRITEBYTECODE=1
+              SVKIT_CLI=$<TARGET_FILE:svkit_cli> SVKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+              ${SVKIT_PYTHON_INTERPRETER} -m pytest -q -p no:cacheprovider
+              ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${name}.py)
+    set_tests_properties(python_${name} PROPERTIES TIMEOUT 300)
+  endforeach()
+endif()

@@ -10,6 +10,7 @@
 // - Parameters: keyword arguments named like the C++ fields (params.h), plus
 //   threads= (ThreadLimit) and, on the long stages, progress=.
 // - The GIL is released while svkit computes.
+#include <cstring>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -21,6 +22,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
 
 #include "arrays.h"
 #include "params.h"
@@ -277,6 +279,13 @@ std::string doc(const std::string& head, const std::string& args, const std::str
 // ---------------------------------------------------------------------------
 // Result dicts with the keys of the CLI's JSON reports.
 
+/// [a, b, c, d] as the JSON reports print a vector.
+py::list list_of(const Eigen::Vector4d& v) {
+  py::list l;
+  for (int i = 0; i < 4; ++i) l.append(v[i]);
+  return l;
+}
+
 py::dict mesh_report(const LidarMeshResult& r) {
   py::dict j;
   j["points"] = r.points;
@@ -321,7 +330,7 @@ py::dict mesh_report(const LidarMeshResult& r) {
                           py::arg("unknown_points") = g.unknown_points,
                           py::arg("ground_supervoxels") = g.ground_supervoxels,
                           py::arg("obstacle_supervoxels") = g.obstacle_supervoxels,
-                          py::arg("ground_plane") = py::make_tuple(g.plane.x(), g.plane.y(), g.plane.z(), g.plane.w()),
+                          py::arg("ground_plane") = list_of(g.plane),
                           py::arg("slope_deg") = g.slope_deg, py::arg("ground_height") = g.ground_height,
                           py::arg("height_estimated") = g.height_estimated);
   return j;
@@ -332,7 +341,7 @@ py::dict segment_report(const SegmentResult& r) {
   j["points"] = r.points;
   j["voxels"] = r.voxels;
   j["plane_found"] = r.plane_found;
-  j["plane"] = py::make_tuple(r.plane(0), r.plane(1), r.plane(2), r.plane(3));
+  j["plane"] = list_of(r.plane);
   j["plane_voxels"] = r.plane_voxels;
   j["outlier_voxels"] = r.outlier_voxels;
   j["foreground_voxels"] = r.foreground_voxels;
@@ -489,6 +498,42 @@ void bind_cloud_and_mesh(py::module_& m) {
            "PointCloud(positions, normals=None, intensity=None, labels=None, sensor_origin=None): positions (N, 3) "
            "[input units] are copied (a PointCloud owns its arrays); normals (N, 3) float32 unit vectors, intensity "
            "(N,) float32, labels (N,) int32, sensor_origin 3 numbers [input units].")
+      .def(py::pickle(
+          [](py::object self) {  // every field, copied (pickling is for other processes)
+            const PointCloud& c = self.cast<const PointCloud&>();
+            auto bytes = [](const auto& v) {
+              return py::bytes(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(v[0]));
+            };
+            return py::make_tuple(bytes(c.positions), bytes(c.normals), bytes(c.intensity), bytes(c.ring),
+                                  bytes(c.colors), bytes(c.labels), bytes(c.file_index), c.file_point_count, c.width,
+                                  c.height, c.sensor_origin ? to_py(*c.sensor_origin) : py::none());
+          },
+          [](py::tuple t) {
+            if (t.size() != 11) throw InvalidArgument("PointCloud: bad pickle state");
+            PointCloud c;
+            auto load = [&](auto& v, std::size_t i) {
+              const std::string b = t[i].cast<std::string>();
+              v.resize(b.size() / sizeof(v[0]));
+              if (!b.empty()) std::memcpy(static_cast<void*>(v.data()), b.data(), v.size() * sizeof(v[0]));
+            };
+            load(c.positions, 0);
+            load(c.normals, 1);
+            load(c.intensity, 2);
+            load(c.ring, 3);
+            load(c.colors, 4);
+            load(c.labels, 5);
+            load(c.file_index, 6);
+            c.file_point_count = t[7].cast<std::size_t>();
+            c.width = t[8].cast<std::uint32_t>();
+            c.height = t[9].cast<std::uint32_t>();
+            if (!t[10].is_none()) {
+              Eigen::Vector3d s;
+              assign(s, t[10], "sensor_origin");
+              c.sensor_origin = s;
+            }
+            c.validate();
+            return c;
+          }))
       .def("__len__", &PointCloud::size)
       .def("__repr__",
            [](const PointCloud& c) {
@@ -878,7 +923,7 @@ void bind_results(py::module_& m) {
 void bind_io(py::module_& m) {
   m.def(
       "read_point_cloud",
-      [](const std::string& path, const std::string& format) {
+      [](const std::filesystem::path& path, const std::string& format) {
         ReadOptions o;
         o.format = format_arg(format);
         py::gil_scoped_release release;
@@ -890,7 +935,7 @@ void bind_io(py::module_& m) {
       "skipped and recorded in file_index. Raises IoError / FormatError naming the file.");
   m.def(
       "write_point_cloud",
-      [](const std::string& path, py::handle cloud, const std::string& format, const std::string& encoding,
+      [](const std::filesystem::path& path, py::handle cloud, const std::string& format, const std::string& encoding,
          const std::string& precision) {
         CloudArg c = cloud_arg(cloud, "cloud");
         const WriteOptions w = write_options(format, encoding, precision);
@@ -904,7 +949,7 @@ void bind_io(py::module_& m) {
       "precision: 'auto' (float32 unless that moves a coordinate by more than 1e-4), 'float', 'double'.");
   m.def(
       "read_mesh",
-      [](const std::string& path, const std::string& format) {
+      [](const std::filesystem::path& path, const std::string& format) {
         ReadOptions o;
         o.format = format_arg(format);
         py::gil_scoped_release release;
@@ -914,7 +959,7 @@ void bind_io(py::module_& m) {
       "read_mesh(path, format='auto') -> TriangleMesh\n\nPLY, OFF, OBJ; polygons are fan-triangulated.");
   m.def(
       "write_mesh",
-      [](const std::string& path, const TriangleMesh& mesh, const std::string& format, const std::string& encoding,
+      [](const std::filesystem::path& path, const TriangleMesh& mesh, const std::string& format, const std::string& encoding,
          const std::string& precision) {
         const WriteOptions w = write_options(format, encoding, precision);
         py::gil_scoped_release release;
@@ -943,11 +988,11 @@ void bind_io(py::module_& m) {
       "(a template for localize_instances, as `svkit localize` makes from a mesh).");
   m.def(
       "capture_frames",
-      [](const std::string& path, py::kwargs kwargs) {
+      [](const std::filesystem::path& path, py::kwargs kwargs) {
         py::dict kw(kwargs);
         std::optional<VelodyneCalibration> calib;
         if (kw.contains("calibration")) {
-          calib = read_calibration(kw["calibration"].cast<std::string>());
+          calib = read_calibration(kw["calibration"].cast<std::filesystem::path>());
           PyDict_DelItemString(kw.ptr(), "calibration");
         }
         VelodyneFrameParams p = params_from<VelodyneFrameParams>(kw, "capture_frames");

@@ -154,7 +154,11 @@ py::object to_py(const T& field) {
     return py::make_tuple(field[0], field[1], field[2]);
   } else if constexpr (std::is_same_v<T, Eigen::Matrix4d>) {
     py::list rows;
-    for (int r = 0; r < 4; ++r) rows.append(py::make_tuple(field(r, 0), field(r, 1), field(r, 2), field(r, 3)));
+    for (int r = 0; r < 4; ++r) {
+      py::list row;
+      for (int c = 0; c < 4; ++c) row.append(field(r, c));
+      rows.append(row);
+    }
     return rows;
   } else if constexpr (std::is_same_v<T, std::vector<double>>) {
     return py::cast(field);

@@ -17,3 +17,22 @@ from ._svkit import (  # noqa: F401  (names the star import leaves out)
 )
 
 __all__ = [n for n in dir() if not n.startswith("_")]
+
+
+def to_file_order(cloud, values, missing=0):
+    """Spreads one value per stored point of `cloud` to one value per point of
+    the file it was read from (file order; NaN points of the file get
+    `missing`), as the CLI writes per-point files (svkit segment --labels,
+    svkit mesh --supervoxels). Returns a new array."""
+    import numpy
+
+    values = numpy.asarray(values)
+    if values.shape[:1] != (len(cloud),):
+        raise InvalidArgument(f"to_file_order: {len(cloud)} values needed, got {values.shape[:1]}")
+    out = numpy.full((cloud.file_points,) + values.shape[1:], missing, dtype=values.dtype)
+    index = cloud.file_index
+    if len(index) == 0:
+        out[: len(values)] = values
+    else:
+        out[index] = values
+    return out
