@@ -32,9 +32,7 @@ target_compile_options(svkit_python PRIVATE ${SVKIT_WARNINGS})
 set_target_properties(svkit_python PROPERTIES
   OUTPUT_NAME _svkit
   LIBRARY_OUTPUT_DIRECTORY ${SVKIT_PYTHON_DIR}
-  # Built: next to libsvkit in the build tree; installed: the library's folder.
-  BUILD_RPATH $<TARGET_FILE_DIR:svkit>
-  INSTALL_RPATH ${CMAKE_INSTALL_FULL_LIBDIR})
+  BUILD_RPATH $<TARGET_FILE_DIR:svkit>)
 
 # The pure-Python files, copied next to the extension on every build.
 set(SVKIT_PYTHON_FILES ${CMAKE_CURRENT_SOURCE_DIR}/svkit/__init__.py ${CMAKE_CURRENT_SOURCE_DIR}/svkit/dask.py)
@@ -56,6 +54,14 @@ else()
 endif()
 set(SVKIT_PYTHON_INSTALL_DIR ${SVKIT_PLATLIB_REL} CACHE STRING
   "Where cmake --install puts the svkit Python package (relative: under CMAKE_INSTALL_PREFIX)")
+# Installed, the extension finds libsvkit relative to itself (any --prefix).
+if(IS_ABSOLUTE "${SVKIT_PYTHON_INSTALL_DIR}")
+  set(SVKIT_PYTHON_RPATH ${CMAKE_INSTALL_FULL_LIBDIR})
+else()
+  file(RELATIVE_PATH SVKIT_PYTHON_TO_LIB /p/${SVKIT_PYTHON_INSTALL_DIR}/svkit /p/${CMAKE_INSTALL_LIBDIR})
+  set(SVKIT_PYTHON_RPATH "$ORIGIN/${SVKIT_PYTHON_TO_LIB}")
+endif()
+set_target_properties(svkit_python PROPERTIES INSTALL_RPATH "${SVKIT_PYTHON_RPATH}")
 install(TARGETS svkit_python LIBRARY DESTINATION ${SVKIT_PYTHON_INSTALL_DIR}/svkit)
 install(FILES svkit/__init__.py svkit/dask.py DESTINATION ${SVKIT_PYTHON_INSTALL_DIR}/svkit)
 

@@ -995,7 +995,7 @@ void bind_io(py::module_& m) {
           calib = read_calibration(kw["calibration"].cast<std::filesystem::path>());
           PyDict_DelItemString(kw.ptr(), "calibration");
         }
-        VelodyneFrameParams p = params_from<VelodyneFrameParams>(kw, "capture_frames");
+        VelodyneFrameParams p = params_from<VelodyneFrameParams>(kw, "capture_frames", ", calibration");
         if (calib) p.calibration = *calib;
         p.validate();
         return std::make_unique<VelodyneFrameReader>(path, p);
@@ -1029,7 +1029,7 @@ void def_points_stage(py::module_& m, const char* name, F f, const std::string& 
       [name, f](py::handle points, py::kwargs kwargs) {
         py::dict kw(kwargs);
         const CallOptions o = call_options(kw, false);
-        const auto p = params_from<P>(kw, name);
+        const auto p = params_from<P>(kw, name, ", threads");
         PointsArg pts = points_arg(points, "points");
         return to_object(run(o, [&](const ProgressCallback&) { return f(pts.span, p); }));
       },
@@ -1045,7 +1045,7 @@ void def_cloud_method(py::module_& m, const char* name, F f, const std::string& 
       [name, f](py::handle cloud, py::kwargs kwargs) {
         py::dict kw(kwargs);
         const CallOptions o = call_options(kw, true);
-        const auto p = params_from<P>(kw, name);
+        const auto p = params_from<P>(kw, name, ", threads, progress");
         CloudArg c = cloud_arg(cloud, "cloud");
         py::object r = to_object(run(o, [&](const ProgressCallback& cb) { return f(c.get(), p, cb); }));
         attach_params(r, p);
@@ -1103,7 +1103,7 @@ void bind_methods(py::module_& m) {
       [](py::handle ground_truth, py::handle predicted, py::kwargs kwargs) {
         py::dict kw(kwargs);
         const CallOptions o = call_options(kw, false);
-        const auto p = params_from<SegmentationScoreParams>(kw, "score_segmentation");
+        const auto p = params_from<SegmentationScoreParams>(kw, "score_segmentation", ", threads");
         const std::vector<std::int32_t> gt = labels_arg(ground_truth, "ground_truth");
         const std::vector<std::int32_t> pred = labels_arg(predicted, "predicted");
         py::object r = py::cast(run(o, [&](const ProgressCallback&) { return score_segmentation(gt, pred, p); }));
@@ -1124,7 +1124,7 @@ void bind_methods(py::module_& m) {
       [](py::handle source, py::handle target, py::kwargs kwargs) {
         py::dict kw(kwargs);
         const CallOptions o = call_options(kw, true);
-        const auto p = params_from<RegistrationParams>(kw, "register_clouds");
+        const auto p = params_from<RegistrationParams>(kw, "register_clouds", ", threads, progress");
         CloudArg s = cloud_arg(source, "source");
         CloudArg t = cloud_arg(target, "target");
         py::object r = py::cast(
@@ -1145,7 +1145,7 @@ void bind_methods(py::module_& m) {
       [](py::handle scene, py::handle labels, py::handle part, py::kwargs kwargs) {
         py::dict kw(kwargs);
         const CallOptions o = call_options(kw, true);
-        const auto p = params_from<LocalizeParams>(kw, "localize_instances");
+        const auto p = params_from<LocalizeParams>(kw, "localize_instances", ", threads, progress");
         CloudArg s = cloud_arg(scene, "scene");
         CloudArg t = cloud_arg(part, "part");
         const std::vector<std::int32_t> l = labels_arg(labels, "labels");
@@ -1168,7 +1168,7 @@ void bind_methods(py::module_& m) {
       [](py::kwargs kwargs) {
         py::dict kw(kwargs);
         const CallOptions o = call_options(kw, false);
-        auto p = params_from<SynthFrameParams>(kw, "synth_lidar_frame");
+        auto p = params_from<SynthFrameParams>(kw, "synth_lidar_frame", ", threads");
         p.scene.seed = p.seed;
         p.lidar.seed = p.seed;
         return run(o, [&](const ProgressCallback&) { return synth_lidar_frame(p.scene, p.lidar); });
@@ -1182,7 +1182,7 @@ void bind_methods(py::module_& m) {
       [](py::kwargs kwargs) {
         py::dict kw(kwargs);
         const CallOptions o = call_options(kw, false);
-        const auto p = params_from<SynthBinParams>(kw, "synth_bin");
+        const auto p = params_from<SynthBinParams>(kw, "synth_bin", ", threads");
         return run(o, [&](const ProgressCallback&) { return synth_bin(p); });
       },
       doc<SynthBinParams>("synth_bin(**params) -> SynthBinScene\n\nA seeded pile of industrial parts seen by a depth "

@@ -89,7 +89,8 @@ std::vector<Field> fields_of(P& p, const std::string& prefix = "");
 /// Sets the fields of `p` from a dict (keys: field names at this level, with
 /// the flattened lookup of nested fields).
 template <ParamStruct P>
-void assign_dict(P& p, py::handle dict, const std::string& prefix, const std::string& where);
+void assign_dict(P& p, py::handle dict, const std::string& prefix, const std::string& where,
+                 const std::string& also_valid = "");
 
 template <class T>
 void assign(T& field, py::handle value, const std::string& path) {
@@ -217,8 +218,10 @@ std::vector<std::string> keyword_names(P& p) {
   return names;
 }
 
+/// `also_valid`: keywords of the call that are no field (", threads, progress").
 template <ParamStruct P>
-void assign_dict(P& p, py::handle dict, const std::string& prefix, const std::string& where) {
+void assign_dict(P& p, py::handle dict, const std::string& prefix, const std::string& where,
+                 const std::string& also_valid) {
   std::vector<Field> fs = fields_of(p, prefix);
   for (auto item : py::reinterpret_borrow<py::dict>(dict)) {
     const std::string key = py::str(item.first).cast<std::string>();
@@ -242,15 +245,16 @@ void assign_dict(P& p, py::handle dict, const std::string& prefix, const std::st
       P tmp = p;
       std::string valid;
       for (const std::string& n : keyword_names(tmp)) valid += (valid.empty() ? "" : ", ") + n;
-      throw InvalidArgument(where + ": unknown keyword '" + key + "'; valid keywords: " + valid);
+      throw InvalidArgument(where + ": unknown keyword '" + key + "'; valid keywords: " + valid + also_valid);
     }
   }
 }
 
 /// `P` from keyword arguments, validated by P::validate().
 template <ParamStruct P>
-P params_from(const py::dict& kwargs, const std::string& where, P p = {}) {
-  assign_dict(p, kwargs, "", where);
+P params_from(const py::dict& kwargs, const std::string& where, const std::string& also_valid = "") {
+  P p{};
+  assign_dict(p, kwargs, "", where, also_valid);
   p.validate();
   return p;
 }

@@ -41,7 +41,9 @@ def test_empty_input_gives_the_documented_empty_results():
 def test_unknown_keyword_names_the_valid_ones():
     with pytest.raises(svkit.InvalidArgument) as e:
         svkit.reconstruct_lidar_frame(np.zeros((0, 3)), voxelsize=0.2)
-    assert "unknown keyword 'voxelsize'" in str(e.value) and "voxel_size" in str(e.value) and "seed_size" in str(e.value)
+    assert "unknown keyword 'voxelsize'" in str(e.value)
+    for name in ("voxel_size", "seed_size", "max_edge", "threads", "progress"):
+        assert name in str(e.value), name
     with pytest.raises(svkit.InvalidArgument, match="ambiguous.*seeds.min_voxels.*sharp.min_voxels"):
         svkit.reconstruct_lidar_frame(np.zeros((0, 3)), min_voxels=3)
     with pytest.raises(svkit.InvalidArgument, match="unknown keyword 'bogus'"):
