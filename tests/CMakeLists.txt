@@ -20,7 +20,7 @@ set(SVKIT_TESTS
   # capture
   pcap_test velodyne_test pcap_cli_test
   # lidar
-  supervoxels_test sharp_test surface_test ground_test lidar_mesh_test mesh_cli_test
+  supervoxels_test sharp_test surface_test ground_test lidar_mesh_test mesh_cli_test mesh_manifest_cli_test
   # segment
   segment_test eval_test segment_cli_test eval_cli_test
   # registration

@@ -6,12 +6,17 @@
 // a folder with one mesh per frame, named by frame index, frames streamed
 // from the capture. Several frames are meshed in parallel and written in
 // input order with a bounded number in flight (ordered_pipeline, parallel.h).
+// --manifest FILE --shard I/N: every N-th frame the manifest lists, from the
+// I-th, each frame's outputs committed on its own, frames already meshed
+// skipped (job arrays of batch schedulers).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cctype>
 #include <exception>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <mutex>
@@ -48,6 +53,9 @@ struct MeshOptions {
   LidarMeshParams params;
   // Captures (.pcap / .pcapng).
   CaptureOptions capture;
+  // Job arrays.
+  std::string manifest;
+  std::string shard = "0/1";
 };
 
 // "x.pcd.bin" -> "x", "x.pcd" -> "x".
@@ -294,12 +302,19 @@ void run_frame(FrameJob& job, const MeshOptions& o, const ReadOptions& ropt, con
   finish_frame(job, out, wopt, want_report, outputs);
 }
 
+// What run_frames does when a frame fails.
+enum class OnFailure {
+  StopRun,    ///< the run fails: no further frame is started, nothing of the run is committed
+  NextFrame,  ///< the frame is reported in `errors`; each other frame's outputs are committed on their own
+};
+
 // Several frame files: read and meshed in parallel, written in input order
-// (at most 2 x threads meshes held). The first failing input in input order
-// fails the run (no further input is started) and is reported; nothing of
-// the run is committed then.
+// (at most 2 x threads meshes held). StopRun: the first failing input in
+// input order fails the run and is reported (rethrown). NextFrame: `outputs`
+// is not used, errors[i] receives the failure of jobs[i].
 void run_frames(std::vector<FrameJob>& jobs, const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt,
-                bool want_report, ProgressBar& bar, OutputSet& outputs) {
+                bool want_report, ProgressBar& bar, OutputSet& outputs, OnFailure on_failure = OnFailure::StopRun,
+                std::vector<std::exception_ptr>* errors = nullptr) {
   struct Meshed {
     std::size_t job;
     FrameOutput out;
@@ -328,12 +343,20 @@ void run_frames(std::vector<FrameJob>& jobs, const MeshOptions& o, const ReadOpt
         if (first_error) return;
         if (!m.error) {
           try {
-            finish_frame(jobs[m.job], m.out, wopt, want_report, outputs);
+            if (on_failure == OnFailure::StopRun) {
+              finish_frame(jobs[m.job], m.out, wopt, want_report, outputs);
+            } else {
+              OutputSet own;
+              finish_frame(jobs[m.job], m.out, wopt, want_report, own);
+              own.commit();
+            }
           } catch (...) {
             m.error = std::current_exception();
           }
         }
-        if (m.error) {
+        if (m.error && on_failure == OnFailure::NextFrame) {
+          (*errors)[m.job] = m.error;
+        } else if (m.error) {
           first_error = m.error;
           failed = true;
         }
@@ -588,6 +611,105 @@ std::vector<FrameJob> frame_jobs(const MeshOptions& o, bool& batch, OutputSet& o
   return jobs;
 }
 
+// --shard I/N -> (I, N), 0 <= I < N.
+std::pair<std::size_t, std::size_t> parse_shard(const std::string& text) {
+  const auto bad = [&]() { return InvalidArgument("mesh: --shard must be I/N with 0 <= I < N, got '" + text + "'"); };
+  const std::size_t slash = text.find('/');
+  if (slash == std::string::npos) throw bad();
+  const auto number = [&](const std::string& part) {
+    if (part.empty() || part.size() > 9 ||
+        !std::all_of(part.begin(), part.end(), [](unsigned char c) { return std::isdigit(c) != 0; }))
+      throw bad();
+    return static_cast<std::size_t>(std::stoul(part));
+  };
+  const std::size_t index = number(text.substr(0, slash)), count = number(text.substr(slash + 1));
+  if (count == 0 || index >= count) throw bad();
+  return {index, count};
+}
+
+// The frames a manifest lists: one path per line (surrounding blanks
+// trimmed; blank lines and lines starting with # skipped), relative paths
+// from the manifest's folder.
+std::vector<fs::path> read_manifest(const fs::path& manifest) {
+  std::ifstream in(manifest);
+  if (!in) throw IoError("mesh: cannot open the manifest " + manifest.string());
+  std::vector<fs::path> frames;
+  std::string line;
+  while (std::getline(in, line)) {
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    const fs::path p(line.substr(first, line.find_last_not_of(" \t\r") + 1 - first));
+    frames.push_back(p.is_relative() ? manifest.parent_path() / p : p);
+  }
+  if (frames.empty()) throw FormatError("mesh: the manifest " + manifest.string() + " lists no frame");
+  return frames;
+}
+
+// Whether a frame's outputs are all there (each is renamed into place whole).
+bool frame_done(const FrameJob& job) {
+  std::error_code ec;
+  return fs::exists(job.mesh, ec) && (job.labels.empty() || fs::exists(job.labels, ec)) &&
+         (job.classes.empty() || fs::exists(job.classes, ec));
+}
+
+// --manifest: the frames k of the manifest with k % N == I into OUT/<stem>.<ext>.
+// Frames already meshed are skipped; a failing frame is reported and the
+// others go on; the run then fails with the first failure's error.
+void run_manifest(const MeshOptions& o, const ReadOptions& ropt, const WriteOptions& wopt) {
+  if (!o.report.empty())
+    throw InvalidArgument("mesh: --report does not apply to --manifest (each shard writes its own frames)");
+  const auto [shard, shards] = parse_shard(o.shard);
+  const std::vector<fs::path> frames = read_manifest(o.manifest);
+  const std::string ext = folder_mesh_extension(o.common);
+  // Stems are checked over the whole manifest, so that no two shards write one file.
+  std::set<std::string> stems;
+  for (const auto& f : frames)
+    if (!stems.insert(frame_stem(f)).second)
+      throw InvalidArgument("mesh: the manifest lists two frames with the stem '" + frame_stem(f) + "' (" +
+                            f.string() + "); their meshes would overwrite each other");
+  for (const std::string& folder : {o.output, o.supervoxels, o.classes})
+    if (!folder.empty()) fs::create_directories(folder);
+  std::vector<FrameJob> jobs;
+  std::size_t skipped = 0;
+  for (std::size_t k = shard; k < frames.size(); k += shards) {
+    FrameJob job;
+    const std::string stem = frame_stem(frames[k]);
+    job.input = frames[k];
+    job.mesh = fs::path(o.output) / (stem + ext);
+    if (!o.supervoxels.empty()) job.labels = fs::path(o.supervoxels) / (stem + ".txt");
+    if (!o.classes.empty()) job.classes = fs::path(o.classes) / (stem + ".txt");
+    if (frame_done(job)) {
+      ++skipped;
+    } else {
+      jobs.push_back(std::move(job));
+    }
+  }
+  std::vector<std::exception_ptr> errors(jobs.size());
+  ProgressBar bar("mesh shard " + o.shard + ", " + std::to_string(jobs.size()) + " frames", o.common.quiet);
+  OutputSet unused;
+  if (!jobs.empty()) run_frames(jobs, o, ropt, wopt, false, bar, unused, OnFailure::NextFrame, &errors);
+  bar.finish();
+  std::exception_ptr first;
+  std::size_t failed = 0;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    if (!errors[i]) continue;
+    ++failed;
+    if (!first) {
+      first = errors[i];
+      continue;
+    }
+    try {
+      std::rethrow_exception(errors[i]);
+    } catch (const std::exception& e) {
+      std::cerr << "error: " << jobs[i].input.string() << ": " << e.what() << "\n";
+    }
+  }
+  if (!o.common.quiet)
+    std::cout << "shard " << o.shard << ": meshed " << jobs.size() - failed << ", skipped " << skipped
+              << " (done before), failed " << failed << " of the manifest's " << frames.size() << " frames\n";
+  if (first) std::rethrow_exception(first);
+}
+
 void run_mesh(MeshOptions& o) {
   if (!o.sensor.text.empty()) o.params.sensor = parse_vector3(o.sensor.text, "--sensor");
   o.params.surface.projection = parse_projection(o.projection);
@@ -595,6 +717,14 @@ void run_mesh(MeshOptions& o) {
   const ThreadLimit threads(o.common.threads);
   const ReadOptions ropt = read_options(o.common);
   WriteOptions wopt = write_options(o.common);
+
+  if (!o.manifest.empty()) {
+    if (!o.inputs.empty()) throw InvalidArgument("mesh: give INPUT files or --manifest, not both");
+    run_manifest(o, ropt, wopt);
+    return;
+  }
+  if (o.inputs.empty()) throw InvalidArgument("mesh: INPUT is required (or --manifest FILE)");
+  if (o.shard != "0/1") throw InvalidArgument("mesh: --shard applies to --manifest");
 
   for (const auto& in : o.inputs) {
     if (!looks_like_capture(in)) continue;
@@ -655,7 +785,12 @@ void add_mesh_command(CLI::App& app) {
       "Several inputs or a folder: OUT is a folder with one mesh per input, named after its stem. A Velodyne "
       "capture (.pcap/.pcapng, HDL-32E or VLP-16): OUT is a folder with one mesh per frame, NNNNNN.ply by frame "
       "index");
-  cmd->add_option("INPUT", o->inputs, "Point cloud file(s), folder(s) of them, or one .pcap/.pcapng capture")->required();
+  cmd->add_option("INPUT", o->inputs, "Point cloud file(s), folder(s) of them, or one .pcap/.pcapng capture");
+  cmd->add_option("--manifest", o->manifest,
+                  "Instead of INPUT: a text file with one frame path per line (relative to its folder; # comments); "
+                  "OUT is a folder, frames already meshed there are skipped, each frame is committed on its own");
+  cmd->add_option("--shard", o->shard, "With --manifest: mesh the frames k with k % N == I, as I/N")
+      ->capture_default_str();
   cmd->add_option("-o,--output", o->output, "Mesh file (one input) or folder (several, or a capture)")->required();
   cmd->add_option("--voxel", o->params.voxel_size, "Voxel edge [m], > 0")->capture_default_str();
   cmd->add_option("--seed", o->params.seeds.seed_size, "Seed cube edge [m], >= voxel")->capture_default_str();
