@@ -188,7 +188,9 @@ def map_frames(inputs, out_dir, task="mesh", client=None, max_in_flight=None, **
         memory of a capture's frames; None = 2 per worker thread.
     params: keyword parameters of the task's svkit function (checked before
         any frame is sent). The sensor (mesh) / viewpoint (segment) defaults to
-        each frame's sensor origin, as the CLI does.
+        each frame's sensor origin, as the CLI does; threads defaults to 1:
+        the frames run in parallel on the workers' threads, and svkit's own
+        threads on top of them would oversubscribe the cores.
 
     Returns a list of dicts (a pandas DataFrame when pandas is importable), one
     per frame in input order: frame, input, status ("done", "skipped" or
@@ -197,6 +199,7 @@ def map_frames(inputs, out_dir, task="mesh", client=None, max_in_flight=None, **
     """
     if task not in TASKS:
         raise ValueError(f"map_frames: task must be one of {TASKS}, got {task!r}")
+    params.setdefault("threads", 1)
     _check_params(task, params)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
