@@ -223,6 +223,8 @@ def map_frames(inputs, out_dir, task="mesh", client=None, max_in_flight=None, **
                 continue
             while pending.count() >= max_in_flight:
                 _collect(next(pending), futures, rows)
+            if cloud is not None:  # a capture's frame goes straight to a worker, not through the scheduler
+                cloud = client.scatter(cloud)
             f = client.submit(_run_frame, name, source, cloud, str(out_dir), task, params, pure=False)
             futures[f] = i
             pending.add(f)

@@ -84,3 +84,46 @@ def test_bad_parameters_fail_before_any_frame(client, frames, tmp_path):
         map_frames(frames, tmp_path / "out", client=client, voxel=0.2)
     with pytest.raises(ValueError, match="task"):
         map_frames(frames, tmp_path / "out", task="render", client=client)
+
+
+def write_capture(path, revolutions=3, step=17):
+    """A classic pcap of HDL-32E data packets (Ethernet, IPv4, UDP port 2368):
+    `revolutions` sweeps of firings `step` centidegrees apart, ranges varying
+    smoothly with the laser and the azimuth."""
+    import struct
+
+    firings = []
+    for k in range(revolutions * 36000 // step + 24):
+        az = (k * step) % 36000
+        ranges = [8.0 + 3.0 * np.sin(np.radians(az / 100.0) * 3.0) + 0.25 * laser for laser in range(32)]
+        firings.append((az, ranges))
+    out = [struct.pack("<IHHiIII", 0xA1B2C3D4, 2, 4, 0, 0, 65535, 1)]
+    for p in range(len(firings) // 12):
+        payload = b""
+        for az, ranges in firings[12 * p: 12 * p + 12]:
+            payload += struct.pack("<HH", 0xEEFF, az)
+            payload += b"".join(struct.pack("<HB", int(r / 0.002), 100) for r in ranges)
+        t_us = 553 * p  # one packet every 553 us (HDL-32E at 10 Hz)
+        payload += struct.pack("<IBB", t_us, 0x37, 0x21)
+        udp = struct.pack(">HHHH", 2368, 2368, 8 + len(payload), 0) + payload
+        ip = struct.pack(">BBHHHBBH4s4s", 0x45, 0, 20 + len(udp), 0, 0, 64, 17, 0, bytes([192, 168, 1, 201]),
+                         bytes([255, 255, 255, 255])) + udp
+        frame = b"\xff" * 6 + b"\x00\x01\x02\x03\x04\x05" + b"\x08\x00" + ip
+        out.append(struct.pack("<IIII", 1_700_000_000 + t_us // 1_000_000, t_us % 1_000_000, len(frame), len(frame)))
+        out.append(frame)
+    pathlib.Path(path).write_bytes(b"".join(out))
+
+
+def test_capture_frames_equal_the_cli(client, cli, tmp_path):
+    write_capture(tmp_path / "cap.pcap")
+    frames = list(svkit.capture_frames(tmp_path / "cap.pcap"))
+    assert len(frames) >= 3 and all(len(f.cloud) > 0 for f in frames)
+    assert [f.index for f in frames] == list(range(len(frames)))
+    cli("mesh", "cap.pcap", "-o", "cli")
+    table = map_frames(tmp_path / "cap.pcap", tmp_path / "out", client=client)
+    rows = table if isinstance(table, list) else table.to_dict("records")
+    assert [r["status"] for r in rows] == ["done"] * len(frames)
+    names = sorted(p.name for p in (tmp_path / "cli").glob("*.ply"))
+    assert names == [f"{i:06d}.ply" for i in range(len(frames))]
+    for name in names:
+        assert (tmp_path / "out" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
