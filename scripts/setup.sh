@@ -12,7 +12,7 @@ PACKAGES=(
   libnanoflann-dev liblzf-dev libpcap-dev nlohmann-json3-dev libcli11-dev
   libjpeg62-turbo-dev      # JPEG pictures (svkit render -o x.jpg)
   python3 python3-meshio python3-numpy
-  pybind11-dev python3-pybind11 python3-pytest python3-distributed  # the Python package (python/) and its tests
+  python3-dev pybind11-dev python3-pybind11 python3-pytest python3-distributed  # the Python package (python/) and its tests
   pcl-tools libpng-tools   # readers that are not ours, for the tests (PCL is never linked by svkit)
   clang libclang-rt-14-dev # libFuzzer and its sanitizer runtimes for fuzz/ (scripts/fuzz.sh)
 )
