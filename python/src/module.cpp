@@ -635,7 +635,8 @@ void bind_cloud_and_mesh(py::module_& m) {
       });
 }
 
-void bind_results(py::module_& m) {
+// Results of the stages on positions.
+void bind_stage_results(py::module_& m) {
   py::class_<Voxels>(m, "Voxels", "voxel_grid result: occupied voxels in ascending key order.")
       .def_readonly("voxel_size", &Voxels::voxel_size)
       .def_property_readonly("origin", [](py::object self) { return view(self.cast<Voxels&>().origin, self); })
@@ -668,6 +669,10 @@ void bind_results(py::module_& m) {
         return count_repr("PlaneResult", {{"success", p.success}, {"inliers", p.inliers.size()}});
       });
 
+}
+
+// Results of the methods, with to_dict() giving the CLI report keys.
+void bind_method_results(py::module_& m) {
   py::class_<LidarMeshResult>(m, "LidarMeshResult", py::dynamic_attr(), "reconstruct_lidar_frame result.")
       .def_property_readonly("mesh", [](py::object self) { return py::cast(&self.cast<LidarMeshResult&>().mesh,
                                                                            py::return_value_policy::reference_internal, self); })
@@ -834,6 +839,10 @@ void bind_results(py::module_& m) {
         return count_repr("LocalizeResult", {{"instances", r.instances.size()}});
       });
 
+}
+
+// Synthetic data and captures.
+void bind_synth_and_capture(py::module_& m) {
   py::class_<SynthLidarFrame>(m, "SynthLidarFrame", "synth_lidar_frame result with its ground truth.")
       .def_property_readonly("cloud", [](py::object self) {
         return py::cast(&self.cast<SynthLidarFrame&>().cloud, py::return_value_policy::reference_internal, self);
@@ -1200,7 +1209,9 @@ PYBIND11_MODULE(_svkit, m) {
   m.doc() = "svkit: LiDAR surface reconstruction and instance segmentation over numpy arrays (C++ bindings).";
   register_exceptions(m);
   bind_cloud_and_mesh(m);
-  bind_results(m);
+  bind_stage_results(m);
+  bind_method_results(m);
+  bind_synth_and_capture(m);
   bind_io(m);
   bind_stages(m);
   bind_methods(m);
