@@ -20,7 +20,7 @@ set(SVKIT_TESTS
   # capture
   pcap_test velodyne_test pcap_cli_test
   # lidar
-  supervoxels_test sharp_test surface_test ground_test lidar_mesh_test mesh_cli_test
+  supervoxels_test sharp_test surface_test ground_test lidar_mesh_test mesh_cli_test mesh_manifest_cli_test
   # segment
   segment_test eval_test segment_cli_test eval_cli_test
   # registration
@@ -100,3 +100,15 @@ target_compile_definitions(view_cli_test PRIVATE SVKIT_TEST_VIEWER=$<BOOL:${SVKI
 target_link_libraries(view_cli_test PRIVATE svkit_test_support GTest::gtest_main)
 add_dependencies(view_cli_test svkit_cli)
 gtest_discover_tests(view_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# The Python package (python/, not in sanitizer builds): pytest, one test per
+# file of tests/python/, on the package in the build tree.
+if(SVKIT_PYTHON)
+  foreach(name cli_parity arrays errors concurrency dask examples)
+    add_test(NAME python_${name}
+      COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python PYTHONDONTWRITEBYTECODE=1
+              SVKIT_CLI=$<TARGET_FILE:svkit_cli> SVKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+              ${SVKIT_PYTHON_INTERPRETER} -m pytest -q -p no:cacheprovider
+              ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${name}.py)
+    set_tests_properties(python_${name} PROPERTIES TIMEOUT 300)
+  endforeach()
+endif()
