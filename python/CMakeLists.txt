@@ -16,7 +16,7 @@ set(SVKIT_PARAM_HEADERS lidar_mesh supervoxels sharp surface ground segment eval
     outliers plane synth synth_bin velodyne)
 list(TRANSFORM SVKIT_PARAM_HEADERS PREPEND ${PROJECT_SOURCE_DIR}/include/svkit/)
 list(TRANSFORM SVKIT_PARAM_HEADERS APPEND .h)
-set(SVKIT_PARAM_ENUMS Projection,MergeMethod,SegmentMethod,RobustLoss,IcpMethod,NormalMethod,VelodyneModel,BinPart)
+set(SVKIT_PARAM_ENUMS Projection,MergeMethod,SegmentMethod,RobustLoss,IcpMethod,RobustKernel,SegmentNormals,NormalMethod,VelodyneModel,BinPart)
 set(SVKIT_PARAM_FIELDS ${CMAKE_CURRENT_BINARY_DIR}/generated/param_fields.inc)
 add_custom_command(OUTPUT ${SVKIT_PARAM_FIELDS}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/generated

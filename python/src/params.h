@@ -52,6 +52,9 @@ SVKIT_ENUM_NAMES(MergeMethod, {"fused", MergeMethod::Fused}, {"lccp", MergeMetho
 SVKIT_ENUM_NAMES(SegmentMethod, {"supervoxels", SegmentMethod::Supervoxels}, {"euclidean", SegmentMethod::Euclidean})
 SVKIT_ENUM_NAMES(RobustLoss, {"huber", RobustLoss::Huber}, {"truncated", RobustLoss::Truncated})
 SVKIT_ENUM_NAMES(IcpMethod, {"point_to_point", IcpMethod::PointToPoint}, {"point_to_plane", IcpMethod::PointToPlane})
+SVKIT_ENUM_NAMES(RobustKernel, {"none", RobustKernel::None}, {"huber", RobustKernel::Huber}, {"tukey", RobustKernel::Tukey},
+                 {"geman-mcclure", RobustKernel::GemanMcClure})
+SVKIT_ENUM_NAMES(SegmentNormals, {"viewpoint", SegmentNormals::Viewpoint}, {"outward", SegmentNormals::Outward})
 SVKIT_ENUM_NAMES(NormalMethod, {"pca", NormalMethod::Pca}, {"jet", NormalMethod::Jet})
 SVKIT_ENUM_NAMES(VelodyneModel, {"auto", VelodyneModel::Auto}, {"hdl32e", VelodyneModel::Hdl32e},
                  {"vlp16", VelodyneModel::Vlp16})

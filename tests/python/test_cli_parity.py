@@ -100,7 +100,9 @@ def test_synth_frames_and_localize(data, cli, tmp_path):
     scene = svkit.read_point_cloud(tmp_path / "pile.ply")
     part = svkit.sample_mesh_points(svkit.read_mesh(tmp_path / "part.ply"), 50000)
     labels = read_columns(tmp_path / "gt.txt")
-    r = svkit.localize_instances(scene, labels, part, viewpoint=scene.sensor_origin or (0, 0, 0))
+    # The CLI's --normals auto: outward normals when the file stores no sensor position (a PLY).
+    r = svkit.localize_instances(scene, labels, part, viewpoint=scene.sensor_origin or (0, 0, 0),
+                                 segment_normals="viewpoint" if scene.sensor_origin else "outward")
     got = [i.to_dict() for i in r.instances]
     assert len(got) == len(out["instances"])
     for g, c in zip(got, out["instances"]):
