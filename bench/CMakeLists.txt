@@ -66,6 +66,6 @@ endif()
 
 # Benchmarks of later stages, one file each (pcap decoding, segmentation,
 # registration, peak memory); each may add its own optional PCL peer under SVKIT_BENCH_PCL.
-foreach(part pcap segment register memory)
+foreach(part pcap segment register memory mesh_frames)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake OPTIONAL)
 endforeach()

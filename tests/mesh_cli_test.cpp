@@ -43,7 +43,9 @@ TEST(MeshCli, OneFrameWritesMeshReportAndSupervoxels) {
   ASSERT_FALSE(rep["coverage"]["bands"].empty());
   EXPECT_DOUBLE_EQ(rep["coverage"]["bands"][0]["range_min"].get<double>(), 0.0);
   EXPECT_DOUBLE_EQ(rep["coverage"]["bands"][0]["range_max"].get<double>(), 5.0);
-  EXPECT_GE(rep["coverage"]["within_12m"]["share"].get<double>(), 0.9);
+  EXPECT_GE(rep["coverage"]["share"].get<double>(), 0.85);
+  EXPECT_DOUBLE_EQ(rep["coverage"]["min_range"].get<double>(), 2.5);
+  EXPECT_LE(rep["coverage"]["aspect"]["share_above"].get<double>(), 0.2);
   EXPECT_EQ(rep["nonmanifold_edges"].get<int>(), 0);
 
   // The mesh as written: what the report says, clean.
@@ -215,7 +217,7 @@ TEST(MeshCli, SensorDefaultsToTheSensorOriginTheFileRecords) {
   EXPECT_EQ(test::read_file(dir / "default.ply"), test::read_file(dir / "given.ply"));
   EXPECT_NE(test::read_file(dir / "default.ply"), test::read_file(dir / "origin.ply"));
   // Seen from the right place, 90 % of the near points are covered.
-  EXPECT_GE(dflt["coverage"]["within_12m"]["share"].get<double>(), 0.9);
+  EXPECT_GE(dflt["coverage"]["share"].get<double>(), 0.9);
   // A file without a sensor pose (PLY) meshes from the origin.
   const fs::path ply = dir / "scan.ply";
   ASSERT_EQ(run_svkit("convert -q " + q(scan) + " -o " + q(ply)).exit_code, 0);

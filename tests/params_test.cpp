@@ -768,7 +768,10 @@ TEST(ParamsJson, Core) {
   expect_json_fields<CoverageParams>({SVKIT_FIELD(threshold, p.threshold *= 2),
                                       SVKIT_FIELD(band_width, p.band_width *= 2),
                                       SVKIT_FIELD(max_range, p.max_range += 1),
+                                      SVKIT_FIELD(min_range, p.min_range += 1),
                                       SVKIT_FIELD(sensor, p.sensor.z() = 1)});
+  expect_json_fields<MeshQualityParams>(
+      {SVKIT_FIELD(coverage, p.coverage.threshold *= 2), SVKIT_FIELD(aspect_limit, p.aspect_limit *= 2)});
   expect_json_fields<SurfaceSampleParams>({SVKIT_FIELD(seed, ++p.seed), SVKIT_FIELD(samples, ++p.samples),
                                            SVKIT_FIELD(center, p.center.x() = 1),
                                            SVKIT_FIELD(radius, p.radius += 1)});
@@ -791,7 +794,9 @@ TEST(ParamsJson, Lidar) {
   expect_json_fields<SurfaceParams>(
       {SVKIT_FIELD(projection, p.projection = Projection::Xy), SVKIT_FIELD(max_edge, p.max_edge *= 2),
        SVKIT_FIELD(split_nonmanifold_vertices, p.split_nonmanifold_vertices = !p.split_nonmanifold_vertices),
-       SVKIT_FIELD(max_normal_deviation_deg, p.max_normal_deviation_deg = 10)});
+       SVKIT_FIELD(max_normal_deviation_deg, p.max_normal_deviation_deg = 10),
+       SVKIT_FIELD(plane_tolerance, p.plane_tolerance += 1), SVKIT_FIELD(flip_aspect_ratio, p.flip_aspect_ratio = 3),
+       SVKIT_FIELD(max_aspect_ratio, p.max_aspect_ratio = 20)});
   expect_json_fields<SharpParams>({SVKIT_FIELD(threshold, p.threshold = 0.5), SVKIT_FIELD(min_voxels, ++p.min_voxels)});
   expect_json_fields<LidarMeshParams>(
       {SVKIT_FIELD(sensor, p.sensor.x() = 1), SVKIT_FIELD(min_range, p.min_range *= 2),

@@ -100,7 +100,7 @@ std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs, bool
   return out;
 }
 
-Json frame_report(const LidarMeshResult& r, const MeshCoverage* coverage, const CoverageParams& cp) {
+Json frame_report(const LidarMeshResult& r, const MeshQuality& quality) {
   Json j;
   j["points"] = r.points;
   j["invalid_points"] = r.invalid_points;
@@ -132,18 +132,12 @@ Json frame_report(const LidarMeshResult& r, const MeshCoverage* coverage, const 
                             {"rejected_long_edge", t.rejected_long_edge},
                             {"rejected_degenerate", t.rejected_degenerate},
                             {"rejected_normal", t.rejected_normal},
+                            {"rejected_aspect", t.rejected_aspect},
+                            {"flips", t.flips},
+                            {"plane_edges", t.plane_edges},
                             {"merged_centres", t.merged_centres},
                             {"centres_at_sensor", t.centres_at_sensor}};
-  if (coverage) {
-    Json bands = Json::array();
-    for (const auto& b : coverage->bands)
-      bands.push_back(Json{{"range_min", b.range_min},
-                           {"range_max", b.range_max},
-                           {"points", b.points},
-                           {"covered", b.covered},
-                           {"share", b.share()}});
-    j["coverage"] = Json{{"tolerance", cp.threshold}, {"band_width", cp.band_width}, {"bands", bands}};
-  }
+  j["coverage"] = Json::parse(quality.to_json());
   const LidarMeshTiming& tm = r.timing_ms;
   j["timing_ms"] = Json{{"voxel", tm.voxel},
                         {"normals", tm.normals},
@@ -241,25 +235,12 @@ FrameOutput compute_frame(const PointCloud& cloud, const MeshOptions& o, const F
     }
   }
   if (want_report) {
-    CoverageParams cp;
-    cp.sensor = params.sensor;
-    cp.threshold = 0.2;
-    cp.band_width = 5.0;
-    // No-returns (within min_range of the sensor) are not points of a surface.
-    std::vector<Eigen::Vector3d> valid;
-    valid.reserve(cloud.size());
-    const double min_sq = params.min_range * params.min_range;
-    for (const auto& p : cloud.positions)
-      if (p.allFinite() && (p - params.sensor).squaredNorm() >= min_sq) valid.push_back(p);
-    // Distances once, for both coverage figures.
-    const std::vector<double> dist = distances_to_mesh(r.mesh, valid);
-    const MeshCoverage cov = mesh_coverage(valid, dist, cp);
-    out.report = frame_report(r, &cov, cp);
-    // Near-field coverage: points within 12 m of the sensor within 0.2 m of the mesh.
-    CoverageParams near = cp;
-    near.max_range = 12.0;
-    const MeshCoverage c12 = mesh_coverage(valid, dist, near);
-    out.report["coverage"]["within_12m"] = Json{{"points", c12.points}, {"covered", c12.covered}, {"share", c12.share()}};
+    // The figures `svkit stats MESH --points CLOUD` gives, by the same code:
+    // coverage 2.5-15 m per 5 m band, aspect ratios, vertex distances.
+    MeshQualityParams qp;
+    qp.coverage.sensor = params.sensor;
+    const MeshQuality quality = mesh_quality(r.mesh, cloud.positions, qp);
+    out.report = frame_report(r, quality);
     out.report["sensor"] = to_json(params.sensor);
     out.report["sensor_from"] = o.sensor.source(cloud);
   }

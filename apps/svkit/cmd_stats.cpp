@@ -1,7 +1,11 @@
 // svkit stats MESH: topology and quality figures of a triangle mesh (the same
 // as svkit/topology.h's mesh_topology): V, E, F, Euler characteristic,
 // components, boundary, non-manifold, degenerate, duplicate and inconsistent
-// elements, edge lengths, F/V and F/E.
+// elements, edge lengths, F/V and F/E. With --points CLOUD also the mesh's
+// quality against that cloud (svkit/metrics.h's mesh_quality, the figures the
+// report of `svkit mesh` gives): coverage per range band, the 3D aspect-ratio
+// distribution and the distance of the mesh's vertices to the cloud.
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -11,6 +15,7 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "svkit/io.h"
+#include "svkit/metrics.h"
 #include "svkit/topology.h"
 
 namespace svkit::cli {
@@ -20,6 +25,9 @@ struct StatsOptions {
   CommonOptions common;
   std::string input;
   bool json = false;
+  std::string points;  ///< --points: the cloud the coverage is measured against
+  ViewpointOption sensor;
+  MeshQualityParams quality;
 };
 
 std::string number(double v) {
@@ -31,6 +39,13 @@ std::string number(double v) {
 void run_stats(const StatsOptions& o) {
   const TriangleMesh mesh = read_mesh(o.input, read_options(o.common));
   const MeshTopology t = mesh_topology(mesh);
+  std::unique_ptr<MeshQuality> quality;
+  if (!o.points.empty()) {
+    const PointCloud cloud = read_point_cloud(o.points, read_options(o.common));
+    MeshQualityParams qp = o.quality;
+    qp.coverage.sensor = o.sensor.resolve(cloud);
+    quality = std::make_unique<MeshQuality>(mesh_quality(mesh, cloud.positions, qp));
+  }
   if (o.json) {
     nlohmann::ordered_json j;
     j["file"] = o.input;
@@ -52,6 +67,10 @@ void run_stats(const StatsOptions& o) {
     j["edge_length"] = {{"min", t.edge_length_min}, {"mean", t.edge_length_mean}, {"max", t.edge_length_max}};
     j["faces_per_vertex"] = t.faces_per_vertex();
     j["faces_per_edge"] = t.faces_per_edge();
+    if (quality) {
+      j["points_file"] = o.points;
+      j["quality"] = nlohmann::ordered_json::parse(quality->to_json());
+    }
     std::cout << j.dump(2) << "\n";
     return;
   }
@@ -73,6 +92,26 @@ void run_stats(const StatsOptions& o) {
       << "  max " << number(t.edge_length_max) << "\n"
       << "faces per vertex      " << number(t.faces_per_vertex()) << "\n"
       << "faces per edge        " << number(t.faces_per_edge()) << "\n";
+  if (quality) {
+    const MeshCoverage& c = quality->coverage;
+    out << "points                " << o.points << "\n"
+        << "coverage              " << number(c.share()) << " (" << c.covered << " of " << c.points << " points "
+        << number(c.min_range) << "-" << number(c.max_range) << " m within " << number(c.threshold) << " m)\n";
+    for (const RangeBand& b : c.bands) {
+      if (b.range_max <= c.min_range) continue;
+      out << "  band " << number(std::max(b.range_min, c.min_range)) << "-"
+          << number(c.max_range > 0.0 ? std::min(b.range_max, c.max_range) : b.range_max) << " m"
+          << std::string(b.range_min < 10 ? 8 : 7, ' ') << number(b.share()) << " (" << b.covered << " of "
+          << b.points << ")\n";
+    }
+    const AspectStats& a = quality->aspect;
+    out << "aspect ratio          p50 " << number(a.p50) << "  p95 " << number(a.p95) << "  max " << number(a.max)
+        << "  share > " << number(a.limit) << ": " << number(a.share_above()) << " (" << a.above_limit << " of "
+        << a.faces << " faces)\n";
+    const VertexDistances& v = quality->vertex_distance;
+    out << "vertex to cloud       p50 " << number(v.p50) << "  p95 " << number(v.p95) << "  max " << number(v.max)
+        << " m (" << v.vertices << " vertices)\n";
+  }
   std::cout << out.str();
 }
 
@@ -88,7 +127,28 @@ void add_stats_command(CLI::App& app) {
   cmd->add_option("MESH", o->input, "Input mesh")->required();
   add_input_format_option(*cmd, o->common);
   cmd->add_flag("--json", o->json, "Print the figures as JSON on stdout");
-  cmd->callback([o] { run_stats(*o); });
+  cmd->add_option("--points", o->points,
+                  "Point cloud the mesh was made from: adds its coverage (share of the points within --tolerance of "
+                  "the mesh, point-to-triangle distance, overall and per --band), the 3D aspect-ratio distribution "
+                  "(longest edge / shortest altitude) and the vertices' distances to the cloud");
+  cmd->add_option("--tolerance", o->quality.coverage.threshold, "Coverage distance [m]")
+      ->default_val(o->quality.coverage.threshold);
+  cmd->add_option("--band", o->quality.coverage.band_width, "Range band width [m]")
+      ->default_val(o->quality.coverage.band_width);
+  cmd->add_option("--min-range", o->quality.coverage.min_range,
+                  "Points closer to the sensor are left out of the coverage [m] (returns from the vehicle)")
+      ->default_val(o->quality.coverage.min_range);
+  cmd->add_option("--max-range", o->quality.coverage.max_range,
+                  "Points farther from the sensor are left out of the coverage [m], 0 = none")
+      ->default_val(o->quality.coverage.max_range);
+  cmd->add_option("--aspect-limit", o->quality.aspect_limit, "Faces above this aspect ratio are counted")
+      ->default_val(o->quality.aspect_limit);
+  add_viewpoint_option(*cmd, o->sensor, "--sensor", "Sensor position X,Y,Z the ranges are measured from");
+  cmd->callback([o] {
+    o->sensor.check("--sensor");
+    o->quality.validate();
+    run_stats(*o);
+  });
 }
 
 }  // namespace svkit::cli

@@ -42,6 +42,9 @@ struct CoverageParams {
   double threshold = 0.2;       ///< a point is covered when within this distance of the mesh [m], >= 0
   double band_width = 5.0;      ///< width of the range bands [m], > 0
   double max_range = 0.0;       ///< points farther than this from the sensor are ignored [m], >= 0; 0 = none ignored
+  /// Points closer than this to the sensor are ignored [m], >= 0 (returns
+  /// from the vehicle carrying the sensor; no-returns at the sensor).
+  double min_range = 0.0;
   Eigen::Vector3d sensor = Eigen::Vector3d::Zero();  ///< ranges are measured from here
   void validate() const;        ///< throws svkit::InvalidArgument
   /// Every field as a JSON object (field name -> value; nested params as
@@ -58,7 +61,8 @@ struct RangeBand {
 
 struct MeshCoverage {
   double threshold = 0.0;
-  std::size_t points = 0;   ///< points considered (within max_range)
+  double min_range = 0.0, max_range = 0.0;  ///< the CoverageParams' [m]
+  std::size_t points = 0;   ///< points considered (within [min_range, max_range])
   std::size_t covered = 0;  ///< of those, within threshold of the mesh
   /// Bands [0, w), [w, 2w), ... up to the farthest point considered; empty
   /// bands are kept, so bands[k] always starts at k * w.
@@ -73,6 +77,61 @@ struct MeshCoverage {
 /// distances_to_mesh followed by the above.
 [[nodiscard]] MeshCoverage mesh_coverage(const TriangleMesh& mesh, std::span<const Eigen::Vector3d> points,
                                          const CoverageParams& params = {});
+
+// ---- mesh quality: coverage, face shape, vertices off the cloud --------------
+
+/// 3D aspect ratio of a triangle: longest edge / shortest altitude (the
+/// altitude onto the longest edge). 2 / sqrt(3) ~ 1.155 for an equilateral
+/// triangle, growing without bound for slivers; +infinity
+/// for a degenerate (zero-area) triangle.
+[[nodiscard]] double triangle_aspect_ratio(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                           const Eigen::Vector3d& c);
+
+struct MeshQualityParams {
+  /// Which points count and how: by default those 2.5-15 m from the sensor
+  /// (the 2.5 m cut removes returns from the vehicle carrying the sensor),
+  /// covered within 0.2 m, in 5 m bands.
+  CoverageParams coverage{0.2, 5.0, 15.0, 2.5, Eigen::Vector3d::Zero()};
+  double aspect_limit = 10.0;  ///< faces above this aspect ratio are counted [ratio], >= 1
+  void validate() const;       ///< throws svkit::InvalidArgument
+  /// Every field as a JSON object (field name -> value; nested params as
+  /// objects, enums by name, vectors as arrays), as the reports print it.
+  [[nodiscard]] std::string to_json() const;
+};
+
+/// Face-shape figures (triangle_aspect_ratio per face; degenerate faces count
+/// as infinite and are above any limit).
+struct AspectStats {
+  std::size_t faces = 0;
+  std::size_t above_limit = 0;  ///< faces with aspect ratio > limit
+  double limit = 0.0;
+  double p50 = 0.0, p95 = 0.0, max = 0.0;  ///< nearest-rank quantiles; 0 without faces
+  [[nodiscard]] double share_above() const { return faces ? double(above_limit) / double(faces) : 0.0; }
+};
+
+/// Distance of the mesh's vertices (those used by a face) to the nearest
+/// point of the cloud: large values are surface the points do not show.
+struct VertexDistances {
+  std::size_t vertices = 0;
+  double p50 = 0.0, p95 = 0.0, max = 0.0;  ///< [m], nearest-rank; 0 without vertices or points
+};
+
+struct MeshQuality {
+  MeshCoverage coverage;       ///< of the points within [min_range, max_range]
+  AspectStats aspect;
+  VertexDistances vertex_distance;
+  /// All figures as one JSON object: tolerance, min_range, max_range,
+  /// points, covered, share, bands [{range_min, range_max, points, covered,
+  /// share}], aspect {faces, limit, above_limit, share_above, p50, p95, max},
+  /// vertex_distance {vertices, p50, p95, max}.
+  [[nodiscard]] std::string to_json() const;
+};
+
+/// Coverage, face shape and vertex distances of any mesh against the cloud
+/// it was made from (`points`: the cloud, no-returns may be left in: they
+/// fall below min_range). O((F + N) log F + V log N), parallel over points.
+[[nodiscard]] MeshQuality mesh_quality(const TriangleMesh& mesh, std::span<const Eigen::Vector3d> points,
+                                       const MeshQualityParams& params = {});
 
 // ---- mesh surface to true surface -----------------------------------------
 

@@ -29,6 +29,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <string_view>
@@ -58,6 +59,22 @@ struct SurfaceParams {
   /// disables the test. Such faces cut across a corner (ground to a box side)
   /// instead of lying on one surface. 68 chosen by measurement (doc/mesh.md).
   double max_normal_deviation_deg = 68.0;
+  /// With normals given: an edge between supervoxels that are not adjacent is
+  /// accepted when the two centres lie on each other's tangent planes, each
+  /// within this distance of the other's plane [m], >= 0; 0 disables it (only
+  /// adjacent pairs make edges). Bridges the gaps between scan rings on one
+  /// surface; a depth jump (a pole before a wall, a box on the ground) runs
+  /// along a normal and is not bridged.
+  double plane_tolerance = 0.0;
+  /// Edge flips for face shape: two faces sharing an edge whose worse 3D
+  /// aspect ratio (longest edge / shortest altitude) exceeds this are
+  /// replaced by the other diagonal's two faces when that lowers the worse
+  /// ratio and the quadrilateral is convex in the domain (so the faces stay a
+  /// triangulation) [ratio], >= 1; infinity disables flips.
+  double flip_aspect_ratio = std::numeric_limits<double>::infinity();
+  /// Faces whose 3D aspect ratio is still above this after the flips are
+  /// dropped [ratio], >= 1; infinity keeps them.
+  double max_aspect_ratio = std::numeric_limits<double>::infinity();
   void validate() const;                   ///< throws svkit::InvalidArgument
   /// Every field as a JSON object (field name -> value; nested params as
   /// objects, enums by name, vectors as arrays), as the reports print it.
@@ -75,6 +92,9 @@ struct DualTriangulation {
   std::size_t rejected_long_edge = 0;     ///< ... with all edges adjacent but one longer than max_edge
   std::size_t rejected_degenerate = 0;    ///< ... kept so far but collinear in 3D (or nearly: height over the longest edge < 1e-9 x its length)
   std::size_t rejected_normal = 0;        ///< ... kept so far but deviating from a corner's normal
+  std::size_t rejected_aspect = 0;        ///< ... kept so far but above max_aspect_ratio
+  std::size_t flips = 0;                  ///< edges flipped for face shape (before the tests above)
+  std::size_t plane_edges = 0;            ///< edges of kept faces accepted by plane_tolerance (not adjacent pairs)
   std::size_t merged_centres = 0;         ///< centres that coincide in the domain with an earlier one
   std::size_t centres_at_sensor = 0;      ///< centres at the sensor position
   std::size_t nonmanifold_vertices = 0;   ///< bow-tie vertices found (split or not)

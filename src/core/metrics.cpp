@@ -21,6 +21,7 @@
 #include "core/parallel_internal.h"
 #include "core/random_internal.h"
 #include "svkit/error.h"
+#include "svkit/neighbors.h"
 
 namespace svkit {
 namespace {
@@ -51,6 +52,10 @@ void check_faces(const TriangleMesh& mesh) {
 Point to_point(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
 
 using detail::to_unit;
+
+bool in_range(const CoverageParams& p, double r) {
+  return r >= p.min_range && (p.max_range == 0.0 || r <= p.max_range);
+}
 
 }  // namespace
 
@@ -130,13 +135,18 @@ void CoverageParams::validate() const {
     throw InvalidArgument("range band width must be finite and > 0, got " + std::to_string(band_width));
   if (!(max_range >= 0.0) || !std::isfinite(max_range))
     throw InvalidArgument("coverage max range must be finite and >= 0, got " + std::to_string(max_range));
+  if (!(min_range >= 0.0) || !std::isfinite(min_range))
+    throw InvalidArgument("coverage min range must be finite and >= 0, got " + std::to_string(min_range));
+  if (max_range > 0.0 && min_range > max_range)
+    throw InvalidArgument("coverage min range " + std::to_string(min_range) + " is beyond the max range " +
+                          std::to_string(max_range));
   if (!sensor.allFinite()) throw InvalidArgument("coverage sensor position must be finite");
 }
 
 std::string CoverageParams::to_json() const {
   return detail::json_text({
       {"threshold", threshold}, {"band_width", band_width}, {"max_range", max_range},
-      {"sensor", detail::json_value(sensor)}});
+      {"min_range", min_range}, {"sensor", detail::json_value(sensor)}});
 }
 
 MeshCoverage mesh_coverage(std::span<const Eigen::Vector3d> points, std::span<const double> distances,
@@ -147,9 +157,11 @@ MeshCoverage mesh_coverage(std::span<const Eigen::Vector3d> points, std::span<co
                           std::to_string(distances.size()) + " distances");
   MeshCoverage c;
   c.threshold = params.threshold;
+  c.min_range = params.min_range;
+  c.max_range = params.max_range;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const double r = (points[i] - params.sensor).norm();
-    if (params.max_range > 0.0 && r > params.max_range) continue;
+    if (!in_range(params, r)) continue;
     const auto band = static_cast<std::size_t>(std::floor(r / params.band_width));
     if (band >= c.bands.size()) {
       const std::size_t old = c.bands.size();
@@ -173,7 +185,7 @@ MeshCoverage mesh_coverage(std::span<const Eigen::Vector3d> points, std::span<co
 MeshCoverage mesh_coverage(const TriangleMesh& mesh, std::span<const Eigen::Vector3d> points,
                            const CoverageParams& params) {
   params.validate();
-  if (params.max_range == 0.0) {
+  if (params.max_range == 0.0 && params.min_range == 0.0) {
     const auto d = distances_to_mesh(mesh, points);
     return mesh_coverage(points, d, params);
   }
@@ -181,9 +193,103 @@ MeshCoverage mesh_coverage(const TriangleMesh& mesh, std::span<const Eigen::Vect
   std::vector<Eigen::Vector3d> kept;
   kept.reserve(points.size());
   for (const auto& p : points)
-    if ((p - params.sensor).norm() <= params.max_range) kept.push_back(p);
+    if (in_range(params, (p - params.sensor).norm())) kept.push_back(p);
   const auto d = distances_to_mesh(mesh, kept);
   return mesh_coverage(kept, d, params);
+}
+
+double triangle_aspect_ratio(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const double longest = std::sqrt(std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()}));
+  const double twice_area = (b - a).cross(c - a).norm();
+  if (!(twice_area > 0.0)) return kInf;
+  // shortest altitude = 2 area / longest edge
+  return longest * longest / twice_area;
+}
+
+void MeshQualityParams::validate() const {
+  coverage.validate();
+  if (!(aspect_limit >= 1.0) || !std::isfinite(aspect_limit))
+    throw InvalidArgument("aspect limit must be finite and >= 1, got " + std::to_string(aspect_limit));
+}
+
+std::string MeshQualityParams::to_json() const {
+  return detail::json_text(
+      {{"coverage", detail::json_object(coverage.to_json())}, {"aspect_limit", aspect_limit}});
+}
+
+MeshQuality mesh_quality(const TriangleMesh& mesh, std::span<const Eigen::Vector3d> points,
+                         const MeshQualityParams& params) {
+  params.validate();
+  check_faces(mesh);
+  MeshQuality q;
+  q.coverage = mesh_coverage(mesh, points, params.coverage);
+
+  std::vector<double> aspect(mesh.faces.size());
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    const auto& t = mesh.faces[f];
+    aspect[f] = triangle_aspect_ratio(mesh.vertices[t[0]], mesh.vertices[t[1]], mesh.vertices[t[2]]);
+  }
+  q.aspect.faces = aspect.size();
+  q.aspect.limit = params.aspect_limit;
+  for (const double a : aspect) q.aspect.above_limit += a > params.aspect_limit ? 1 : 0;
+  if (!aspect.empty()) {
+    q.aspect.p50 = quantile(aspect, 0.5);
+    q.aspect.p95 = quantile(aspect, 0.95);
+    q.aspect.max = *std::max_element(aspect.begin(), aspect.end());
+  }
+
+  std::vector<std::uint8_t> used(mesh.vertices.size(), 0);
+  for (const auto& t : mesh.faces)
+    for (const auto v : t) used[v] = 1;
+  std::vector<Eigen::Vector3d> cloud;
+  cloud.reserve(points.size());
+  for (const auto& p : points)
+    if (p.allFinite()) cloud.push_back(p);
+  std::vector<std::uint32_t> vertices;
+  for (std::size_t v = 0; v < used.size(); ++v)
+    if (used[v]) vertices.push_back(static_cast<std::uint32_t>(v));
+  q.vertex_distance.vertices = vertices.size();
+  if (!vertices.empty() && !cloud.empty()) {
+    const NeighborIndex index(cloud);
+    std::vector<double> d(vertices.size());
+    detail::parallel_for(detail::Range<std::size_t>(0, vertices.size(), 256),
+                         [&](const detail::Range<std::size_t>& r) {
+                           std::vector<std::uint32_t> idx;
+                           std::vector<double> dsq;
+                           for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                             index.knn(mesh.vertices[vertices[i]], 1, idx, dsq);
+                             d[i] = dsq.empty() ? kInf : std::sqrt(dsq[0]);
+                           }
+                         });
+    q.vertex_distance.p50 = quantile(d, 0.5);
+    q.vertex_distance.p95 = quantile(d, 0.95);
+    q.vertex_distance.max = *std::max_element(d.begin(), d.end());
+  }
+  return q;
+}
+
+std::string MeshQuality::to_json() const {
+  detail::Json bands = detail::Json::array();
+  for (const auto& b : coverage.bands) {
+    if (b.range_max <= coverage.min_range) continue;  // bands wholly below min_range hold nothing
+    bands.push_back({{"range_min", b.range_min}, {"range_max", b.range_max}, {"points", b.points},
+                     {"covered", b.covered}, {"share", b.share()}});
+  }
+  return detail::json_text(
+      {{"tolerance", coverage.threshold},
+       {"min_range", coverage.min_range},
+       {"max_range", coverage.max_range},
+       {"points", coverage.points},
+       {"covered", coverage.covered},
+       {"share", coverage.share()},
+       {"bands", bands},
+       {"aspect",
+        {{"faces", aspect.faces}, {"limit", aspect.limit}, {"above_limit", aspect.above_limit},
+         {"share_above", aspect.share_above()}, {"p50", detail::json_extended(aspect.p50)},
+         {"p95", detail::json_extended(aspect.p95)}, {"max", detail::json_extended(aspect.max)}}},
+       {"vertex_distance",
+        {{"vertices", vertex_distance.vertices}, {"p50", vertex_distance.p50}, {"p95", vertex_distance.p95},
+         {"max", detail::json_extended(vertex_distance.max)}}}});
 }
 
 void SurfaceSampleParams::validate() const {

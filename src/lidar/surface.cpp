@@ -193,6 +193,97 @@ std::size_t split_bow_ties(std::vector<Tri>& faces, std::size_t vertex_count, st
   return bow_ties;
 }
 
+// 3D aspect ratio of a face: longest edge / shortest altitude (infinite when
+// degenerate).
+double aspect_of(std::span<const Eigen::Vector3d> rel, const Tri& f) {
+  const Eigen::Vector3d& a = rel[f[0]];
+  const Eigen::Vector3d& b = rel[f[1]];
+  const Eigen::Vector3d& c = rel[f[2]];
+  const double longest_sq = std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
+  const double twice_area = (b - a).cross(c - a).norm();
+  return twice_area > 0.0 ? longest_sq / twice_area : std::numeric_limits<double>::infinity();
+}
+
+// Orientation of three centres in the domain: the sign of det[p, q, r] of
+// the centres relative to the sensor (spherical: their directions), or of
+// (x, y, 1) (xy). Exact (CGAL's orientation predicate).
+int domain_orientation(std::span<const Eigen::Vector3d> rel, Projection projection, std::uint32_t a, std::uint32_t b,
+                       std::uint32_t c) {
+  const auto pt = [&](std::uint32_t i) {
+    return projection == Projection::Xy ? K::Point_3(rel[i].x(), rel[i].y(), 1.0)
+                                        : K::Point_3(rel[i].x(), rel[i].y(), rel[i].z());
+  };
+  return static_cast<int>(CGAL::orientation(K::Point_3(0, 0, 0), pt(a), pt(b), pt(c)));
+}
+
+// Lawson-style flips for 3D face shape over the triangulation's faces (all
+// consistently oriented): where the worse of two faces sharing an edge is
+// above `limit`, the pair is replaced by the other diagonal's pair when that
+// lowers the worse aspect ratio and the quadrilateral is strictly convex in
+// the domain, so the faces remain a triangulation of the same centres.
+// Passes in face order until nothing flips (at most 8); a face flipped in a
+// pass is not looked at again in it. Deterministic.
+std::size_t flip_for_aspect(std::vector<Tri>& faces, std::span<const Eigen::Vector3d> rel, Projection projection,
+                            double limit, double max_edge_sq) {
+  if (!std::isfinite(limit)) return 0;
+  std::size_t flips = 0;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> directed;  // (a << 32 | b, face) per directed edge
+  std::vector<std::uint8_t> touched;
+  for (int pass = 0; pass < 8; ++pass) {
+    directed.clear();
+    for (std::size_t fi = 0; fi < faces.size(); ++fi)
+      for (int e = 0; e < 3; ++e)
+        directed.emplace_back((std::uint64_t(faces[fi][e]) << 32) | faces[fi][(e + 1) % 3],
+                              static_cast<std::uint32_t>(fi));
+    std::sort(directed.begin(), directed.end());
+    const auto face_of = [&](std::uint32_t a, std::uint32_t b) -> std::uint32_t {
+      const std::uint64_t key = (std::uint64_t(a) << 32) | b;
+      const auto it = std::lower_bound(directed.begin(), directed.end(), std::make_pair(key, std::uint32_t(0)));
+      return it != directed.end() && it->first == key ? it->second : kNoId;
+    };
+    touched.assign(faces.size(), 0);
+    std::size_t flipped = 0;
+    for (std::size_t fi = 0; fi < faces.size(); ++fi) {
+      if (touched[fi]) continue;
+      const double q1 = aspect_of(rel, faces[fi]);
+      if (!(q1 > limit)) continue;
+      // The edge to flip: the face's longest.
+      const Tri f = faces[fi];
+      int longest = 0;
+      double best = -1.0;
+      for (int e = 0; e < 3; ++e) {
+        const double l = (rel[f[(e + 1) % 3]] - rel[f[e]]).squaredNorm();
+        if (l > best) best = l, longest = e;
+      }
+      const std::uint32_t a = f[longest], b = f[(longest + 1) % 3], c = f[(longest + 2) % 3];
+      const std::uint32_t gi = face_of(b, a);
+      if (gi == kNoId || touched[gi]) continue;
+      const Tri& g = faces[gi];
+      std::uint32_t d = kNoId;
+      for (const auto v : g)
+        if (v != a && v != b) d = v;
+      if (d == kNoId || d == c) continue;
+      if ((rel[c] - rel[d]).squaredNorm() > max_edge_sq) continue;  // the new edge could never be kept
+      if (face_of(c, d) != kNoId || face_of(d, c) != kNoId) continue;  // already an edge elsewhere
+      const Tri n1{a, d, c}, n2{d, b, c};
+      const int s = domain_orientation(rel, projection, a, b, c);
+      if (s == 0 || domain_orientation(rel, projection, a, d, c) != s || domain_orientation(rel, projection, d, b, c) != s)
+        continue;  // not strictly convex in the domain
+      const double before = std::max(q1, aspect_of(rel, g));
+      const double after = std::max(aspect_of(rel, n1), aspect_of(rel, n2));
+      if (!(after < before)) continue;
+      faces[fi] = n1;
+      faces[gi] = n2;
+      touched[fi] = touched[gi] = 1;
+      ++flipped;
+    }
+    flips += flipped;
+    if (flipped == 0) break;
+  }
+  for (Tri& f : faces) std::rotate(f.begin(), std::min_element(f.begin(), f.end()), f.end());
+  std::sort(faces.begin(), faces.end());
+  return flips;
+}
 
 }  // namespace
 
@@ -212,6 +303,12 @@ void SurfaceParams::validate() const {
   if (!(max_normal_deviation_deg >= 0.0 && max_normal_deviation_deg <= 180.0))
     throw InvalidArgument("max normal deviation must be in [0, 180] degrees, got " +
         detail::format_number(max_normal_deviation_deg, 10));
+  if (!(plane_tolerance >= 0.0) || !std::isfinite(plane_tolerance))
+    throw InvalidArgument("plane tolerance must be finite and >= 0, got " + detail::format_number(plane_tolerance, 10));
+  if (!(flip_aspect_ratio >= 1.0))
+    throw InvalidArgument("flip aspect ratio must be >= 1, got " + detail::format_number(flip_aspect_ratio, 10));
+  if (!(max_aspect_ratio >= 1.0))
+    throw InvalidArgument("max aspect ratio must be >= 1, got " + detail::format_number(max_aspect_ratio, 10));
   if (projection != Projection::Spherical && projection != Projection::Xy)
     throw InvalidArgument("unknown projection " + std::to_string(static_cast<int>(projection)));
 }
@@ -220,7 +317,9 @@ std::string SurfaceParams::to_json() const {
   return detail::json_text({
       {"projection", std::string(to_string(projection))}, {"max_edge", max_edge},
       {"split_nonmanifold_vertices", split_nonmanifold_vertices},
-      {"max_normal_deviation_deg", max_normal_deviation_deg}});
+      {"max_normal_deviation_deg", max_normal_deviation_deg}, {"plane_tolerance", plane_tolerance},
+      {"flip_aspect_ratio", detail::json_extended(flip_aspect_ratio)},
+      {"max_aspect_ratio", detail::json_extended(max_aspect_ratio)}});
 }
 
 DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, const SupervoxelAdjacency& adjacency,
@@ -259,12 +358,27 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
   out.centres_at_sensor = cand.at_sensor;
 
   const double max_sq = params.max_edge * params.max_edge;
+  out.flips = flip_for_aspect(cand.faces, rel, params.projection, params.flip_aspect_ratio, max_sq);
+  const bool plane_test = !normals.empty() && params.plane_tolerance > 0.0;
+  // A pair that is not adjacent is still an edge where both centres lie on
+  // the other's tangent plane.
+  const auto on_planes = [&](std::uint32_t a, std::uint32_t b) {
+    const Eigen::Vector3d d = rel[b] - rel[a];
+    return std::abs(d.dot(normals[a].cast<double>())) <= params.plane_tolerance &&
+           std::abs(d.dot(normals[b].cast<double>())) <= params.plane_tolerance;
+  };
   std::vector<Tri> kept;
   for (const Tri& f : cand.faces) {
     bool adjacent = true, short_edges = true;
+    std::size_t by_plane = 0;
     for (int e = 0; e < 3; ++e) {
       const std::uint32_t a = f[e], b = f[(e + 1) % 3];
-      if (!adjacency.contains(a, b)) adjacent = false;
+      if (!adjacency.contains(a, b)) {
+        if (plane_test && on_planes(a, b))
+          ++by_plane;
+        else
+          adjacent = false;
+      }
       if ((rel[a] - rel[b]).squaredNorm() > max_sq) short_edges = false;
     }
     if (!adjacent) {
@@ -299,6 +413,11 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
         continue;
       }
     }
+    if (aspect_of(rel, f) > params.max_aspect_ratio) {
+      ++out.rejected_aspect;
+      continue;
+    }
+    out.plane_edges += by_plane;
     kept.push_back(f);
   }
 
