@@ -170,6 +170,8 @@ void set_param(svkit::LidarMeshParams& p, const std::string& assignment) {
       {"max_edge", [&](double x) { p.surface.max_edge = x; }},
       {"max_normal_deviation_deg", [&](double x) { p.surface.max_normal_deviation_deg = x; }},
       {"plane_tolerance", [&](double x) { p.surface.plane_tolerance = x; }},
+      {"plane_slope_deg", [&](double x) { p.surface.plane_slope_deg = x; }},
+      {"scan_line_gap_deg", [&](double x) { p.surface.scan_line_gap_deg = x; }},
       {"max_aspect_ratio", [&](double x) { p.surface.max_aspect_ratio = x; }},
       {"flip_aspect_ratio", [&](double x) { p.surface.flip_aspect_ratio = x; }},
       {"max_gap_slope_deg", [&](double x) { p.adjacency.max_gap_slope_deg = x; }},
@@ -259,7 +261,16 @@ int main(int argc, char** argv) {
         auto t0 = Clock::now();
         svkit::LidarMeshResult res = svkit::reconstruct_lidar_frame(cloud, params);
         t_svkit.push_back(ms_since(t0));
-        if (r == 0) mesh = std::move(res.mesh);
+        if (r == 0) {
+          const auto& t = res.triangulation;
+          if (std::getenv("MESH_FRAMES_VERBOSE"))
+            std::fprintf(stderr, "%s: delaunay %zu flips %zu not_adjacent %zu long %zu degenerate %zu normal %zu aspect %zu plane_edges %zu\n",
+                         fr.name.c_str(), t.delaunay_faces, t.flips, t.rejected_not_adjacent, t.rejected_long_edge,
+                         t.rejected_degenerate, t.rejected_normal, t.rejected_aspect, t.plane_edges);
+          if (const char* dir = std::getenv("MESH_FRAMES_WRITE"))
+            svkit::write_mesh(fs::path(dir) / (fs::path(fr.path).stem().string() + ".ply"), res.mesh);
+          mesh = std::move(res.mesh);
+        }
 #ifdef SVKIT_WITH_PCL_PEER
         t0 = Clock::now();
         svkit::TriangleMesh g = pcl_gp3(pcl_cloud);
@@ -270,6 +281,15 @@ int main(int argc, char** argv) {
         t_vccs.push_back(ms_since(t0));
         (void)n;
 #endif
+      }
+      if (std::getenv("MESH_FRAMES_UNCOVERED")) {  // debugging aid: points 2.5-15 m not covered
+        const std::vector<double> d = svkit::distances_to_mesh(mesh, cloud.positions);
+        for (std::size_t i = 0; i < d.size(); ++i) {
+          const double r = cloud.positions[i].norm();
+          if (r >= 2.5 && r <= 15.0 && d[i] > 0.2)
+            std::fprintf(stderr, "U %.3f %.3f %.3f %.3f\n", cloud.positions[i].x(), cloud.positions[i].y(),
+                         cloud.positions[i].z(), d[i]);
+        }
       }
       row.svkit = figures_of(mesh, cloud);
       row.svkit.ms = median(t_svkit);

@@ -421,11 +421,26 @@ TEST(LidarMesh, ProgressReportsAndCancels) {
 
 // ---- synthetic frames with ground truth ----------------------------------
 
+// Flat ground seen by the default synthetic sensor (HDL-32E at 1.84 m) and
+// its mesh, made once for the tests below.
+struct FlatGround {
+  SynthSceneParams scene;
+  SynthLidarFrame frame;
+  LidarMeshResult mesh;
+};
+const FlatGround& flat_ground() {
+  static const FlatGround g = [] {
+    FlatGround out;
+    out.scene.flat = true;
+    out.frame = synth_lidar_frame(out.scene);
+    out.mesh = reconstruct_lidar_frame(out.frame.cloud);
+    return out;
+  }();
+  return g;
+}
+
 TEST(LidarMeshSynthetic, FlatGroundIsOneConnectedMeshWithoutSharpSupervoxels) {
-  SynthSceneParams sp;
-  sp.flat = true;
-  const SynthLidarFrame f = synth_lidar_frame(sp);
-  const LidarMeshResult r = reconstruct_lidar_frame(f.cloud);
+  const LidarMeshResult& r = flat_ground().mesh;
   expect_clean_mesh(r, {}, "flat");
   EXPECT_EQ(r.sharp.sharp_count, 0u);
   // Where the scan lines are well within max_edge of each other the ground is
@@ -499,6 +514,101 @@ TEST(LidarMeshSynthetic, ScenesAreMeshedAccuratelyWallsIncluded) {
     EXPECT_GE(acc.share_within_tolerance, kMinAccurateShare) << "seed " << seed;
     EXPECT_GT(wall_faces, 20u) << "seed " << seed;
     EXPECT_GE(coverage, kMinNearCoverage) << "seed " << seed;
+  }
+}
+
+// Ground points on a polar grid between the scan lines (range 3.25-15 m in
+// 0.25 m steps, azimuth in 1 degree steps; the innermost ring meets the
+// ground at 3.1 m) and their distance to the mesh:
+// a tear between two rings leaves grid points far from every face.
+TEST(LidarMeshSynthetic, FlatGroundSeenByHdl32eIsCoveredTo15mWithoutTears) {
+  const SynthSceneParams& sp = flat_ground().scene;
+  const SynthLidarFrame& f = flat_ground().frame;
+  const LidarMeshResult& r = flat_ground().mesh;
+  // Every returned point 2.5-15 m from the sensor, per 5 m band.
+  const MeshQuality q = mesh_quality(r.mesh, f.cloud.positions);
+  ASSERT_EQ(q.coverage.bands.size(), 3u);
+  for (const RangeBand& b : q.coverage.bands) {
+    EXPECT_GT(b.points, 1000u) << b.range_min;
+    EXPECT_GE(b.share(), 0.99) << "band " << b.range_min << "-" << b.range_max << " m";
+  }
+  std::vector<Eigen::Vector3d> grid;
+  for (double range = 3.25; range <= 15.0; range += 0.25)
+    for (int a = 0; a < 360; ++a) {
+      const double az = a * std::numbers::pi / 180.0;
+      grid.emplace_back(range * std::cos(az), range * std::sin(az), -sp.sensor_height);
+    }
+  const std::vector<double> d = distances_to_mesh(r.mesh, grid);
+  std::size_t torn = 0;
+  double worst = 0.0;
+  for (const double x : d) {
+    torn += x > 0.1;
+    worst = std::max(worst, x);
+  }
+  std::cout << "flat ground 3-15 m: " << torn << " of " << grid.size() << " grid points beyond 0.1 m of the mesh, worst "
+            << worst << " m; coverage " << q.coverage.share() << "\n";
+  EXPECT_LE(double(torn), 0.002 * double(grid.size()));
+  // Face shape within 15 m: at most 5 % of the faces with a 3D aspect ratio
+  // above 10.
+  std::size_t faces = 0, slivers = 0;
+  for (const auto& fc : r.mesh.faces) {
+    const auto& v = r.mesh.vertices;
+    if (((v[fc[0]] + v[fc[1]] + v[fc[2]]) / 3.0).head<2>().norm() > 15.0) continue;
+    ++faces;
+    slivers += triangle_aspect_ratio(v[fc[0]], v[fc[1]], v[fc[2]]) > 10.0;
+  }
+  std::cout << "flat ground: " << slivers << " of " << faces << " faces within 15 m with aspect ratio > 10\n";
+  EXPECT_GT(faces, 1000u);
+  EXPECT_LE(double(slivers), 0.05 * double(faces));
+}
+
+// A pole and a box standing on the ground, each 1.2 m in front of a wall
+// (well within max_edge and the reliable distance): no face joins either of
+// them to the wall. A vertex belongs to the object whose surface is nearest.
+TEST(LidarMeshSynthetic, PoleAndBoxAreNotBridgedToTheWallBehind) {
+  for (const double azimuth_offset : {0.0, 0.05, 0.11}) {
+    SynthScene scene;
+    const double ground_z = -1.84;
+    const auto add = [&](SynthClass cls, SynthPrimitive::Kind kind, const Eigen::Vector3d& centre,
+                         const Eigen::Vector3d& half, double radius) {
+      SynthPrimitive p;
+      p.kind = kind;
+      p.center = centre;
+      p.half_size = half;
+      p.radius = radius;
+      p.object = scene.add_object(cls);
+      scene.primitives.push_back(p);
+      return p.object;
+    };
+    using Kind = SynthPrimitive::Kind;
+    add(SynthClass::Ground, Kind::Plane, Eigen::Vector3d(0, 0, ground_z), Eigen::Vector3d::Zero(), 0.0);
+    const std::int32_t wall = add(SynthClass::Wall, Kind::Box, Eigen::Vector3d(9.15, 0.0, ground_z + 2.0),
+                                  Eigen::Vector3d(0.15, 10.0, 2.0), 0.0);
+    const std::int32_t pole = add(SynthClass::Pole, Kind::Cylinder, Eigen::Vector3d(7.7, -2.0, ground_z + 1.75),
+                                  Eigen::Vector3d(0, 0, 1.75), 0.1);
+    const std::int32_t box = add(SynthClass::Box, Kind::Box, Eigen::Vector3d(7.3, 2.5, ground_z + 0.5),
+                                 Eigen::Vector3d(0.5, 0.5, 0.5), 0.0);
+    SynthLidarParams lp;
+    lp.azimuth_offset_deg = azimuth_offset;
+    const SynthLidarFrame f = synth_lidar_frame(scene, lp);
+    const LidarMeshResult r = reconstruct_lidar_frame(f.cloud);
+    expect_clean_mesh(r, {}, "pole and box");
+    std::size_t pole_faces = 0, box_faces = 0, bridged = 0;
+    for (const auto& fc : r.mesh.faces) {
+      bool on_wall = false, on_pole = false, on_box = false;
+      for (const auto v : fc) {
+        const std::int32_t o = scene.object_at(r.mesh.vertices[v]);
+        on_wall |= o == wall;
+        on_pole |= o == pole;
+        on_box |= o == box;
+      }
+      pole_faces += on_pole;
+      box_faces += on_box;
+      bridged += on_wall && (on_pole || on_box);
+    }
+    SCOPED_TRACE("azimuth offset " + std::to_string(azimuth_offset));
+    EXPECT_GT(box_faces, 5u);  // the box is meshed (a 0.1 m pole may be a strip of isolated supervoxels)
+    EXPECT_EQ(bridged, 0u) << pole_faces << " pole faces, " << box_faces << " box faces";
   }
 }
 

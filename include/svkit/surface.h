@@ -52,26 +52,36 @@ enum class Projection {
 
 struct SurfaceParams {
   Projection projection = Projection::Spherical;
-  double max_edge = 2.0;  ///< longest edge kept [m], > 0 (S1: 2 x seed size)
+  double max_edge = 3.5;  ///< longest edge kept [m], > 0 (S1: 2 x seed size; 3.5 bridges the ring gaps of an HDL-32E at 1.8 m on the ground to 15 m)
   bool split_nonmanifold_vertices = true;  ///< split bow-tie vertices (else: leave them)
   /// With normals given: a face is dropped when its normal deviates more than
   /// this from the normal of any of its corners [degrees], in [0, 180]; 180
   /// disables the test. Such faces cut across a corner (ground to a box side)
   /// instead of lying on one surface. 68 chosen by measurement (doc/mesh.md).
   double max_normal_deviation_deg = 68.0;
-  /// With normals given: an edge between supervoxels that are not adjacent is
-  /// accepted when the two centres lie on each other's tangent planes, each
-  /// within this distance of the other's plane [m], >= 0; 0 disables it (only
-  /// adjacent pairs make edges). Bridges the gaps between scan rings on one
-  /// surface; a depth jump (a pole before a wall, a box on the ground) runs
-  /// along a normal and is not bridged.
-  double plane_tolerance = 0.0;
+  /// With normals given: an edge between supervoxels whose voxels do not
+  /// touch must lie on their tangent planes: each centre within
+  /// plane_tolerance + |d| sin(plane_slope_deg) of the other's plane (d = the
+  /// edge) [m], >= 0; 0 disables the test (the reliable distance of the
+  /// adjacency alone decides). Corners whose normal is a guess
+  /// (`surface_normal` 0) are not judged; between two of them the reliable
+  /// distance decides. Bridges the gaps between scan rings on one surface
+  /// (also pairs beyond the reliable distance); a depth jump (a pole before a
+  /// wall, a box before a wall) runs along a normal and is not bridged.
+  double plane_tolerance = 0.1;
+  double plane_slope_deg = 45.0;  ///< see plane_tolerance [degrees], [0, 90]
+  /// Two corners that are both scan lines (no measured normal) and not
+  /// adjacent still make an edge when their directions from the sensor
+  /// differ in elevation by at most this [degrees], [0, 90]; 0 disables it.
+  /// Neighbouring rings of a spinning sensor (HDL-32E: 1.33 degrees apart)
+  /// are that close in angle at any range, however far apart on the ground.
+  double scan_line_gap_deg = 2.0;
   /// Edge flips for face shape: two faces sharing an edge whose worse 3D
   /// aspect ratio (longest edge / shortest altitude) exceeds this are
   /// replaced by the other diagonal's two faces when that lowers the worse
   /// ratio and the quadrilateral is convex in the domain (so the faces stay a
   /// triangulation) [ratio], >= 1; infinity disables flips.
-  double flip_aspect_ratio = std::numeric_limits<double>::infinity();
+  double flip_aspect_ratio = 3.0;
   /// Faces whose 3D aspect ratio is still above this after the flips are
   /// dropped [ratio], >= 1; infinity keeps them.
   double max_aspect_ratio = std::numeric_limits<double>::infinity();
@@ -106,10 +116,14 @@ struct DualTriangulation {
 /// order (symbolic perturbation), and the faces come in a canonical order.
 /// `sensor` [m] is the centre of the spherical domain, and faces face it.
 /// `normals` (one unit normal per centre, or empty) feed the corner-normal
-/// test of max_normal_deviation_deg.
+/// test of max_normal_deviation_deg and the plane test of plane_tolerance.
+/// `surface_normal` (one flag per centre, or empty = all 1): 0 marks a
+/// normal that is a guess (a supervoxel of a single scan line, whose points
+/// span no surface); such corners are left out of both tests.
 [[nodiscard]] DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres,
                                                  const SupervoxelAdjacency& adjacency, const Eigen::Vector3d& sensor,
                                                  const SurfaceParams& params = {},
-                                                 std::span<const Eigen::Vector3f> normals = {});
+                                                 std::span<const Eigen::Vector3f> normals = {},
+                                                 std::span<const std::uint8_t> surface_normal = {});
 
 }  // namespace svkit

@@ -64,6 +64,19 @@ void voxel_normal(std::size_t i, std::span<const Eigen::Vector3d> pts, std::span
   out.normals[i] = nrm.cast<float>();
 }
 
+// Per supervoxel: 1 when most of its member voxels have a surface (not a
+// scan-line) neighbourhood, so that its normal is measured, not guessed.
+std::vector<std::uint8_t> surface_normals(const Supervoxels& sv, const VoxelNormals& vn) {
+  std::vector<std::uint32_t> planar(sv.size(), 0);
+  for (std::size_t v = 0; v < sv.voxel_labels.size(); ++v) {
+    const std::int32_t s = sv.voxel_labels[v];
+    if (s >= 0 && vn.planar[v]) ++planar[static_cast<std::size_t>(s)];
+  }
+  std::vector<std::uint8_t> out(sv.size());
+  for (std::size_t s = 0; s < sv.size(); ++s) out[s] = 2 * planar[s] >= sv.voxel_counts[s] ? 1 : 0;
+  return out;
+}
+
 }  // namespace
 
 void LidarMeshParams::validate() const {
@@ -253,7 +266,8 @@ LidarMeshResult reconstruct_lidar_frame(const PointCloud& cloud, const LidarMesh
   report(0.8);
 
   // Step 5: dual Delaunay mesh.
-  out.triangulation = triangulate_dual(sv.centres, sv.adjacency, params.sensor, params.surface, sv.normals);
+  out.triangulation =
+      triangulate_dual(sv.centres, sv.adjacency, params.sensor, params.surface, sv.normals, surface_normals(sv, vn));
   Clock::time_point t6 = Clock::now();
   tm.triangulation = ms_between(t5, t6);
 

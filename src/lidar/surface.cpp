@@ -305,6 +305,10 @@ void SurfaceParams::validate() const {
         detail::format_number(max_normal_deviation_deg, 10));
   if (!(plane_tolerance >= 0.0) || !std::isfinite(plane_tolerance))
     throw InvalidArgument("plane tolerance must be finite and >= 0, got " + detail::format_number(plane_tolerance, 10));
+  if (!(plane_slope_deg >= 0.0 && plane_slope_deg <= 90.0))
+    throw InvalidArgument("plane slope must be in [0, 90] degrees, got " + detail::format_number(plane_slope_deg, 10));
+  if (!(scan_line_gap_deg >= 0.0 && scan_line_gap_deg <= 90.0))
+    throw InvalidArgument("scan line gap must be in [0, 90] degrees, got " + detail::format_number(scan_line_gap_deg, 10));
   if (!(flip_aspect_ratio >= 1.0))
     throw InvalidArgument("flip aspect ratio must be >= 1, got " + detail::format_number(flip_aspect_ratio, 10));
   if (!(max_aspect_ratio >= 1.0))
@@ -318,13 +322,15 @@ std::string SurfaceParams::to_json() const {
       {"projection", std::string(to_string(projection))}, {"max_edge", max_edge},
       {"split_nonmanifold_vertices", split_nonmanifold_vertices},
       {"max_normal_deviation_deg", max_normal_deviation_deg}, {"plane_tolerance", plane_tolerance},
+      {"plane_slope_deg", plane_slope_deg}, {"scan_line_gap_deg", scan_line_gap_deg},
       {"flip_aspect_ratio", detail::json_extended(flip_aspect_ratio)},
       {"max_aspect_ratio", detail::json_extended(max_aspect_ratio)}});
 }
 
 DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, const SupervoxelAdjacency& adjacency,
                                    const Eigen::Vector3d& sensor, const SurfaceParams& params,
-                                   std::span<const Eigen::Vector3f> normals) {
+                                   std::span<const Eigen::Vector3f> normals,
+                                   std::span<const std::uint8_t> surface_normal) {
   params.validate();
   if (!sensor.allFinite()) throw InvalidArgument("triangulate_dual: sensor position must be finite");
   const std::size_t n = centres.size();
@@ -337,6 +343,10 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
     throw InvalidArgument("triangulate_dual: " + std::to_string(normals.size()) + " normals for " +
         std::to_string(n) +
                           " centres");
+  if (!surface_normal.empty() && surface_normal.size() != n)
+    throw InvalidArgument("triangulate_dual: " + std::to_string(surface_normal.size()) + " surface flags for " +
+                          std::to_string(n) + " centres");
+  const auto judged = [&](std::uint32_t i) { return surface_normal.empty() || surface_normal[i] != 0; };
   const bool normal_test = !normals.empty() && params.max_normal_deviation_deg < 180.0;
   const double min_cos = std::cos(params.max_normal_deviation_deg * 3.14159265358979323846 / 180.0);
   DualTriangulation out;
@@ -360,12 +370,34 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
   const double max_sq = params.max_edge * params.max_edge;
   out.flips = flip_for_aspect(cand.faces, rel, params.projection, params.flip_aspect_ratio, max_sq);
   const bool plane_test = !normals.empty() && params.plane_tolerance > 0.0;
+  const double plane_sin = std::sin(params.plane_slope_deg * 3.14159265358979323846 / 180.0);
+  // Two scan-line supervoxels on neighbouring rings: their directions from
+  // the sensor differ in elevation by at most scan_line_gap_deg (the gap
+  // between rings grows with range on the ground, their angle does not).
+  const double max_gap = params.scan_line_gap_deg * 3.14159265358979323846 / 180.0;
+  const auto elevation = [&](std::uint32_t i) { return std::atan2(rel[i].z(), rel[i].head<2>().norm()); };
+  const auto next_scan_line = [&](std::uint32_t a, std::uint32_t b) {
+    return max_gap > 0.0 && std::abs(elevation(a) - elevation(b)) <= max_gap;
+  };
+  // How a pair is linked in the adjacency: touching voxels, within the
+  // reliable distance, or not at all.
+  constexpr int kTouching = 0, kReliable = 1, kNotAdjacent = 2;
+  const auto pair_link = [&](std::uint32_t a, std::uint32_t b) {
+    if (a + 1 >= adjacency.offsets.size()) return kNotAdjacent;
+    const auto nb = adjacency.of(a);
+    const auto it = std::lower_bound(nb.begin(), nb.end(), b);
+    if (it == nb.end() || *it != b) return kNotAdjacent;
+    return adjacency.touching[adjacency.offsets[a] + static_cast<std::size_t>(it - nb.begin())] ? kTouching : kReliable;
+  };
   // A pair that is not adjacent is still an edge where both centres lie on
   // the other's tangent plane.
   const auto on_planes = [&](std::uint32_t a, std::uint32_t b) {
     const Eigen::Vector3d d = rel[b] - rel[a];
-    return std::abs(d.dot(normals[a].cast<double>())) <= params.plane_tolerance &&
-           std::abs(d.dot(normals[b].cast<double>())) <= params.plane_tolerance;
+    const bool ja = judged(a), jb = judged(b);
+    if (!ja && !jb) return false;  // no surface to agree with
+    const double tol = params.plane_tolerance + d.norm() * plane_sin;
+    return (!ja || std::abs(d.dot(normals[a].cast<double>())) <= tol) &&
+           (!jb || std::abs(d.dot(normals[b].cast<double>())) <= tol);
   };
   std::vector<Tri> kept;
   for (const Tri& f : cand.faces) {
@@ -373,11 +405,19 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
     std::size_t by_plane = 0;
     for (int e = 0; e < 3; ++e) {
       const std::uint32_t a = f[e], b = f[(e + 1) % 3];
-      if (!adjacency.contains(a, b)) {
-        if (plane_test && on_planes(a, b))
-          ++by_plane;
-        else
+      const int link = pair_link(a, b);
+      if (link != kTouching) {
+        // Not touching: where a corner has a measured normal, the planes
+        // decide (a depth jump runs along a normal); between two scan lines
+        // the reliable distance does.
+        if (plane_test && (judged(a) || judged(b))) {
+          if (on_planes(a, b))
+            by_plane += link == kNotAdjacent;
+          else
+            adjacent = false;
+        } else if (link == kNotAdjacent && !next_scan_line(a, b)) {
           adjacent = false;
+        }
       }
       if ((rel[a] - rel[b]).squaredNorm() > max_sq) short_edges = false;
     }
@@ -407,7 +447,8 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
       // is compared up to sign.
       const Eigen::Vector3d fn = (rel[f[1]] - rel[f[0]]).cross(rel[f[2]] - rel[f[0]]).normalized();
       bool ok = fn.allFinite();
-      for (int c = 0; c < 3 && ok; ++c) ok = std::abs(fn.dot(normals[f[c]].cast<double>())) >= min_cos;
+      for (int c = 0; c < 3 && ok; ++c)
+        ok = !judged(f[c]) || std::abs(fn.dot(normals[f[c]].cast<double>())) >= min_cos;
       if (!ok) {
         ++out.rejected_normal;
         continue;
