@@ -151,7 +151,7 @@ struct AdjacencyParams {
   /// length of a ring segment) 2 leaves the ring gaps of 8-12 m unbridged,
   /// 4 was chosen by measurement (doc/mesh.md). The mesh's max_edge and the
   /// corner-normal test then bound what is actually triangulated.
-  double reliable_factor = 8.0;
+  double reliable_factor = 4.0;
   /// A discontinuous pair must also lie on one surface: the line between the
   /// centres makes at most this angle with both supervoxels' tangent planes
   /// [degrees], in [0, 90]; 90 disables the test. Keeps depth jumps (a pole

@@ -104,7 +104,7 @@ struct DualTriangulation {
   std::size_t rejected_normal = 0;        ///< ... kept so far but deviating from a corner's normal
   std::size_t rejected_aspect = 0;        ///< ... kept so far but above max_aspect_ratio
   std::size_t flips = 0;                  ///< edges flipped for face shape (before the tests above)
-  std::size_t plane_edges = 0;            ///< edges of kept faces accepted by plane_tolerance (not adjacent pairs)
+  std::size_t plane_edges = 0;            ///< edges of kept faces (once per face) that are no adjacent pair, accepted by plane_tolerance
   std::size_t merged_centres = 0;         ///< centres that coincide in the domain with an earlier one
   std::size_t centres_at_sensor = 0;      ///< centres at the sensor position
   std::size_t nonmanifold_vertices = 0;   ///< bow-tie vertices found (split or not)

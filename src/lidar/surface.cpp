@@ -19,6 +19,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <unordered_map>
 
 #include <Eigen/Geometry>
 #include <CGAL/Delaunay_triangulation_2.h>
@@ -222,31 +223,29 @@ int domain_orientation(std::span<const Eigen::Vector3d> rel, Projection projecti
 // lowers the worse aspect ratio and the quadrilateral is strictly convex in
 // the domain, so the faces remain a triangulation of the same centres.
 // Passes in face order until nothing flips (at most 8); a face flipped in a
-// pass is not looked at again in it. Deterministic.
+// pass is not looked at again in it. The edge map is only looked up, never
+// iterated: deterministic.
 std::size_t flip_for_aspect(std::vector<Tri>& faces, std::span<const Eigen::Vector3d> rel, Projection projection,
                             double limit, double max_edge_sq) {
   if (!std::isfinite(limit)) return 0;
   std::size_t flips = 0;
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> directed;  // (a << 32 | b, face) per directed edge
+  const auto key = [](std::uint32_t a, std::uint32_t b) { return (std::uint64_t(a) << 32) | b; };
+  std::unordered_map<std::uint64_t, std::uint32_t> face_of_edge;  // directed edge -> its face
+  face_of_edge.reserve(faces.size() * 3);
+  for (std::size_t fi = 0; fi < faces.size(); ++fi)
+    for (int e = 0; e < 3; ++e) face_of_edge[key(faces[fi][e], faces[fi][(e + 1) % 3])] = static_cast<std::uint32_t>(fi);
+  const auto face_of = [&](std::uint32_t a, std::uint32_t b) -> std::uint32_t {
+    const auto it = face_of_edge.find(key(a, b));
+    return it == face_of_edge.end() ? kNoId : it->second;
+  };
+  std::vector<double> aspect(faces.size());
+  for (std::size_t fi = 0; fi < faces.size(); ++fi) aspect[fi] = aspect_of(rel, faces[fi]);
   std::vector<std::uint8_t> touched;
   for (int pass = 0; pass < 8; ++pass) {
-    directed.clear();
-    for (std::size_t fi = 0; fi < faces.size(); ++fi)
-      for (int e = 0; e < 3; ++e)
-        directed.emplace_back((std::uint64_t(faces[fi][e]) << 32) | faces[fi][(e + 1) % 3],
-                              static_cast<std::uint32_t>(fi));
-    std::sort(directed.begin(), directed.end());
-    const auto face_of = [&](std::uint32_t a, std::uint32_t b) -> std::uint32_t {
-      const std::uint64_t key = (std::uint64_t(a) << 32) | b;
-      const auto it = std::lower_bound(directed.begin(), directed.end(), std::make_pair(key, std::uint32_t(0)));
-      return it != directed.end() && it->first == key ? it->second : kNoId;
-    };
     touched.assign(faces.size(), 0);
     std::size_t flipped = 0;
     for (std::size_t fi = 0; fi < faces.size(); ++fi) {
-      if (touched[fi]) continue;
-      const double q1 = aspect_of(rel, faces[fi]);
-      if (!(q1 > limit)) continue;
+      if (touched[fi] || !(aspect[fi] > limit)) continue;
       // The edge to flip: the face's longest.
       const Tri f = faces[fi];
       int longest = 0;
@@ -258,7 +257,7 @@ std::size_t flip_for_aspect(std::vector<Tri>& faces, std::span<const Eigen::Vect
       const std::uint32_t a = f[longest], b = f[(longest + 1) % 3], c = f[(longest + 2) % 3];
       const std::uint32_t gi = face_of(b, a);
       if (gi == kNoId || touched[gi]) continue;
-      const Tri& g = faces[gi];
+      const Tri g = faces[gi];
       std::uint32_t d = kNoId;
       for (const auto v : g)
         if (v != a && v != b) d = v;
@@ -266,22 +265,33 @@ std::size_t flip_for_aspect(std::vector<Tri>& faces, std::span<const Eigen::Vect
       if ((rel[c] - rel[d]).squaredNorm() > max_edge_sq) continue;  // the new edge could never be kept
       if (face_of(c, d) != kNoId || face_of(d, c) != kNoId) continue;  // already an edge elsewhere
       const Tri n1{a, d, c}, n2{d, b, c};
+      const double q1 = aspect_of(rel, n1), q2 = aspect_of(rel, n2);
+      if (!(std::max(q1, q2) < std::max(aspect[fi], aspect[gi]))) continue;
       const int s = domain_orientation(rel, projection, a, b, c);
       if (s == 0 || domain_orientation(rel, projection, a, d, c) != s || domain_orientation(rel, projection, d, b, c) != s)
         continue;  // not strictly convex in the domain
-      const double before = std::max(q1, aspect_of(rel, g));
-      const double after = std::max(aspect_of(rel, n1), aspect_of(rel, n2));
-      if (!(after < before)) continue;
+      face_of_edge.erase(key(a, b));
+      face_of_edge.erase(key(b, a));
+      face_of_edge[key(a, d)] = static_cast<std::uint32_t>(fi);
+      face_of_edge[key(d, c)] = static_cast<std::uint32_t>(fi);
+      face_of_edge[key(c, a)] = static_cast<std::uint32_t>(fi);
+      face_of_edge[key(d, b)] = gi;
+      face_of_edge[key(b, c)] = gi;
+      face_of_edge[key(c, d)] = gi;
       faces[fi] = n1;
       faces[gi] = n2;
+      aspect[fi] = q1;
+      aspect[gi] = q2;
       touched[fi] = touched[gi] = 1;
       ++flipped;
     }
     flips += flipped;
     if (flipped == 0) break;
   }
-  for (Tri& f : faces) std::rotate(f.begin(), std::min_element(f.begin(), f.end()), f.end());
-  std::sort(faces.begin(), faces.end());
+  if (flips > 0) {
+    for (Tri& f : faces) std::rotate(f.begin(), std::min_element(f.begin(), f.end()), f.end());
+    std::sort(faces.begin(), faces.end());
+  }
   return flips;
 }
 
