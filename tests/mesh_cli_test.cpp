@@ -48,6 +48,20 @@ TEST(MeshCli, OneFrameWritesMeshReportAndSupervoxels) {
   EXPECT_LE(rep["coverage"]["aspect"]["share_above"].get<double>(), 0.2);
   EXPECT_EQ(rep["nonmanifold_edges"].get<int>(), 0);
 
+  // svkit stats --points gives the report's coverage block (one implementation).
+  const auto st = run_svkit("stats " + q(dir / "a.ply") + " --points " + q(kFrameA) + " --json");
+  ASSERT_EQ(st.exit_code, 0) << st.err;
+  const nlohmann::json stats = nlohmann::json::parse(st.out);
+  EXPECT_EQ(stats["quality"]["covered"], rep["coverage"]["covered"]);
+  EXPECT_EQ(stats["quality"]["points"], rep["coverage"]["points"]);
+  EXPECT_EQ(stats["quality"]["aspect"]["above_limit"], rep["coverage"]["aspect"]["above_limit"]);
+  EXPECT_EQ(stats["quality"]["bands"].size(), rep["coverage"]["bands"].size());
+  const auto st_text = run_svkit("stats " + q(dir / "a.ply") + " --points " + q(kFrameA) + " --tolerance 0.5");
+  ASSERT_EQ(st_text.exit_code, 0) << st_text.err;
+  EXPECT_NE(st_text.out.find("coverage"), std::string::npos);
+  EXPECT_NE(st_text.out.find("aspect ratio"), std::string::npos);
+  EXPECT_EQ(run_svkit("stats " + q(dir / "a.ply") + " --points " + q(kFrameA) + " --tolerance -1").exit_code, 1);
+
   // The mesh as written: what the report says, clean.
   const TriangleMesh mesh = read_mesh(dir / "a.ply");
   EXPECT_EQ(mesh.num_vertices(), rep["vertices"].get<std::size_t>());

@@ -194,6 +194,70 @@ TEST(MeshCoverage, FromMeshUsesTheSensorPosition) {
   EXPECT_EQ(c.covered, 2u);
 }
 
+TEST(MeshCoverage, MinRangeLeavesOutTheNearPoints) {
+  const std::vector<Eigen::Vector3d> pts = {{1, 0, 0}, {2.4, 0, 0}, {0, 2.6, 0}, {0, 0, 7}};
+  const std::vector<double> d = {0.0, 0.0, 0.5, 0.1};
+  CoverageParams p;
+  p.min_range = 2.5;
+  const auto c = mesh_coverage(pts, d, p);
+  EXPECT_EQ(c.points, 2u);
+  EXPECT_EQ(c.covered, 1u);
+  EXPECT_DOUBLE_EQ(c.min_range, 2.5);
+  p.max_range = 2.0;  // below min_range
+  EXPECT_THROW((void)mesh_coverage(pts, d, p), InvalidArgument);
+  p.max_range = 0.0;
+  p.min_range = -1.0;
+  EXPECT_THROW((void)mesh_coverage(pts, d, p), InvalidArgument);
+}
+
+TEST(TriangleAspectRatio, AnalyticCases) {
+  const Eigen::Vector3d o(0, 0, 0), x(1, 0, 0), y(0, 1, 0);
+  // Right isosceles: longest edge sqrt(2), altitude onto it sqrt(2) / 2.
+  EXPECT_NEAR(triangle_aspect_ratio(o, x, y), 2.0, 1e-12);
+  // Equilateral: 2 / sqrt(3).
+  EXPECT_NEAR(triangle_aspect_ratio(o, x, Eigen::Vector3d(0.5, std::sqrt(3.0) / 2, 0)), 2.0 / std::sqrt(3.0), 1e-12);
+  // A sliver 10 long and 0.1 high: 10 / 0.1.
+  EXPECT_NEAR(triangle_aspect_ratio(o, Eigen::Vector3d(10, 0, 0), Eigen::Vector3d(5, 0.1, 3e-17)), 100.0, 1e-9);
+  // Orientation and position do not matter.
+  EXPECT_NEAR(triangle_aspect_ratio(y + Eigen::Vector3d(7, 7, 7), x + Eigen::Vector3d(7, 7, 7), Eigen::Vector3d(7, 7, 7)),
+              2.0, 1e-9);
+  EXPECT_TRUE(std::isinf(triangle_aspect_ratio(o, x, 2 * x)));
+}
+
+TEST(MeshQuality, CoverageAspectAndVertexDistances) {
+  // Two faces on z = 0: a right isosceles one (aspect 2) and a sliver
+  // (aspect 40); one unused vertex far away.
+  TriangleMesh m;
+  m.vertices = {{3, 0, 0}, {5, 0, 0}, {3, 2, 0}, {5, 0.1, 0}, {100, 0, 0}};
+  m.faces = {Face{0, 1, 2}, Face{1, 3, 2}};
+  const double sliver = triangle_aspect_ratio(m.vertices[1], m.vertices[3], m.vertices[2]);
+  ASSERT_GT(sliver, 10.0);
+  // Points: two on the mesh, one 0.5 m above it, one within 2.5 m of the
+  // sensor (left out), one at 20 m (left out); the cloud's points nearest
+  // the used vertices are 0, 0.1, 0.1 and 0 m away.
+  const std::vector<Eigen::Vector3d> pts = {{3, 0, 0}, {4, 0.5, 0.0}, {3.5, 1, 0.5}, {1, 0, 0}, {20, 0, 0},
+                                            {5, 0, 0.3}, {3, 2, 0.1}, {5, 0.1, 0}};
+  MeshQualityParams p;
+  const MeshQuality q = mesh_quality(m, pts, p);
+  EXPECT_EQ(q.coverage.points, 6u);   // the 1 m and 20 m points are out of range
+  EXPECT_EQ(q.coverage.covered, 4u);  // (3.5, 1, 0.5) and (5, 0, 0.3) are farther than 0.2 m
+  ASSERT_EQ(q.coverage.bands.size(), 2u);  // [0, 5) and [5, 10): two points lie just beyond 5 m
+  EXPECT_EQ(q.coverage.bands[1].points, 2u);
+  EXPECT_EQ(q.aspect.faces, 2u);
+  EXPECT_EQ(q.aspect.above_limit, 1u);
+  EXPECT_DOUBLE_EQ(q.aspect.share_above(), 0.5);
+  EXPECT_NEAR(q.aspect.max, sliver, 1e-9);
+  EXPECT_NEAR(q.aspect.p50, 2.0, 1e-9);
+  EXPECT_EQ(q.vertex_distance.vertices, 4u);  // the unused vertex is left out
+  EXPECT_NEAR(q.vertex_distance.p50, 0.0, 1e-12);  // nearest rank of {0, 0, 0.1, 0.1}
+  EXPECT_NEAR(q.vertex_distance.max, 0.1, 1e-9);
+  // The JSON carries the same figures.
+  const std::string j = q.to_json();
+  EXPECT_NE(j.find("\"share_above\":0.5"), std::string::npos) << j;
+  p.aspect_limit = 0.5;
+  EXPECT_THROW((void)mesh_quality(m, pts, p), InvalidArgument);
+}
+
 TEST(SurfaceSampling, UniformByAreaOverTheFaces) {
   TriangleMesh m;  // two disjoint triangles of area 1 and 3
   m.vertices = {{0, 0, 0}, {2, 0, 0}, {0, 1, 0}, {10, 0, 0}, {13, 0, 0}, {10, 2, 0}};

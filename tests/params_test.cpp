@@ -797,7 +797,7 @@ TEST(ParamsJson, Lidar) {
        SVKIT_FIELD(max_normal_deviation_deg, p.max_normal_deviation_deg = 10),
        SVKIT_FIELD(plane_tolerance, p.plane_tolerance += 1),
        SVKIT_FIELD(plane_slope_deg, p.plane_slope_deg = 30),
-       SVKIT_FIELD(scan_line_gap_deg, p.scan_line_gap_deg = 1), SVKIT_FIELD(flip_aspect_ratio, p.flip_aspect_ratio = 3),
+       SVKIT_FIELD(scan_line_gap_deg, p.scan_line_gap_deg = 1), SVKIT_FIELD(flip_aspect_ratio, p.flip_aspect_ratio = 5),
        SVKIT_FIELD(max_aspect_ratio, p.max_aspect_ratio = 20)});
   expect_json_fields<SharpParams>({SVKIT_FIELD(threshold, p.threshold = 0.5), SVKIT_FIELD(min_voxels, ++p.min_voxels)});
   expect_json_fields<LidarMeshParams>(

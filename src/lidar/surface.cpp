@@ -386,8 +386,11 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
   // between rings grows with range on the ground, their angle does not).
   const double max_gap = params.scan_line_gap_deg * 3.14159265358979323846 / 180.0;
   const auto elevation = [&](std::uint32_t i) { return std::atan2(rel[i].z(), rel[i].head<2>().norm()); };
+  // Only where the corners are known to be scan lines (surface flags given,
+  // neither has a measured normal).
   const auto next_scan_line = [&](std::uint32_t a, std::uint32_t b) {
-    return max_gap > 0.0 && std::abs(elevation(a) - elevation(b)) <= max_gap;
+    return max_gap > 0.0 && !surface_normal.empty() && !judged(a) && !judged(b) &&
+           std::abs(elevation(a) - elevation(b)) <= max_gap;
   };
   // How a pair is linked in the adjacency: touching voxels, within the
   // reliable distance, or not at all.
