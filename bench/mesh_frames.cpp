@@ -26,6 +26,10 @@
 //          only, single-threaded.
 // svkit runs on one thread too (ThreadLimit 1), so all ratios compare one
 // core with one core.
+// Aids for choosing parameters (stderr / files, not in the tables):
+// MESH_FRAMES_VERBOSE=1 prints svkit's triangulation counts per frame,
+// MESH_FRAMES_WRITE=DIR writes svkit's meshes there, MESH_FRAMES_UNCOVERED=1
+// prints the points 2.5-15 m farther than 0.2 m from svkit's mesh.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
