@@ -19,6 +19,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <unordered_map>
 
 #include <Eigen/Geometry>
 #include <CGAL/Delaunay_triangulation_2.h>
@@ -193,6 +194,106 @@ std::size_t split_bow_ties(std::vector<Tri>& faces, std::size_t vertex_count, st
   return bow_ties;
 }
 
+// 3D aspect ratio of a face: longest edge / shortest altitude (infinite when
+// degenerate).
+double aspect_of(std::span<const Eigen::Vector3d> rel, const Tri& f) {
+  const Eigen::Vector3d& a = rel[f[0]];
+  const Eigen::Vector3d& b = rel[f[1]];
+  const Eigen::Vector3d& c = rel[f[2]];
+  const double longest_sq = std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
+  const double twice_area = (b - a).cross(c - a).norm();
+  return twice_area > 0.0 ? longest_sq / twice_area : std::numeric_limits<double>::infinity();
+}
+
+// Orientation of three centres in the domain: the sign of det[p, q, r] of
+// the centres relative to the sensor (spherical: their directions), or of
+// (x, y, 1) (xy). Exact (CGAL's orientation predicate).
+int domain_orientation(std::span<const Eigen::Vector3d> rel, Projection projection, std::uint32_t a, std::uint32_t b,
+                       std::uint32_t c) {
+  const auto pt = [&](std::uint32_t i) {
+    return projection == Projection::Xy ? K::Point_3(rel[i].x(), rel[i].y(), 1.0)
+                                        : K::Point_3(rel[i].x(), rel[i].y(), rel[i].z());
+  };
+  return static_cast<int>(CGAL::orientation(K::Point_3(0, 0, 0), pt(a), pt(b), pt(c)));
+}
+
+// Lawson-style flips for 3D face shape over the triangulation's faces (all
+// consistently oriented): where the worse of two faces sharing an edge is
+// above `limit`, the pair is replaced by the other diagonal's pair when that
+// lowers the worse aspect ratio and the quadrilateral is strictly convex in
+// the domain, so the faces remain a triangulation of the same centres.
+// Passes in face order until nothing flips (at most 8); a face flipped in a
+// pass is not looked at again in it. The edge map is only looked up, never
+// iterated: deterministic.
+std::size_t flip_for_aspect(std::vector<Tri>& faces, std::span<const Eigen::Vector3d> rel, Projection projection,
+                            double limit, double max_edge_sq) {
+  if (!std::isfinite(limit)) return 0;
+  std::size_t flips = 0;
+  const auto key = [](std::uint32_t a, std::uint32_t b) { return (std::uint64_t(a) << 32) | b; };
+  std::unordered_map<std::uint64_t, std::uint32_t> face_of_edge;  // directed edge -> its face
+  face_of_edge.reserve(faces.size() * 3);
+  for (std::size_t fi = 0; fi < faces.size(); ++fi)
+    for (int e = 0; e < 3; ++e) face_of_edge[key(faces[fi][e], faces[fi][(e + 1) % 3])] = static_cast<std::uint32_t>(fi);
+  const auto face_of = [&](std::uint32_t a, std::uint32_t b) -> std::uint32_t {
+    const auto it = face_of_edge.find(key(a, b));
+    return it == face_of_edge.end() ? kNoId : it->second;
+  };
+  std::vector<double> aspect(faces.size());
+  for (std::size_t fi = 0; fi < faces.size(); ++fi) aspect[fi] = aspect_of(rel, faces[fi]);
+  std::vector<std::uint8_t> touched;
+  for (int pass = 0; pass < 8; ++pass) {
+    touched.assign(faces.size(), 0);
+    std::size_t flipped = 0;
+    for (std::size_t fi = 0; fi < faces.size(); ++fi) {
+      if (touched[fi] || !(aspect[fi] > limit)) continue;
+      // The edge to flip: the face's longest.
+      const Tri f = faces[fi];
+      int longest = 0;
+      double best = -1.0;
+      for (int e = 0; e < 3; ++e) {
+        const double l = (rel[f[(e + 1) % 3]] - rel[f[e]]).squaredNorm();
+        if (l > best) best = l, longest = e;
+      }
+      const std::uint32_t a = f[longest], b = f[(longest + 1) % 3], c = f[(longest + 2) % 3];
+      const std::uint32_t gi = face_of(b, a);
+      if (gi == kNoId || touched[gi]) continue;
+      const Tri g = faces[gi];
+      std::uint32_t d = kNoId;
+      for (const auto v : g)
+        if (v != a && v != b) d = v;
+      if (d == kNoId || d == c) continue;
+      if ((rel[c] - rel[d]).squaredNorm() > max_edge_sq) continue;  // the new edge could never be kept
+      if (face_of(c, d) != kNoId || face_of(d, c) != kNoId) continue;  // already an edge elsewhere
+      const Tri n1{a, d, c}, n2{d, b, c};
+      const double q1 = aspect_of(rel, n1), q2 = aspect_of(rel, n2);
+      if (!(std::max(q1, q2) < std::max(aspect[fi], aspect[gi]))) continue;
+      const int s = domain_orientation(rel, projection, a, b, c);
+      if (s == 0 || domain_orientation(rel, projection, a, d, c) != s || domain_orientation(rel, projection, d, b, c) != s)
+        continue;  // not strictly convex in the domain
+      face_of_edge.erase(key(a, b));
+      face_of_edge.erase(key(b, a));
+      face_of_edge[key(a, d)] = static_cast<std::uint32_t>(fi);
+      face_of_edge[key(d, c)] = static_cast<std::uint32_t>(fi);
+      face_of_edge[key(c, a)] = static_cast<std::uint32_t>(fi);
+      face_of_edge[key(d, b)] = gi;
+      face_of_edge[key(b, c)] = gi;
+      face_of_edge[key(c, d)] = gi;
+      faces[fi] = n1;
+      faces[gi] = n2;
+      aspect[fi] = q1;
+      aspect[gi] = q2;
+      touched[fi] = touched[gi] = 1;
+      ++flipped;
+    }
+    flips += flipped;
+    if (flipped == 0) break;
+  }
+  if (flips > 0) {
+    for (Tri& f : faces) std::rotate(f.begin(), std::min_element(f.begin(), f.end()), f.end());
+    std::sort(faces.begin(), faces.end());
+  }
+  return flips;
+}
 
 }  // namespace
 
@@ -212,6 +313,16 @@ void SurfaceParams::validate() const {
   if (!(max_normal_deviation_deg >= 0.0 && max_normal_deviation_deg <= 180.0))
     throw InvalidArgument("max normal deviation must be in [0, 180] degrees, got " +
         detail::format_number(max_normal_deviation_deg, 10));
+  if (!(plane_tolerance >= 0.0) || !std::isfinite(plane_tolerance))
+    throw InvalidArgument("plane tolerance must be finite and >= 0, got " + detail::format_number(plane_tolerance, 10));
+  if (!(plane_slope_deg >= 0.0 && plane_slope_deg <= 90.0))
+    throw InvalidArgument("plane slope must be in [0, 90] degrees, got " + detail::format_number(plane_slope_deg, 10));
+  if (!(scan_line_gap_deg >= 0.0 && scan_line_gap_deg <= 90.0))
+    throw InvalidArgument("scan line gap must be in [0, 90] degrees, got " + detail::format_number(scan_line_gap_deg, 10));
+  if (!(flip_aspect_ratio >= 1.0))
+    throw InvalidArgument("flip aspect ratio must be >= 1, got " + detail::format_number(flip_aspect_ratio, 10));
+  if (!(max_aspect_ratio >= 1.0))
+    throw InvalidArgument("max aspect ratio must be >= 1, got " + detail::format_number(max_aspect_ratio, 10));
   if (projection != Projection::Spherical && projection != Projection::Xy)
     throw InvalidArgument("unknown projection " + std::to_string(static_cast<int>(projection)));
 }
@@ -220,12 +331,16 @@ std::string SurfaceParams::to_json() const {
   return detail::json_text({
       {"projection", std::string(to_string(projection))}, {"max_edge", max_edge},
       {"split_nonmanifold_vertices", split_nonmanifold_vertices},
-      {"max_normal_deviation_deg", max_normal_deviation_deg}});
+      {"max_normal_deviation_deg", max_normal_deviation_deg}, {"plane_tolerance", plane_tolerance},
+      {"plane_slope_deg", plane_slope_deg}, {"scan_line_gap_deg", scan_line_gap_deg},
+      {"flip_aspect_ratio", detail::json_extended(flip_aspect_ratio)},
+      {"max_aspect_ratio", detail::json_extended(max_aspect_ratio)}});
 }
 
 DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, const SupervoxelAdjacency& adjacency,
                                    const Eigen::Vector3d& sensor, const SurfaceParams& params,
-                                   std::span<const Eigen::Vector3f> normals) {
+                                   std::span<const Eigen::Vector3f> normals,
+                                   std::span<const std::uint8_t> surface_normal) {
   params.validate();
   if (!sensor.allFinite()) throw InvalidArgument("triangulate_dual: sensor position must be finite");
   const std::size_t n = centres.size();
@@ -238,6 +353,10 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
     throw InvalidArgument("triangulate_dual: " + std::to_string(normals.size()) + " normals for " +
         std::to_string(n) +
                           " centres");
+  if (!surface_normal.empty() && surface_normal.size() != n)
+    throw InvalidArgument("triangulate_dual: " + std::to_string(surface_normal.size()) + " surface flags for " +
+                          std::to_string(n) + " centres");
+  const auto judged = [&](std::uint32_t i) { return surface_normal.empty() || surface_normal[i] != 0; };
   const bool normal_test = !normals.empty() && params.max_normal_deviation_deg < 180.0;
   const double min_cos = std::cos(params.max_normal_deviation_deg * 3.14159265358979323846 / 180.0);
   DualTriangulation out;
@@ -259,12 +378,60 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
   out.centres_at_sensor = cand.at_sensor;
 
   const double max_sq = params.max_edge * params.max_edge;
+  out.flips = flip_for_aspect(cand.faces, rel, params.projection, params.flip_aspect_ratio, max_sq);
+  const bool plane_test = !normals.empty() && params.plane_tolerance > 0.0;
+  const double plane_sin = std::sin(params.plane_slope_deg * 3.14159265358979323846 / 180.0);
+  // Two scan-line supervoxels on neighbouring rings: their directions from
+  // the sensor differ in elevation by at most scan_line_gap_deg (the gap
+  // between rings grows with range on the ground, their angle does not).
+  const double max_gap = params.scan_line_gap_deg * 3.14159265358979323846 / 180.0;
+  const auto elevation = [&](std::uint32_t i) { return std::atan2(rel[i].z(), rel[i].head<2>().norm()); };
+  // Only where the corners are known to be scan lines (surface flags given,
+  // neither has a measured normal).
+  const auto next_scan_line = [&](std::uint32_t a, std::uint32_t b) {
+    return max_gap > 0.0 && !surface_normal.empty() && !judged(a) && !judged(b) &&
+           std::abs(elevation(a) - elevation(b)) <= max_gap;
+  };
+  // How a pair is linked in the adjacency: touching voxels, within the
+  // reliable distance, or not at all.
+  constexpr int kTouching = 0, kReliable = 1, kNotAdjacent = 2;
+  const auto pair_link = [&](std::uint32_t a, std::uint32_t b) {
+    if (a + 1 >= adjacency.offsets.size()) return kNotAdjacent;
+    const auto nb = adjacency.of(a);
+    const auto it = std::lower_bound(nb.begin(), nb.end(), b);
+    if (it == nb.end() || *it != b) return kNotAdjacent;
+    return adjacency.touching[adjacency.offsets[a] + static_cast<std::size_t>(it - nb.begin())] ? kTouching : kReliable;
+  };
+  // A pair that is not adjacent is still an edge where both centres lie on
+  // the other's tangent plane.
+  const auto on_planes = [&](std::uint32_t a, std::uint32_t b) {
+    const Eigen::Vector3d d = rel[b] - rel[a];
+    const bool ja = judged(a), jb = judged(b);
+    if (!ja && !jb) return false;  // no surface to agree with
+    const double tol = params.plane_tolerance + d.norm() * plane_sin;
+    return (!ja || std::abs(d.dot(normals[a].cast<double>())) <= tol) &&
+           (!jb || std::abs(d.dot(normals[b].cast<double>())) <= tol);
+  };
   std::vector<Tri> kept;
   for (const Tri& f : cand.faces) {
     bool adjacent = true, short_edges = true;
+    std::size_t by_plane = 0;
     for (int e = 0; e < 3; ++e) {
       const std::uint32_t a = f[e], b = f[(e + 1) % 3];
-      if (!adjacency.contains(a, b)) adjacent = false;
+      const int link = pair_link(a, b);
+      if (link != kTouching) {
+        // Not touching: where a corner has a measured normal, the planes
+        // decide (a depth jump runs along a normal); between two scan lines
+        // the reliable distance does.
+        if (plane_test && (judged(a) || judged(b))) {
+          if (on_planes(a, b))
+            by_plane += link == kNotAdjacent;
+          else
+            adjacent = false;
+        } else if (link == kNotAdjacent && !next_scan_line(a, b)) {
+          adjacent = false;
+        }
+      }
       if ((rel[a] - rel[b]).squaredNorm() > max_sq) short_edges = false;
     }
     if (!adjacent) {
@@ -293,12 +460,18 @@ DualTriangulation triangulate_dual(std::span<const Eigen::Vector3d> centres, con
       // is compared up to sign.
       const Eigen::Vector3d fn = (rel[f[1]] - rel[f[0]]).cross(rel[f[2]] - rel[f[0]]).normalized();
       bool ok = fn.allFinite();
-      for (int c = 0; c < 3 && ok; ++c) ok = std::abs(fn.dot(normals[f[c]].cast<double>())) >= min_cos;
+      for (int c = 0; c < 3 && ok; ++c)
+        ok = !judged(f[c]) || std::abs(fn.dot(normals[f[c]].cast<double>())) >= min_cos;
       if (!ok) {
         ++out.rejected_normal;
         continue;
       }
     }
+    if (aspect_of(rel, f) > params.max_aspect_ratio) {
+      ++out.rejected_aspect;
+      continue;
+    }
+    out.plane_edges += by_plane;
     kept.push_back(f);
   }
 
