@@ -134,17 +134,7 @@ Json frame_report(const LidarMeshResult& r, const MeshQuality& quality) {
   j["expansions"] = r.supervoxels.expansions;
   j["adjacency"] = Json{{"touching_pairs", r.supervoxels.adjacency.touching_pairs},
                         {"reliable_pairs", r.supervoxels.adjacency.reliable_pairs}};
-  const DualTriangulation& t = r.triangulation;
-  j["triangulation"] = Json{{"delaunay_faces", t.delaunay_faces},
-                            {"rejected_not_adjacent", t.rejected_not_adjacent},
-                            {"rejected_long_edge", t.rejected_long_edge},
-                            {"rejected_degenerate", t.rejected_degenerate},
-                            {"rejected_normal", t.rejected_normal},
-                            {"rejected_aspect", t.rejected_aspect},
-                            {"flips", t.flips},
-                            {"plane_edges", t.plane_edges},
-                            {"merged_centres", t.merged_centres},
-                            {"centres_at_sensor", t.centres_at_sensor}};
+  j["triangulation"] = Json::parse(r.triangulation.counts_json());
   j["coverage"] = Json::parse(quality.to_json());
   const LidarMeshTiming& tm = r.timing_ms;
   j["timing_ms"] = Json{{"voxel", tm.voxel},

@@ -108,6 +108,9 @@ struct DualTriangulation {
   std::size_t merged_centres = 0;         ///< centres that coincide in the domain with an earlier one
   std::size_t centres_at_sensor = 0;      ///< centres at the sensor position
   std::size_t nonmanifold_vertices = 0;   ///< bow-tie vertices found (split or not)
+  /// The counts above from delaunay_faces to centres_at_sensor as a JSON
+  /// object (field name -> value), as the mesh report's "triangulation" block.
+  [[nodiscard]] std::string counts_json() const;
 };
 
 /// Triangulates `centres` (one per supervoxel) and keeps the triangles whose

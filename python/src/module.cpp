@@ -312,14 +312,7 @@ py::dict mesh_report(const LidarMeshResult& r) {
   j["expansions"] = sv.expansions;
   j["adjacency"] = py::dict(py::arg("touching_pairs") = sv.adjacency.touching_pairs,
                             py::arg("reliable_pairs") = sv.adjacency.reliable_pairs);
-  const DualTriangulation& d = r.triangulation;
-  j["triangulation"] = py::dict(py::arg("delaunay_faces") = d.delaunay_faces,
-                                py::arg("rejected_not_adjacent") = d.rejected_not_adjacent,
-                                py::arg("rejected_long_edge") = d.rejected_long_edge,
-                                py::arg("rejected_degenerate") = d.rejected_degenerate,
-                                py::arg("rejected_normal") = d.rejected_normal,
-                                py::arg("merged_centres") = d.merged_centres,
-                                py::arg("centres_at_sensor") = d.centres_at_sensor);
+  j["triangulation"] = json_loads(r.triangulation.counts_json());
   const LidarMeshTiming& tm = r.timing_ms;
   j["timing_ms"] = py::dict(py::arg("voxel") = tm.voxel, py::arg("normals") = tm.normals, py::arg("seeds") = tm.seeds,
                             py::arg("clustering") = tm.clustering, py::arg("adjacency") = tm.adjacency,

@@ -327,6 +327,19 @@ void SurfaceParams::validate() const {
     throw InvalidArgument("unknown projection " + std::to_string(static_cast<int>(projection)));
 }
 
+std::string DualTriangulation::counts_json() const {
+  return detail::json_text({{"delaunay_faces", delaunay_faces},
+                            {"rejected_not_adjacent", rejected_not_adjacent},
+                            {"rejected_long_edge", rejected_long_edge},
+                            {"rejected_degenerate", rejected_degenerate},
+                            {"rejected_normal", rejected_normal},
+                            {"rejected_aspect", rejected_aspect},
+                            {"flips", flips},
+                            {"plane_edges", plane_edges},
+                            {"merged_centres", merged_centres},
+                            {"centres_at_sensor", centres_at_sensor}});
+}
+
 std::string SurfaceParams::to_json() const {
   return detail::json_text({
       {"projection", std::string(to_string(projection))}, {"max_edge", max_edge},

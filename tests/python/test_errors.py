@@ -117,7 +117,7 @@ def test_label_lengths_must_agree():
 
 def test_help_lists_every_parameter_with_its_default():
     doc = svkit.reconstruct_lidar_frame.__doc__
-    for name in ("voxel_size = 0.2", "seed_size = 1.0", "max_edge = 2.0", "max_slope_deg = 15.0", "threads:",
+    for name in ("voxel_size = 0.2", "seed_size = 1.0", "max_edge = 3.5", "max_slope_deg = 15.0", "threads:",
                  "progress:", "[m]"):
         assert name in doc, name
     assert "plane_threshold = 1.0" in svkit.segment_instances.__doc__
